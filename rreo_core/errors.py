@@ -1,0 +1,65 @@
+"""Typed errors of rreo.
+
+Every error a user can cause is a subclass of :class:`InputError` (itself a
+``ValueError``); the command line turns those into one line on stderr and exit
+status 2.  :class:`QualityError` means the blank was computed but failed its
+quality certificate (exit status 3).  Anything else is a bug (exit status 1).
+"""
+
+from __future__ import annotations
+
+
+class RreoError(Exception):
+    """Base class of all errors raised on purpose by rreo."""
+
+
+class InputError(RreoError, ValueError):
+    """Bad input: the message names the problem, where it is and what to do."""
+
+
+class MeshError(InputError):
+    """The surface mesh is invalid (shape, values, indices)."""
+
+
+class EmptyMeshError(MeshError):
+    """The mesh has no vertices or no elements."""
+
+
+class NonManifoldError(MeshError):
+    """An edge is shared by more than two elements, or a vertex is a bow-tie."""
+
+
+class ClosedSurfaceError(MeshError):
+    """The surface has no boundary: it cannot be flattened without a cut."""
+
+
+class OrientationError(MeshError):
+    """The surface is not orientable (e.g. a Moebius strip)."""
+
+
+class FileFormatError(InputError):
+    """A file could not be read: unknown extension, truncated, garbage."""
+
+
+class CadError(InputError):
+    """A CAD file or face selection could not be used."""
+
+
+class OutputError(InputError):
+    """An output path cannot be written (missing folder, equals the input...)."""
+
+
+class QualityError(RreoError):
+    """The blank was computed but fails its quality certificate.
+
+    ``certificate`` holds the failed checks (see ``rreo_core.quality``).
+    """
+
+    def __init__(self, message: str, certificate=None, blank=None):
+        super().__init__(message)
+        self.certificate = certificate
+        self.blank = blank
+
+
+class Cancelled(RreoError):
+    """The progress callback asked the solver to stop."""

@@ -1,0 +1,402 @@
+"""The surface mesh: vertices and separate triangle / quad blocks, validated once.
+
+Triangles and quadrilaterals stay in separate ``(t, 3)`` and ``(q, 4)`` blocks so that
+every kernel vectorises over one element type.  Elements are numbered triangles first,
+then quads, wherever a single element index is needed (``element ids``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .errors import (
+    ClosedSurfaceError,
+    EmptyMeshError,
+    MeshError,
+    NonManifoldError,
+    OrientationError,
+)
+
+#: Local edges of each element type, as (from, to) pairs of local corner indices.
+TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
+QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+
+
+def _as_index_block(arr, width, name, n_vertices):
+    """Normalise an element block to a read-only (k, width) int64 array, validating it."""
+    if arr is None:
+        return np.zeros((0, width), dtype=np.int64)
+    a = np.asarray(arr)
+    if a.size == 0:
+        return np.zeros((0, width), dtype=np.int64)
+    if a.ndim != 2 or a.shape[1] != width:
+        raise MeshError(f"{name} must be ({'t' if width == 3 else 'q'}, {width}) int, got shape {a.shape}")
+    if not np.issubdtype(a.dtype, np.integer):
+        if not np.issubdtype(a.dtype, np.floating) or not np.all(np.isfinite(a)) or np.any(a != np.round(a)):
+            raise MeshError(f"{name} must hold integer vertex indices, got dtype {a.dtype}")
+    a = a.astype(np.int64)
+    bad = (a < 0) | (a >= n_vertices)
+    if bad.any():
+        e, c = np.argwhere(bad)[0]
+        raise MeshError(
+            f"{name[:-1]} {e} refers to vertex {a[e, c]}, but the mesh has {n_vertices} vertices "
+            f"(valid indices 0..{n_vertices - 1})"
+        )
+    s = np.sort(a, axis=1)
+    rep = np.any(s[:, 1:] == s[:, :-1], axis=1)
+    if rep.any():
+        e = int(np.flatnonzero(rep)[0])
+        raise MeshError(f"{name[:-1]} {e} repeats a vertex: {a[e].tolist()}")
+    a.setflags(write=False)
+    return a
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SurfaceMesh:
+    """An immutable surface mesh of triangles and/or quadrilaterals.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+        Vertex coordinates (any consistent length unit).
+    triangles : (t, 3) int, optional
+        Triangle vertex indices, counter-clockwise about the outward normal.
+    quads : (q, 4) int, optional
+        Quadrilateral vertex indices, in cyclic order.
+
+    Raises
+    ------
+    MeshError
+        Wrong shapes, NaN/inf coordinates, indices out of range, a vertex repeated in
+        one element, or no elements at all (:class:`EmptyMeshError`).
+
+    Examples
+    --------
+    >>> m = SurfaceMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], quads=[[0, 1, 2, 3]])
+    >>> m.n_elements
+    1
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray = None
+    quads: np.ndarray = None
+
+    def __post_init__(self):
+        v = np.asarray(self.vertices)
+        if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] == 0:
+            if v.size == 0:
+                raise EmptyMeshError("the mesh has no vertices")
+            raise MeshError(f"vertices must be (n, 3) float, got shape {v.shape}")
+        try:
+            v = v.astype(np.float64)
+        except (TypeError, ValueError) as exc:
+            raise MeshError(f"vertices must be numbers: {exc}") from None
+        finite = np.isfinite(v).all(axis=1)
+        if not finite.all():
+            i = int(np.flatnonzero(~finite)[0])
+            raise MeshError(
+                f"vertex {i} has a non-finite coordinate {v[i].tolist()} "
+                f"({int((~finite).sum())} such vertices)"
+            )
+        v.setflags(write=False)
+        n = v.shape[0]
+        t = _as_index_block(self.triangles, 3, "triangles", n)
+        q = _as_index_block(self.quads, 4, "quads", n)
+        if len(t) + len(q) == 0:
+            raise EmptyMeshError("the mesh has no elements (no triangles and no quads)")
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "triangles", t)
+        object.__setattr__(self, "quads", q)
+
+    # ------------------------------------------------------------------ basic facts
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_elements(self) -> int:
+        return int(len(self.triangles) + len(self.quads))
+
+    def __repr__(self):
+        return (
+            f"SurfaceMesh({self.n_vertices} vertices, {len(self.triangles)} triangles, "
+            f"{len(self.quads)} quads)"
+        )
+
+    def element_blocks(self):
+        """Yield ``(name, elements, first_element_id)`` for the non-empty blocks."""
+        if len(self.triangles):
+            yield "tri", self.triangles, 0
+        if len(self.quads):
+            yield "quad", self.quads, len(self.triangles)
+
+    def scale(self) -> float:
+        """Characteristic length: the diagonal of the bounding box of used vertices."""
+        v = self.vertices[self.used_vertices]
+        return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+
+    # ------------------------------------------------------------------ derived topology
+    @functools.cached_property
+    def used_vertices(self) -> np.ndarray:
+        """(n,) bool: vertex is referenced by at least one element."""
+        used = np.zeros(self.n_vertices, dtype=bool)
+        used[self.triangles.ravel()] = True
+        used[self.quads.ravel()] = True
+        used.setflags(write=False)
+        return used
+
+    @functools.cached_property
+    def halfedges(self):
+        """Directed edges of all elements.
+
+        Returns
+        -------
+        he : (h, 2) int
+            ``(from, to)`` vertex ids, in element order (triangles then quads).
+        elem : (h,) int
+            Element id of each half-edge.
+        corner : (h,) int
+            Local corner index of the ``from`` vertex.
+        """
+        parts, elems, corners = [], [], []
+        for name, el, first in self.element_blocks():
+            loc = TRI_EDGES if name == "tri" else QUAD_EDGES
+            parts.append(el[:, loc].reshape(-1, 2))
+            elems.append(np.repeat(np.arange(len(el)) + first, len(loc)))
+            corners.append(np.tile(loc[:, 0], len(el)))
+        he = np.concatenate(parts)
+        return he, np.concatenate(elems), np.concatenate(corners)
+
+    @functools.cached_property
+    def edge_table(self):
+        """Undirected edges.
+
+        Returns
+        -------
+        edges : (e, 2) int
+            Sorted vertex pairs.
+        he_edge : (h,) int
+            Undirected edge id of each half-edge.
+        count : (e,) int
+            Number of half-edges on each edge (1 boundary, 2 interior, >2 non-manifold).
+        """
+        he, _, _ = self.halfedges
+        key = np.sort(he, axis=1)
+        edges, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        return edges, inv.ravel(), count
+
+    @functools.cached_property
+    def components(self):
+        """(n_components, element labels (m,)) of the element adjacency through edges and vertices."""
+        he, elem, _ = self.halfedges
+        m = self.n_elements
+        n = self.n_vertices
+        # bipartite element-vertex graph: elements connected through shared vertices
+        g = sp.coo_matrix((np.ones(len(he)), (elem, he[:, 0])), shape=(m, n)).tocsr()
+        a = sp.bmat([[None, g], [g.T, None]]).tocsr()
+        k, labels = connected_components(a, directed=False)
+        el = labels[:m]
+        uniq, el = np.unique(el, return_inverse=True)
+        return len(uniq), el.ravel()
+
+    def boundary_halfedges(self) -> np.ndarray:
+        """(b, 2) int: the directed half-edges that lie on the boundary."""
+        he, _, _ = self.halfedges
+        _, he_edge, count = self.edge_table
+        return he[count[he_edge] == 1]
+
+    def boundary_loops(self):
+        """The boundary loops as lists of vertex ids in the mesh's orientation.
+
+        Returns
+        -------
+        list of (k,) int arrays
+            Each loop follows the boundary half-edges (interior on the left for a
+            counter-clockwise oriented mesh).  Call :meth:`check_topology` first: on a
+            non-manifold boundary the result is undefined.
+        """
+        bhe = self.boundary_halfedges()
+        if len(bhe) == 0:
+            return []
+        order = np.argsort(bhe[:, 0], kind="stable")
+        starts = bhe[order, 0]
+        # successor of half-edge i: the half-edge starting where i ends
+        pos = np.searchsorted(starts, bhe[:, 1])
+        pos = np.clip(pos, 0, len(bhe) - 1)
+        succ = order[pos]
+        # cycles of the successor permutation via connected components
+        nb = len(bhe)
+        g = sp.coo_matrix((np.ones(nb), (np.arange(nb), succ)), shape=(nb, nb))
+        k, lab = connected_components(g, directed=True, connection="weak")
+        first = np.full(k, nb)
+        np.minimum.at(first, lab, np.arange(nb))
+        sizes = np.bincount(lab, minlength=k)
+        # list ranking by pointer jumping (log2 of the loop length steps): cut each cycle
+        # just before its first half-edge, then count the steps to the cut.
+        nxt = succ.copy()
+        end = succ == first[lab]
+        nxt[end] = np.flatnonzero(end)
+        dist = (~end).astype(np.int64)
+        while True:
+            nn = nxt[nxt]
+            if np.array_equal(nn, nxt):
+                break
+            dist = dist + dist[nxt]
+            nxt = nn
+        pos = sizes[lab] - 1 - dist
+        order = np.lexsort((pos, lab))
+        bounds = np.cumsum(sizes)[:-1]
+        return [bhe[o, 0].copy() for o in np.split(order, bounds)]
+
+    # ------------------------------------------------------------------ checks
+    def check_topology(self, require_boundary: bool = True):
+        """Raise a typed :class:`MeshError` unless the mesh is manifold, oriented and open.
+
+        Raises
+        ------
+        NonManifoldError
+            An edge with more than two elements (its vertex ids are named), or a vertex
+            whose elements form more than one fan (bow-tie).
+        OrientationError
+            Neighbouring elements with opposite orientation (use :func:`repair`).
+        ClosedSurfaceError
+            No boundary at all (``require_boundary``).
+        """
+        edges, he_edge, count = self.edge_table
+        bad = count > 2
+        if bad.any():
+            a, b = edges[np.flatnonzero(bad)[0]]
+            raise NonManifoldError(
+                f"non-manifold edge between vertices {a} and {b} "
+                f"({int(bad.sum())} edges are shared by more than two elements): "
+                "split the mesh into manifold parts"
+            )
+        he, elem, _ = self.halfedges
+        inner = count[he_edge] == 2
+        # each interior edge must be used once in each direction
+        key_dir = he[:, 0] < he[:, 1]
+        same = np.zeros(len(edges), dtype=np.int64)
+        np.add.at(same, he_edge[inner], np.where(key_dir[inner], 1, -1))
+        wrong = (count == 2) & (same != 0)
+        if wrong.any():
+            a, b = edges[np.flatnonzero(wrong)[0]]
+            raise OrientationError(
+                f"inconsistent element orientation across the edge between vertices {a} and {b} "
+                f"({int(wrong.sum())} such edges): repair the mesh (rreo_core.repair) first"
+            )
+        fans = self.fans_per_vertex()
+        nm = fans > 1
+        if nm.any():
+            v = int(np.flatnonzero(nm)[0])
+            raise NonManifoldError(
+                f"non-manifold vertex {v}: its elements form {int(fans[v])} separate fans "
+                f"({int(nm.sum())} such vertices); split the mesh there"
+            )
+        if require_boundary:
+            ncomp, lab = self.components
+            bhe = self.boundary_halfedges()
+            if len(bhe) == 0:
+                raise ClosedSurfaceError(
+                    "the surface is closed (it has no boundary): select fewer faces or add a cut"
+                )
+            # every component needs a boundary
+            he_b = count[he_edge] == 1
+            has_b = np.zeros(ncomp, dtype=bool)
+            has_b[lab[elem[he_b]]] = True
+            if not has_b.all():
+                c = int(np.flatnonzero(~has_b)[0])
+                raise ClosedSurfaceError(
+                    f"patch {c} of the surface is closed (it has no boundary): "
+                    "select fewer faces or add a cut"
+                )
+
+    def fans_per_vertex(self) -> np.ndarray:
+        """(n,) int: the number of edge-connected element fans around each vertex (1 if manifold)."""
+        he, elem, corner = self.halfedges
+        _, he_edge, count = self.edge_table
+        h = len(he)
+        # corner node id per half-edge: (elem, from-vertex) == half-edge index itself
+        # pair the two half-edges of every interior edge
+        inner = np.flatnonzero(count[he_edge] == 2)
+        order = inner[np.argsort(he_edge[inner], kind="stable")]
+        a, b = order[0::2], order[1::2]
+        # half-edge a: u->v in element e; b: v->u in element f.  Corner (e,u) ~ corner (f,u).
+        # corner (f,u) is the half-edge of f starting at u = successor of b in f.
+        nxt = self._next_halfedge()
+        rows = np.concatenate([a, b])
+        cols = np.concatenate([nxt[b], nxt[a]])
+        g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h, h))
+        _, lab = connected_components(g, directed=False)
+        v = he[:, 0]
+        pair = np.unique(np.stack([v, lab], axis=1), axis=0)
+        return np.bincount(pair[:, 0], minlength=self.n_vertices)
+
+    def _next_halfedge(self) -> np.ndarray:
+        """(h,) int: the next half-edge inside the same element."""
+        idx = []
+        start = 0
+        for name, el, _ in self.element_blocks():
+            k = 3 if name == "tri" else 4
+            base = start + np.arange(len(el))[:, None] * k
+            idx.append((base + (np.arange(k)[None, :] + 1) % k).ravel())
+            start += len(el) * k
+        return np.concatenate(idx)
+
+    # ------------------------------------------------------------------ geometry
+    def element_areas(self):
+        """(t,) and (q,) float: triangle areas and quad areas (Newell vector area)."""
+        v = self.vertices
+        t = self.triangles
+        at = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
+        q = self.quads
+        aq = 0.5 * np.linalg.norm(np.cross(v[q[:, 2]] - v[q[:, 0]], v[q[:, 3]] - v[q[:, 1]]), axis=1)
+        return at, aq
+
+    def area(self) -> float:
+        at, aq = self.element_areas()
+        return float(at.sum() + aq.sum())
+
+    def submesh(self, tri_mask=None, quad_mask=None):
+        """A new mesh of the selected elements with unused vertices removed.
+
+        Returns
+        -------
+        mesh : SurfaceMesh
+        vertex_ids : (k,) int
+            Original vertex id of each new vertex.
+        """
+        t = self.triangles if tri_mask is None else self.triangles[tri_mask]
+        q = self.quads if quad_mask is None else self.quads[quad_mask]
+        ids = np.unique(np.concatenate([t.ravel(), q.ravel()]))
+        remap = np.full(self.n_vertices, -1, dtype=np.int64)
+        remap[ids] = np.arange(len(ids))
+        return SurfaceMesh(self.vertices[ids], remap[t], remap[q]), ids
+
+    def split_components(self):
+        """List of ``(SurfaceMesh, vertex_ids)``, one per connected patch, largest first."""
+        k, lab = self.components
+        if k == 1:
+            return [(self, np.arange(self.n_vertices))]
+        nt = len(self.triangles)
+        sizes = np.bincount(lab, minlength=k)
+        out = []
+        for c in np.argsort(-sizes, kind="stable"):  # one iteration per patch
+            sel = lab == c
+            out.append(self.submesh(sel[:nt], sel[nt:]))
+        return out
+
+    def triangulated(self) -> "SurfaceMesh":
+        """The same mesh with each quad split along its shorter diagonal (for comparisons only)."""
+        q = self.quads
+        v = self.vertices
+        d02 = np.linalg.norm(v[q[:, 0]] - v[q[:, 2]], axis=1)
+        d13 = np.linalg.norm(v[q[:, 1]] - v[q[:, 3]], axis=1)
+        use02 = d02 <= d13
+        t1 = np.where(use02[:, None], q[:, [0, 1, 2]], q[:, [0, 1, 3]])
+        t2 = np.where(use02[:, None], q[:, [0, 2, 3]], q[:, [1, 2, 3]])
+        return SurfaceMesh(v, np.concatenate([self.triangles, t1, t2]), None)
