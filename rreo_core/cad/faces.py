@@ -1,0 +1,153 @@
+"""Listing the faces of a part so that a user can pick the ones to develop (``rreo faces``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .occ import _ocp, face_map
+
+#: A face is "doubly curved" when max |K| * area exceeds this (dimensionless).  K * A is the
+#: order of the membrane strain needed to flatten the face; 1e-4 is far below any forming
+#: tolerance but far above the K of a developable face sampled numerically (~1e-12).
+DOUBLY_CURVED_KA = 1.0e-4
+#: UV sample grid per direction for the Gaussian curvature test.
+CURVATURE_SAMPLES = 7
+#: Resolution passed to the local-properties evaluator, in mm.
+CURVATURE_RESOLUTION_MM = 1.0e-6
+
+_SURFACE_NAMES = {
+    "GeomAbs_Plane": "plane",
+    "GeomAbs_Cylinder": "cylinder",
+    "GeomAbs_Cone": "cone",
+    "GeomAbs_Sphere": "sphere",
+    "GeomAbs_Torus": "torus",
+    "GeomAbs_BezierSurface": "bezier",
+    "GeomAbs_BSplineSurface": "bspline",
+    "GeomAbs_SurfaceOfRevolution": "revolution",
+    "GeomAbs_SurfaceOfExtrusion": "extrusion",
+    "GeomAbs_OffsetSurface": "offset",
+    "GeomAbs_OtherSurface": "other",
+}
+#: Surface types whose Gaussian curvature is zero (or nonzero) by construction.
+_DEVELOPABLE = {"plane", "cylinder", "cone"}
+_DOUBLY = {"sphere", "torus"}
+
+
+def max_gaussian_curvature(face, samples: int = CURVATURE_SAMPLES) -> float:
+    """Largest |K| (1/mm^2) sampled on a ``samples x samples`` grid inside the face's UV box.
+
+    The grid is shrunk by half a cell so it avoids poles and seams, where the curvature
+    evaluator is undefined.
+    """
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.BRepLProp import BRepLProp_SLProps
+    from OCP.BRepTools import BRepTools
+
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    s = (np.arange(samples) + 0.5) / samples
+    us, vs = u0 + (u1 - u0) * s, v0 + (v1 - v0) * s
+    props = BRepLProp_SLProps(BRepAdaptor_Surface(face), 2, CURVATURE_RESOLUTION_MM)
+    kmax = 0.0
+    for u in us:  # samples^2 = 49 evaluations per face
+        for v in vs:
+            props.SetParameters(float(u), float(v))
+            if props.IsCurvatureDefined():
+                kmax = max(kmax, abs(props.GaussianCurvature()))
+    return kmax
+
+
+def list_faces(shape):
+    """One row per face of ``shape``, numbered like FreeCAD's ``FaceN``.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape
+
+    Returns
+    -------
+    list of dict
+        ``number`` (1-based), ``type`` (plane, cylinder, cone, sphere, torus, bspline, ...),
+        ``area`` (mm^2), ``max_gaussian_curvature`` (1/mm^2), ``doubly_curved`` (bool),
+        ``holes`` (wires - 1), ``adjacent`` (numbers of faces sharing an edge), ``reversed``.
+
+    Examples
+    --------
+    >>> import cadquery as cq                                      # doctest: +SKIP
+    >>> [r["type"] for r in list_faces(cq.Solid.makeBox(1, 2, 3).wrapped)][:2]  # doctest: +SKIP
+    ['plane', 'plane']
+    """
+    _ocp()
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_WIRE
+    from OCP.TopExp import TopExp, TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+    from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+
+    fmap = face_map(shape)
+    anc = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, anc)
+    rows = []
+    for k in range(1, fmap.Extent() + 1):  # one iteration per face
+        face = TopoDS.Face_s(fmap.FindKey(k))
+        gtype = BRepAdaptor_Surface(face).GetType()
+        name = _SURFACE_NAMES.get(getattr(gtype, "name", str(gtype)).split(".")[-1], "other")
+        props = GProp_GProps()
+        BRepGProp.SurfaceProperties_s(face, props)
+        area = float(props.Mass())
+        if name in _DEVELOPABLE:
+            kmax = 0.0
+        else:
+            kmax = max_gaussian_curvature(face)
+        doubly = name in _DOUBLY or kmax * area > DOUBLY_CURVED_KA
+        wires = 0
+        exp = TopExp_Explorer(face, TopAbs_WIRE)
+        while exp.More():
+            wires += 1
+            exp.Next()
+        adjacent = set()
+        exp = TopExp_Explorer(face, TopAbs_EDGE)
+        while exp.More():  # one iteration per edge
+            idx = anc.FindIndex(exp.Current())
+            exp.Next()
+            if idx == 0:
+                continue
+            for other in anc.FindFromIndex(idx):
+                j = fmap.FindIndex(other)
+                if j and j != k:
+                    adjacent.add(j)
+        rows.append(
+            {
+                "number": k,
+                "type": name,
+                "area": area,
+                "max_gaussian_curvature": kmax,
+                "doubly_curved": bool(doubly),
+                "holes": max(wires - 1, 0),
+                "adjacent": sorted(adjacent),
+                "reversed": face.Orientation() == TopAbs_REVERSED,
+            }
+        )
+    return rows
+
+
+def format_face_table(rows) -> str:
+    """A plain-text table of :func:`list_faces` rows (for ``rreo faces part.step``).
+
+    Examples
+    --------
+    >>> print(format_face_table([{"number": 1, "type": "plane", "area": 2.0,
+    ...     "doubly_curved": False, "holes": 0, "adjacent": [2, 3]}]))
+    face  type       area mm^2  doubly curved  holes  adjacent faces
+       1  plane          2.000  no                 0  2,3
+    """
+    head = f"{'face':>4}  {'type':<10} {'area mm^2':>10}  {'doubly curved':<13}  {'holes':>5}  adjacent faces"
+    lines = [head]
+    for r in rows:
+        adj = ",".join(str(a) for a in r["adjacent"]) or "-"
+        lines.append(
+            f"{r['number']:>4}  {r['type']:<10} {r['area']:>10.3f}  "
+            f"{'yes' if r['doubly_curved'] else 'no':<13}  {r['holes']:>5}  {adj}"
+        )
+    return "\n".join(lines)
