@@ -1,0 +1,74 @@
+"""Sparse factorisations: CHOLMOD when scikit-sparse is installed, SuperLU otherwise.
+
+The stiffness and LSCM systems are symmetric positive definite once their rigid modes are
+pinned.  SuperLU is given a symmetric ordering (``MMD_AT_PLUS_A`` with ``SymmetricMode``
+and no pivoting threshold), about twice as fast as its default on these systems
+(measured in ENVIRONMENT.md); CHOLMOD (optional extra ``rreo[fast]``) is faster again.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+log = logging.getLogger(__name__)
+
+#: Environment variable forcing a backend: "cholmod", "superlu" (default: best available).
+BACKEND_ENV = "RREO_SOLVER"
+
+
+def _cholmod():
+    if os.environ.get(BACKEND_ENV, "").lower() == "superlu":
+        return None
+    try:
+        from sksparse.cholmod import cholesky  # type: ignore
+    except Exception:  # pragma: no cover - optional extra
+        return None
+    return cholesky
+
+
+def backend_name() -> str:
+    """Name of the SPD backend that :func:`factorize_spd` uses here."""
+    return "cholmod" if _cholmod() is not None else "superlu"
+
+
+def factorize_spd(A: sp.spmatrix):
+    """Factorise a sparse symmetric positive definite matrix; return ``solve(b)``."""
+    A = sp.csc_matrix(A)
+    chol = _cholmod()
+    if chol is not None:
+        f = chol(A)
+        return f
+    lu = spla.splu(
+        A,
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    return lu.solve
+
+
+def factorize_general(A: sp.spmatrix):
+    """Factorise a sparse square (non-symmetric) matrix; return ``solve(b)``."""
+    return spla.splu(sp.csc_matrix(A)).solve
+
+
+def pin(A: sp.spmatrix, pinned: np.ndarray) -> sp.csr_matrix:
+    """``A`` with the rows and columns of ``pinned`` DOFs replaced by the identity.
+
+    Solving the result with a zero right-hand side on ``pinned`` fixes those DOFs to zero
+    without a penalty: the free block is exactly ``A[free][:, free]``.
+    """
+    mask = np.ones(A.shape[0])
+    mask[pinned] = 0.0
+    Dm = sp.diags(mask)
+    return (Dm @ A @ Dm + sp.diags(1.0 - mask)).tocsr()
+
+
+def solve_with(factor, b: np.ndarray) -> np.ndarray:
+    x = factor(b)
+    return np.asarray(x).reshape(b.shape)

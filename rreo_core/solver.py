@@ -1,0 +1,409 @@
+"""The RR/EO iteration: local rigid registration + global linear-elastic stitching.
+
+One iteration (paper Algorithm 1, eq. 1-11), for all elements of both blocks at once:
+
+1. register every rest shape E' onto its current flat element E_t (``local.register``),
+   giving E'' and the per-node displacements ``q^e = E'' - E_t``;
+2. element forces ``F^e = k^e q^e`` with the plane-stress stiffness ``k^e`` of the CURRENT
+   flat element (CST / Q4), assembled into ``F_in`` (eq. 7);
+3. solve ``K q = theta F_in`` (eq. 11) with the three rigid-body modes removed exactly
+   (three DOFs pinned, then the rigid part of ``q`` projected out: no penalty);
+4. ``P <- P + q``; stop when the step is small relative to the mean edge length.
+
+Modes
+-----
+``mode="paper"`` re-assembles and re-factorises ``K`` from the current elements every
+iteration, as the paper does.  ``mode="fast"`` computes the forces with the same current
+``k^e`` (so its fixed point ``F_in = 0`` is exactly the paper's) but re-uses the factorised
+``K`` of an earlier iterate as long as the iteration keeps contracting; it re-factorises
+when the step stops shrinking fast enough and before accepting convergence if the factor
+is stale.  ALGORITHM.md notes that a K fixed once at the start converges to a different
+point (area -0.16 %); the fast mode does not do that: only the linear solve is approximate.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+
+import numpy as np
+
+from . import fem, initial, linalg, local, metrics
+from .errors import InputError
+from .mesh import SurfaceMesh
+
+log = logging.getLogger(__name__)
+
+#: Default relative step tolerance: RMS nodal step / mean 3D edge length (scale-free).
+DEFAULT_TOL = 1e-7
+#: Default iteration cap.
+DEFAULT_MAX_ITER = 300
+#: An element whose current flat area is below this fraction of its rest area (or is
+#: inverted) gets the rotated rest-shape stiffness ``R k(E') R^T`` instead of ``k(E_t)``
+#: (zero-area elements of the convex-boundary start would make K singular).
+DEGENERATE_AREA_FRACTION = 0.05
+#: fast mode: re-factorise K when the step ratio (this step / previous step) exceeds this.
+REFACTOR_RATIO = 0.6
+#: fast mode: re-factorise at least every this many iterations.
+REFACTOR_EVERY = 25
+#: Stop as diverged when the step grew this many iterations in a row.
+DIVERGE_PATIENCE = 8
+#: Gap between separate patches laid side by side, relative to the larger patch size.
+PATCH_GAP_REL = 0.05
+
+INIT_CHOICES = ("auto", "lscm", "floater")
+MODE_CHOICES = ("fast", "paper")
+
+
+@dataclasses.dataclass(eq=False)
+class FlatResult:
+    """Result of :func:`flatten`.
+
+    Attributes
+    ----------
+    uv : (n, 2) float
+        Flat positions in the input's vertex order (NaN for vertices no element uses).
+    iterations : int
+    converged : bool
+    stop_reason : str
+        ``"converged"``, ``"max_iter"``, ``"cancelled"``, ``"diverged"`` or ``"single_element"``.
+    metrics : dict
+        See :func:`rreo_core.metrics.distortion`, plus ``self_intersection`` when computed.
+    area_strain, major_strain, minor_strain : (m,) float
+        Per element (triangles first, then quads).
+    history : list of float
+        Relative step size of every iteration.
+    time_s : float
+    warnings : list of str
+    options : dict
+        The solver options used (after resolving ``"auto"``).
+    timings : dict
+        Seconds spent in ``initial``, ``assembly``, ``factorization``, ``solve``, ``local``.
+    """
+
+    uv: np.ndarray
+    iterations: int
+    converged: bool
+    stop_reason: str
+    metrics: dict
+    area_strain: np.ndarray
+    major_strain: np.ndarray
+    minor_strain: np.ndarray
+    history: list
+    time_s: float
+    warnings: list
+    options: dict
+    timings: dict
+    factorizations: int = 0
+
+
+def _check_options(theta, nu, tol, max_iter, init, mode):
+    if not (0.0 < theta <= 1.0):
+        raise InputError(f"theta must be in (0, 1] (paper: 0.6-0.8), got {theta}")
+    if not (0.0 <= nu < 1.0):
+        raise InputError(f"Poisson's ratio nu must be in [0, 1) for plane stress, got {nu}")
+    if not (tol > 0):
+        raise InputError(f"tol must be positive, got {tol}")
+    if int(max_iter) < 0:
+        raise InputError(f"max_iter must be >= 0, got {max_iter}")
+    if init not in INIT_CHOICES:
+        raise InputError(f"init must be one of {', '.join(INIT_CHOICES)}, got {init!r}")
+    if mode not in MODE_CHOICES:
+        raise InputError(f"mode must be one of {', '.join(MODE_CHOICES)}, got {mode!r}")
+
+
+def flatten(
+    mesh: SurfaceMesh,
+    *,
+    theta: float = 0.7,
+    nu: float = 0.3,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    init: str = "auto",
+    mode: str = "fast",
+    progress=None,
+) -> FlatResult:
+    """Flatten a surface mesh by RR/EO.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        Manifold, consistently oriented, with a boundary.  Several disconnected patches
+        are flattened separately and laid side by side.
+    theta : float
+        Weight of the nodal load in eq. (10)-(11), a damping of the step (paper: 0.6-0.8).
+    nu : float
+        Poisson's ratio, ``0 <= nu < 1``: the dial between angle preservation (0, equal to
+        ARAP) and area preservation (towards 1).  0.3 is sheet steel.
+    tol : float
+        Stop when the RMS nodal step divided by the mean 3D edge length is below ``tol``
+        (scale-free: the same part in metres or millimetres takes the same iterations).
+    max_iter : int
+        Iteration cap.
+    init : {"auto", "lscm", "floater"}
+        Initial map: LSCM (free boundary), or the paper's Floater map with the automatic
+        convex boundary.  ``"auto"`` uses LSCM and falls back to Floater if LSCM folds.
+    mode : {"fast", "paper"}
+        ``"paper"`` re-factorises K from the current elements every iteration; ``"fast"``
+        reaches the same fixed point with fewer factorisations (see module docstring).
+    progress : callable, optional
+        ``progress(iteration, step) -> bool``, called after every iteration; returning
+        True stops the run (``stop_reason == "cancelled"``).
+
+    Returns
+    -------
+    FlatResult
+
+    Raises
+    ------
+    MeshError
+        Non-manifold, inconsistently oriented or closed surfaces (typed subclasses).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.meshgrid(np.linspace(0, 1, 4), np.linspace(0, 1, 3))
+    >>> ang = x.ravel() * 1.0
+    >>> V = np.stack([np.sin(ang), y.ravel(), np.cos(ang)], axis=1)   # a cylinder patch
+    >>> ids = np.arange(12).reshape(3, 4)
+    >>> Q = np.stack([ids[:-1, :-1], ids[:-1, 1:], ids[1:, 1:], ids[1:, :-1]], -1).reshape(-1, 4)
+    >>> r = flatten(SurfaceMesh(V, quads=Q))
+    >>> r.converged, round(r.metrics["area_2d"], 6)
+    (True, 1.0)
+    """
+    t0 = time.perf_counter()
+    _check_options(theta, nu, tol, max_iter, init, mode)
+    mesh.check_topology()
+    opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
+    parts = mesh.split_components()
+    if len(parts) == 1:
+        res = _flatten_used(mesh, opts, progress)
+    else:
+        res = _flatten_patches(mesh, parts, opts, progress)
+    res.time_s = time.perf_counter() - t0
+    return res
+
+
+def _flatten_patches(mesh, parts, opts, progress):
+    """Flatten each connected patch and lay them out left to right with a gap."""
+    n = mesh.n_vertices
+    uv = np.full((n, 2), np.nan)
+    results = [(_flatten_used(sub, opts, progress), ids) for sub, ids in parts]
+    size = max(np.nanmax(r.uv, axis=0) - np.nanmin(r.uv, axis=0) for r, _ in results).max()
+    x = 0.0
+    for r, ids in results:  # one per patch
+        lo = np.nanmin(r.uv, axis=0)
+        hi = np.nanmax(r.uv, axis=0)
+        uv[ids] = r.uv - lo + np.array([x, 0.0])
+        x += hi[0] - lo[0] + PATCH_GAP_REL * size
+    # per-element arrays in the original element order, in one go on the whole mesh
+    rest = [local.rest_shapes(mesh.vertices, el) for _, el, _ in mesh.element_blocks()]
+    strains = metrics.element_strains(mesh, uv, rest)
+    met = metrics.distortion(mesh, uv)
+    warnings = [f"the surface has {len(parts)} separate patches: flattened separately, laid side by side"]
+    for r, _ in results:
+        warnings += [w for w in r.warnings if w not in warnings]
+    conv = all(r.converged for r, _ in results)
+    reasons = sorted({r.stop_reason for r, _ in results})
+    timings = {}
+    for r, _ in results:
+        for k, v in r.timings.items():
+            timings[k] = timings.get(k, 0.0) + v
+    return FlatResult(
+        uv=uv,
+        iterations=max(r.iterations for r, _ in results),
+        converged=conv,
+        stop_reason="converged" if conv else ",".join(s for s in reasons if s != "converged"),
+        metrics=met,
+        area_strain=strains[0],
+        major_strain=strains[1],
+        minor_strain=strains[2],
+        history=results[0][0].history,
+        time_s=0.0,
+        warnings=warnings,
+        options=results[0][0].options,
+        timings=timings,
+        factorizations=sum(r.factorizations for r, _ in results),
+    )
+
+
+def _flatten_used(mesh, opts, progress):
+    """Flatten a connected mesh, ignoring (NaN) vertices no element uses."""
+    used = mesh.used_vertices
+    if used.all():
+        return _flatten_connected(mesh, opts, progress)
+    sub, ids = mesh.submesh()
+    r = _flatten_connected(sub, opts, progress)
+    uv = np.full((mesh.n_vertices, 2), np.nan)
+    uv[ids] = r.uv
+    r.uv = uv
+    r.warnings.append(f"{int((~used).sum())} vertices are used by no element and were ignored")
+    return r
+
+
+class _Solver:
+    """State of one RR/EO run on a connected mesh whose vertices are all used."""
+
+    def __init__(self, mesh: SurfaceMesh, nu: float):
+        self.mesh = mesh
+        self.D = fem.plane_stress(nu)
+        self.blocks = [(name, el) for name, el, _ in mesh.element_blocks()]
+        self.rest = [local.rest_shapes(mesh.vertices, el) for _, el in self.blocks]
+        self.rest_area = [np.abs(metrics._signed_area_2d(r)) for r in self.rest]
+        self.k_rest = [fem.element_stiffness(name, r, self.D) for (name, _), r in zip(self.blocks, self.rest)]
+        self.asm = fem.Assembler(mesh.n_vertices, [el for _, el in self.blocks])
+        self.timings = dict(initial=0.0, assembly=0.0, factorization=0.0, solve=0.0, local=0.0)
+
+    def forces(self, P):
+        """Registration + current stiffness + element forces (eq. 1-7)."""
+        t = time.perf_counter()
+        ks, fs = [], []
+        for (name, el), rest, k0, a0 in zip(self.blocks, self.rest, self.k_rest, self.rest_area):
+            cur = P[el]
+            aligned, R = local.register(rest, cur)
+            q = (aligned - cur).reshape(len(el), -1)
+            k = fem.element_stiffness(name, cur, self.D)
+            a = metrics._signed_area_2d(cur)
+            bad = ~(a > DEGENERATE_AREA_FRACTION * a0) | ~np.isfinite(k).all(axis=(1, 2))
+            if name == "quad":
+                bad |= np.any(metrics._corner_cross_2d(cur) <= 0, axis=1)
+            if bad.any():
+                k[bad] = fem.rotate_stiffness(k0[bad], R[bad])
+            ks.append(k)
+            fs.append(np.einsum("mij,mj->mi", k, q))
+        F = self.asm.scatter_vector(fs)
+        self.timings["local"] += time.perf_counter() - t
+        return ks, F
+
+    def factor(self, ks, pinned):
+        t = time.perf_counter()
+        K = self.asm.assemble(ks)
+        t1 = time.perf_counter()
+        self.timings["assembly"] += t1 - t
+        f = linalg.factorize_spd(linalg.pin(K, pinned))
+        self.timings["factorization"] += time.perf_counter() - t1
+        return f
+
+
+def _pins(P):
+    """Three DOFs that remove the rigid modes: x, y of the leftmost node, y of the rightmost."""
+    a = int(np.argmin(P[:, 0]))
+    b = int(np.argmax(P[:, 0]))
+    return np.array([2 * a, 2 * a + 1, 2 * b + 1])
+
+
+def _remove_rigid(q, P):
+    """Project the (n, 2) step ``q`` onto the complement of the rigid modes about ``P``."""
+    q = q - q.mean(axis=0)
+    r = P - P.mean(axis=0)
+    rot = np.stack([-r[:, 1], r[:, 0]], axis=1)
+    nr = np.sum(rot * rot)
+    if nr > 0:
+        q = q - (np.sum(q * rot) / nr) * rot
+    return q
+
+
+def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
+    theta, tol, max_iter, mode = opts["theta"], opts["tol"], opts["max_iter"], opts["mode"]
+    warnings = []
+    S = _Solver(mesh, opts["nu"])
+    edges, _, _ = mesh.edge_table
+    h = float(np.mean(np.linalg.norm(mesh.vertices[edges[:, 0]] - mesh.vertices[edges[:, 1]], axis=1)))
+    t = time.perf_counter()
+    loops = mesh.boundary_loops()
+    init = opts["init"]
+    if mesh.n_elements == 1:
+        # a single element: its rest shape is the exact answer
+        el = mesh.triangles[0] if len(mesh.triangles) else mesh.quads[0]
+        P = np.zeros((mesh.n_vertices, 2))
+        P[el] = S.rest[0][0]
+        used_init = "exact"
+    elif init == "floater":
+        P = initial.floater(mesh, loops)
+        used_init = "floater"
+    else:
+        P = initial.lscm(mesh, loops)
+        used_init = "lscm"
+        if init == "auto" and (
+            not np.isfinite(P).all() or metrics.flipped_elements(mesh, P).any()
+        ):
+            warnings.append("the LSCM start folds over: started from Floater's convex map instead")
+            P = initial.floater(mesh, loops)
+            used_init = "floater"
+    if metrics._signed_area_2d(P[mesh.triangles]).sum() + metrics._signed_area_2d(P[mesh.quads]).sum() < 0:
+        P[:, 0] = -P[:, 0]  # orientation must follow the mesh (CCW)
+    S.timings["initial"] = time.perf_counter() - t
+    history = []
+    stop = "max_iter"
+    converged = False
+    factor = None
+    factor_age = 0
+    n_fact = 0
+    grow = 0
+    it = 0
+    if mesh.n_elements == 1:
+        stop, converged, max_iter = "single_element", True, 0
+    while it < max_iter:
+        ks, F = S.forces(P)
+        if factor is None or mode == "paper":
+            pins = _pins(P)
+            factor = S.factor(ks, pins)
+            factor_age = 0
+            n_fact += 1
+        rhs = theta * F
+        rhs[pins] = 0.0
+        ts = time.perf_counter()
+        q = linalg.solve_with(factor, rhs).reshape(-1, 2)
+        S.timings["solve"] += time.perf_counter() - ts
+        q = _remove_rigid(q, P)
+        step = float(np.sqrt(np.mean(q**2)) / h)
+        if not np.isfinite(step):
+            stop = "diverged"
+            warnings.append("the iteration produced non-finite positions and was stopped")
+            break
+        P = P + q
+        it += 1
+        factor_age += 1
+        prev = history[-1] if history else np.inf
+        history.append(step)
+        grow = grow + 1 if step > prev else 0
+        if progress is not None and progress(it, step):
+            stop = "cancelled"
+            break
+        if step <= tol:
+            if mode == "fast" and factor_age > 1 and n_fact > 0 and step > 0 and prev < np.inf and step / prev > REFACTOR_RATIO:
+                # contraction is poor with a stale factor: confirm with a fresh one
+                factor = None
+                continue
+            stop, converged = "converged", True
+            break
+        if grow >= DIVERGE_PATIENCE:
+            stop = "diverged"
+            warnings.append("the iteration diverged (the step grew for several iterations)")
+            break
+        if mode == "fast" and (
+            (factor_age >= 2 and step / prev > REFACTOR_RATIO) or factor_age >= REFACTOR_EVERY
+        ):
+            factor = None
+    if stop == "max_iter":
+        warnings.append(f"not converged after {max_iter} iterations (last relative step {history[-1]:.2e})" if history else "no iterations were run")
+    met = metrics.distortion(mesh, P, loops)
+    strains = metrics.element_strains(mesh, P, S.rest)
+    options = dict(opts, init=used_init)
+    return FlatResult(
+        uv=P,
+        iterations=it,
+        converged=converged,
+        stop_reason=stop,
+        metrics=met,
+        area_strain=strains[0],
+        major_strain=strains[1],
+        minor_strain=strains[2],
+        history=history,
+        time_s=0.0,
+        warnings=warnings,
+        options=options,
+        timings=S.timings,
+        factorizations=n_fact,
+    )
