@@ -1,0 +1,325 @@
+"""From surface meshes to a certified blank: the one engine behind the CLI, CadQuery and FreeCAD.
+
+``develop(meshes, **options)`` repairs each mesh (weld, drop degenerate elements, orient),
+splits it into connected patches, flattens every patch with :func:`rreo_core.flatten`,
+turns it to its principal axes, lays the parts side by side without overlap, and issues a
+quality certificate.  A failed certificate triggers a sound recovery (the other initial
+map, then stronger damping), recorded in ``warnings``; if that fails too, ``develop``
+raises :class:`QualityError` unless ``force=True``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .errors import InputError, QualityError
+from .mesh import SurfaceMesh
+from .outline import Outline, outline
+from .solver import FlatResult, flatten
+
+#: Gap between parts laid side by side, in output units (mm).
+PART_GAP_MM = 10.0
+
+
+@dataclasses.dataclass(eq=False)
+class BlankPart:
+    """One connected piece of a blank.
+
+    Attributes
+    ----------
+    mesh : SurfaceMesh
+        The (repaired) 3D mesh that was flattened, in mm.
+    result : FlatResult
+        The solver's result (``result.uv`` in the solver's own frame).
+    transform : (2, 3) float
+        Rigid placement ``uv_placed = uv @ R.T + t`` as ``[R | t]``.
+    outline : Outline
+        Boundary loops in the common plane of the blank.
+    source : str
+        Where the part came from (file, face numbers...).
+    """
+
+    mesh: SurfaceMesh
+    result: FlatResult
+    transform: np.ndarray
+    outline: Outline
+    source: str = ""
+
+    @property
+    def uv(self) -> np.ndarray:
+        """(n, 2) flat positions placed in the blank's plane."""
+        R, t = self.transform[:, :2], self.transform[:, 2]
+        return self.result.uv @ R.T + t
+
+
+@dataclasses.dataclass(eq=False)
+class Blank:
+    """A developed blank: one or more parts in one plane, with metrics and a certificate."""
+
+    parts: list
+    warnings: list
+    certificate: object
+    options: dict
+    time_s: float = 0.0
+    info: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.certificate is None or self.certificate.ok)
+
+    @property
+    def outline(self) -> Outline:
+        """All loops of all parts (part index renumbered across the blank)."""
+        loops = []
+        for i, p in enumerate(self.parts):
+            loops += [dataclasses.replace(lp, part=i) for lp in p.outline.loops]
+        return Outline(tuple(loops))
+
+    @property
+    def metrics(self) -> dict:
+        """Metrics of the whole blank (JSON-ready): area-weighted over parts where averaged."""
+        ps = [p.result.metrics for p in self.parts]
+        a3 = np.array([m["area_3d"] for m in ps])
+        w = a3 / a3.sum()
+        nel = np.array([p.mesh.n_elements for p in self.parts], dtype=float)
+        loops = []
+        for i, p in enumerate(self.parts):
+            m = p.result.metrics
+            for lp, li in zip(p.outline.loops, _loop_lengths(p)):
+                loops.append(dict(li, part=i, is_outer=bool(lp.is_outer), n_points=int(len(lp.points))))
+            del m
+        out = {
+            "d_area": float(np.sum(w * [m["d_area"] for m in ps])),
+            "angle_distortion": float(np.average([m["angle_distortion"] for m in ps], weights=nel)),
+            "angle_error_deg": float(np.average([m["angle_error_deg"] for m in ps], weights=nel)),
+            "edge_rms": float(np.sqrt(np.average([m["edge_rms"] ** 2 for m in ps], weights=nel))),
+            "max_area_strain": float(max(m["max_area_strain"] for m in ps)),
+            "flipped": int(sum(m["flipped"] for m in ps)),
+            "iterations": int(max(p.result.iterations for p in self.parts)),
+            "converged": bool(all(p.result.converged for p in self.parts)),
+            "stop_reason": _join_reasons(p.result.stop_reason for p in self.parts),
+            "area_3d": float(a3.sum()),
+            "area_2d": float(sum(m["area_2d"] for m in ps)),
+            "area_ratio": float(sum(m["area_2d"] for m in ps) / a3.sum()),
+            "blank_area": float(self.outline.area),
+            "loops": loops,
+            "n_parts": len(self.parts),
+            "n_holes": int(sum(len(p.outline.holes) for p in self.parts)),
+            "size": _size(self.outline),
+            "elements": {
+                "triangles": int(sum(len(p.mesh.triangles) for p in self.parts)),
+                "quads": int(sum(len(p.mesh.quads) for p in self.parts)),
+                "vertices": int(sum(p.mesh.n_vertices for p in self.parts)),
+            },
+            "time_s": float(self.time_s),
+            "warnings": list(self.warnings),
+            "options": dict(self.options),
+            "certificate": None if self.certificate is None else _cert_dict(self.certificate),
+            "parts": [
+                {k: v for k, v in p.result.metrics.items() if k != "loops"}
+                | {"iterations": p.result.iterations, "converged": p.result.converged, "stop_reason": p.result.stop_reason, "source": p.source, "init": p.result.options.get("init")}
+                for p in self.parts
+            ],
+        }
+        out.update(self.info)
+        return out
+
+    def to_dxf(self, path, version: str = "R2000", tolerance: float = 0.01, labels: bool = False):
+        """Write the blank's loops to a DXF (mm, CUT_OUTER / CUT_INNER layers, atomic)."""
+        from .dxf import write_dxf
+
+        lab = [p.source or f"part {i + 1}" for i, p in enumerate(self.parts)] if labels else None
+        return write_dxf(path, [p.outline for p in self.parts], version=version, tolerance=tolerance, labels=lab)
+
+
+def _size(o: Outline):
+    x0, y0, x1, y1 = o.bounds()
+    return {"width": float(x1 - x0), "height": float(y1 - y0)}
+
+
+def _join_reasons(reasons):
+    rs = list(dict.fromkeys(reasons))
+    return rs[0] if len(rs) == 1 else ",".join(rs)
+
+
+def _cert_dict(c):
+    return {"ok": bool(c.ok), "failures": list(c.failures), "checks": {k: {"passed": bool(v[0]), "detail": v[1]} for k, v in c.checks.items()}}
+
+
+def _loop_lengths(p: BlankPart):
+    v = p.mesh.vertices
+    uv = p.uv
+    out = []
+    for lp in p.outline.loops:  # one per loop
+        ids = lp.vertex_ids
+        out.append(
+            {
+                "length_3d": float(np.linalg.norm(np.roll(v[ids], -1, axis=0) - v[ids], axis=1).sum()),
+                "length_2d": float(np.linalg.norm(np.roll(uv[ids], -1, axis=0) - uv[ids], axis=1).sum()),
+            }
+        )
+    return out
+
+
+def principal_transform(uv: np.ndarray, boundary_ids: np.ndarray) -> np.ndarray:
+    """(2, 3) rigid transform turning the blank so its principal axis lies along X."""
+    p = uv[boundary_ids]
+    c = p.mean(axis=0)
+    cov = np.cov((p - c).T)
+    w, V = np.linalg.eigh(cov)
+    ax = V[:, np.argmax(w)]
+    ang = -np.arctan2(ax[1], ax[0])
+    R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+    return np.hstack([R, (-R @ c)[:, None]])
+
+
+def _attempt(mesh, options, progress):
+    r = flatten(mesh, progress=progress, **options)
+    return r
+
+
+def _certify(mesh, uv, ol, result):
+    from .quality import certify
+
+    return certify(mesh, uv, ol, result)
+
+
+def develop(
+    meshes,
+    *,
+    units_scale: float = 1.0,
+    repair: bool = True,
+    force: bool = False,
+    progress=None,
+    sources=None,
+    **flatten_options,
+) -> Blank:
+    """Develop one or more surface meshes into a certified flat blank.
+
+    Parameters
+    ----------
+    meshes : SurfaceMesh or list of SurfaceMesh
+        Each may hold several connected patches; every patch becomes a part.
+    units_scale : float
+        Factor from the mesh's length unit to millimetres (1000 for metres).
+    repair : bool
+        Weld duplicated vertices, drop zero-area elements and fix orientation first
+        (each change is reported in ``warnings``).
+    force : bool
+        Return a blank that fails its quality certificate instead of raising.
+    progress : callable, optional
+        ``progress(iteration, step) -> bool`` passed to the solver (True cancels).
+    sources : list of str, optional
+        A label per input mesh (file name, face numbers) kept on the parts.
+    **flatten_options
+        ``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``mode`` of :func:`flatten`.
+
+    Returns
+    -------
+    Blank
+
+    Raises
+    ------
+    InputError
+        Bad meshes (closed, non-manifold, ...): the message says what to do.
+    QualityError
+        The blank fails its certificate after recovery (``force=False``).
+    """
+    t0 = time.perf_counter()
+    if isinstance(meshes, SurfaceMesh):
+        meshes = [meshes]
+    meshes = list(meshes)
+    if not meshes:
+        raise InputError("nothing to flatten: no surface was given")
+    sources = list(sources) if sources is not None else [""] * len(meshes)
+    warnings = []
+    patches = []
+    for mesh, src in zip(meshes, sources):  # one per input mesh
+        if units_scale != 1.0:
+            mesh = SurfaceMesh(mesh.vertices * float(units_scale), mesh.triangles, mesh.quads)
+        if repair:
+            from .repair import repair as repair_mesh
+
+            mesh, w, *_ = repair_mesh(mesh)
+            warnings += [f"{src}: {x}" if src else x for x in w]
+        mesh.check_topology()
+        comps = mesh.split_components()
+        if len(comps) > 1:
+            warnings.append(f"{src + ': ' if src else ''}{len(comps)} separate patches are flattened as separate parts")
+        for k, (sub, _) in enumerate(comps):
+            patches.append((sub, src if len(comps) == 1 else f"{src} patch {k + 1}".strip()))
+    parts = []
+    certs = []
+    for sub, src in patches:  # one per part
+        r = _attempt(sub, flatten_options, progress)
+        if r.stop_reason == "cancelled":
+            from .errors import Cancelled
+
+            raise Cancelled("flattening was cancelled")
+        ol = outline(sub, r.uv)
+        cert = _certify(sub, r.uv, ol, r)
+        if not cert.ok:
+            for alt in _recoveries(flatten_options, r):
+                r2 = _attempt(sub, alt, progress)
+                ol2 = outline(sub, r2.uv)
+                c2 = _certify(sub, r2.uv, ol2, r2)
+                if len(c2.failures) < len(cert.failures) or c2.ok:
+                    r, ol, cert = r2, ol2, c2
+                    r.warnings.append("recovered: " + ", ".join(f"{k}={v}" for k, v in alt.items() if flatten_options.get(k) != v))
+                if cert.ok:
+                    break
+        warnings += [f"{src}: {w}" if src else w for w in r.warnings]
+        parts.append((sub, r, ol, src))
+        certs.append(cert)
+    # place the parts left to right, principal axis along X, bottom-aligned at y = 0
+    placed = []
+    x = 0.0
+    for sub, r, ol, src in parts:
+        bid = np.concatenate([lp.vertex_ids for lp in ol.outer])
+        T = principal_transform(r.uv, bid)
+        uvp = r.uv @ T[:, :2].T + T[:, 2]
+        lo = np.nanmin(uvp[bid], axis=0)
+        hi = np.nanmax(uvp[bid], axis=0)
+        T[:, 2] += np.array([x - lo[0], -lo[1]])
+        x += hi[0] - lo[0] + PART_GAP_MM
+        R, t = T[:, :2], T[:, 2]
+        olp = Outline(tuple(dataclasses.replace(lp, points=lp.points @ R.T + t) for lp in ol.loops))
+        placed.append(BlankPart(sub, r, T, olp, src))
+    cert = _merge_certificates(certs, placed)
+    blank = Blank(placed, warnings, cert, dict(flatten_options, units_scale=units_scale), time.perf_counter() - t0)
+    if not blank.ok and not force:
+        raise QualityError("the blank failed its quality check: " + "; ".join(cert.failures), cert, blank)
+    return blank
+
+
+def _recoveries(options, result):
+    """Sound alternatives to try when a blank fails its certificate."""
+    init = result.options.get("init")
+    alts = []
+    if init != "floater":
+        alts.append(dict(options, init="floater"))
+    else:
+        alts.append(dict(options, init="lscm"))
+    alts.append(dict(options, theta=0.4, max_iter=int(options.get("max_iter", 300)) * 2, init="floater"))
+    return alts
+
+
+def _merge_certificates(certs, parts):
+    from .quality import Certificate, certify_layout
+
+    checks = {}
+    failures = []
+    for i, c in enumerate(certs):
+        for k, v in c.checks.items():
+            key = k if len(certs) == 1 else f"part{i + 1}.{k}"
+            checks[key] = v
+        failures += [f if len(certs) == 1 else f"part {i + 1}: {f}" for f in c.failures]
+    if len(parts) > 1:
+        ok, detail = certify_layout([p.outline for p in parts])
+        checks["parts_do_not_overlap"] = (ok, detail)
+        if not ok:
+            failures.append(detail)
+    return Certificate(ok=not failures, checks=checks, failures=failures)
