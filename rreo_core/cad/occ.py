@@ -42,9 +42,10 @@ DEFAULT_MIN_DEFLECTION_MM = 0.001
 DEFAULT_ANGULAR_DEFLECTION = 0.1
 #: Interior deflection (linear and angular) of face interiors, as a multiple of the edge
 #: deflection.  Edges carry the blank's outline and get the fine value; the interior only
-#: approximates the surface, where 5x the chord height (a 2.2x longer element) changes the
-#: flattened area by < 0.1 % on a sphere of radius 40 mm.
-INTERIOR_DEFLECTION_FACTOR = 5.0
+#: approximates the surface.  Measured on cone faces of 100-150 mm at default settings:
+#: development error 0.003 / 0.006 / 0.015 mm for factors 1 / 2 / 5 (with 1.8x / 1x / 0.55x
+#: the elements of factor 2); 2 keeps a 3x margin on the 0.02 mm target.
+INTERIOR_DEFLECTION_FACTOR = 2.0
 #: Relative tolerance (of the part diagonal) for welding coincident nodes when OCC gives no
 #: edge polygon to identify them (fallback only).
 WELD_RELATIVE_TOLERANCE = 1.0e-9

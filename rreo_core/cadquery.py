@@ -1,0 +1,251 @@
+"""Headless CadQuery API: develop faces of a CadQuery/OCP shape or a CAD file into a blank.
+
+>>> import cadquery as cq                                                  # doctest: +SKIP
+>>> import rreo_core.cadquery as rc                                        # doctest: +SKIP
+>>> part = cq.Workplane().box(100, 60, 40).edges("|X and >Z and >Y").fillet(10)  # doctest: +SKIP
+>>> blank = rc.flatten_faces(part, [">Z", ">Y", "%CYLINDER"])              # doctest: +SKIP
+>>> sheet = cq.Workplane().add(blank.to_cq()).extrude(1.5)                 # doctest: +SKIP
+
+Importing this module also adds ``cq.Workplane.flatten(faces=None, **options)`` in
+CadQuery's plugin style: ``part.faces(">Z").flatten()`` develops the selected faces.
+CadQuery and OCP are imported lazily (this module imports without them).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+from .blank import Blank, develop
+from .errors import CadError
+
+#: Keyword options that belong to the tessellation (the rest goes to ``develop``/``flatten``).
+MESH_OPTIONS = ("element", "size", "linear_deflection", "angular_deflection")
+#: Default chord tolerance (mm) when turning outline polylines into CadQuery wires.
+DEFAULT_WIRE_TOLERANCE_MM = 0.01
+
+
+def _cq():
+    try:
+        import cadquery as cq
+    except ImportError:
+        raise CadError("this needs CadQuery: `pip install cadquery` (or `pip install rreo[cad]`)") from None
+    return cq
+
+
+@dataclasses.dataclass(eq=False)
+class CadBlank(Blank):
+    """A :class:`rreo_core.blank.Blank` made from CAD faces, with :meth:`to_cq`.
+
+    ``metrics`` additionally holds ``deflection`` (the linear deflection used, mm),
+    ``angular_deflection``, ``tessellation`` (source, element counts per face, groups).
+    """
+
+    def to_cq(self, tolerance: float = DEFAULT_WIRE_TOLERANCE_MM):
+        """The flat blank as CadQuery geometry in the XY plane, holes included.
+
+        Each loop becomes a closed polyline wire (simplified within ``tolerance`` mm) and
+        each part one ``cq.Face.makeFromWires(outer, holes)``.
+
+        Returns
+        -------
+        cq.Face or cq.Workplane
+            One face for a one-part blank, else a Workplane holding one face per part;
+            either is ready to ``extrude`` to the sheet thickness.
+        """
+        cq = _cq()
+        from .outline import simplify_closed
+
+        faces = []
+        by_part = {}
+        for lp in self.outline.loops:
+            by_part.setdefault(lp.part, []).append(lp)
+        for part in sorted(by_part):  # one iteration per part
+            wires_out, wires_in = None, []
+            for lp in by_part[part]:  # one iteration per loop
+                pts = lp.points[simplify_closed(lp.points, tolerance)]
+                wire = cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in pts], close=True)
+                if lp.is_outer:
+                    wires_out = wire
+                else:
+                    wires_in.append(wire)
+            face = cq.Face.makeFromWires(wires_out, wires_in)
+            if not face.isValid():
+                face = face.fix()
+            faces.append(face)
+        if len(faces) == 1:
+            return faces[0]
+        return cq.Workplane("XY").add(faces)
+
+
+def _as_topods(shape):
+    """(TopoDS_Shape, cq.Shape or None, pre-selected faces or None) of any accepted input."""
+    if isinstance(shape, (str, os.PathLike)):
+        from .cad import load_shape
+
+        return load_shape(shape), None, None
+    cq = _cq()
+    if isinstance(shape, cq.Workplane):
+        vals = shape.vals()
+        if not vals:
+            raise CadError("the Workplane is empty: nothing to flatten")
+        solid = shape.findSolid(searchStack=True, searchParents=True) if _has_solid(shape) else None
+        picked = None
+        if solid is not None and all(isinstance(v, cq.Face) for v in vals):
+            picked = vals  # faces selected on the stack of a solid: number them in the solid
+            base = solid
+        elif len(vals) == 1 and isinstance(vals[0], cq.Shape):
+            base = vals[0]
+        else:
+            shapes = [v for v in vals if isinstance(v, cq.Shape)]
+            if not shapes:
+                raise CadError("the Workplane holds no shapes (only points, vectors or locations)")
+            base = cq.Compound.makeCompound(shapes)
+        return base.wrapped, base, picked
+    if isinstance(shape, cq.Shape):
+        return shape.wrapped, shape, None
+    try:
+        from OCP.TopoDS import TopoDS_Shape
+    except ImportError:  # pragma: no cover
+        TopoDS_Shape = ()
+    if isinstance(shape, TopoDS_Shape):
+        return shape, None, None
+    raise CadError(
+        f"cannot flatten a {type(shape).__name__}: give a cq.Workplane, a cq.Shape (Face, Shell, "
+        "Solid...), an OCP TopoDS_Shape or a STEP/IGES/BREP file path"
+    )
+
+
+def _has_solid(wp) -> bool:
+    try:
+        wp.findSolid(searchStack=True, searchParents=True)
+        return True
+    except ValueError:
+        return False
+
+
+def _numbers_of(topo, faces):
+    """1-based face numbers of cq.Face / TopoDS_Face objects inside ``topo``."""
+    from .cad.occ import face_map
+
+    fmap = face_map(topo)
+    out = []
+    for f in faces:  # one iteration per selected face
+        k = fmap.FindIndex(getattr(f, "wrapped", f))
+        if k == 0:
+            raise CadError("a selected face is not a face of the shape being flattened")
+        out.append(int(k))
+    return out
+
+
+def select_faces(shape, faces=None):
+    """Resolve a face selection to ``(TopoDS_Shape, numbers or None)``.
+
+    Parameters
+    ----------
+    shape : cq.Workplane, cq.Shape, TopoDS_Shape, str or os.PathLike
+    faces : None, int, str, cq.Face or a list of those
+        None: the faces selected on a Workplane's stack, else all faces.  Integers and
+        strings like ``"3"``, ``"Face3"``, ``"1,3,5-7"`` are 1-based face numbers; any other
+        string is a CadQuery selector (``">Z"``, ``"%CYLINDER"``, ``"|X and >Y"``).
+
+    Raises
+    ------
+    CadError
+        A selector that matches no face, a number out of range.
+    """
+    from .cad.occ import parse_face_list
+
+    topo, cqshape, picked = _as_topods(shape)
+    if faces is None:
+        return topo, (_numbers_of(topo, picked) if picked is not None else None)
+    items = faces if isinstance(faces, (list, tuple)) else [faces]
+    numbers = []
+    for it in items:  # one iteration per selection item
+        if isinstance(it, str):
+            try:
+                numbers += parse_face_list(it)
+                continue
+            except CadError:
+                pass
+            cq = _cq()
+            base = cqshape if cqshape is not None else cq.Shape.cast(topo)
+            try:
+                sel = cq.Workplane("XY").add(base).faces(it).vals()
+            except Exception as exc:
+                raise CadError(f"face selector {it!r} is not valid: {exc}") from None
+            if not sel:
+                raise CadError(f"face selector {it!r} matches no face of the part")
+            numbers += _numbers_of(topo, sel)
+        elif hasattr(it, "wrapped"):
+            numbers += _numbers_of(topo, [it])
+        else:
+            numbers.append(it)
+    return topo, list(dict.fromkeys(numbers))
+
+
+def flatten_faces(shape, faces=None, **options) -> CadBlank:
+    """Develop faces of a CAD shape into a flat blank.
+
+    Parameters
+    ----------
+    shape : cq.Workplane, cq.Shape (Face, Shell, Solid...), OCP TopoDS_Shape, or a path
+        The part, in mm.  A path is read with :func:`rreo_core.cad.load_shape`.
+    faces : None, int, str or list
+        See :func:`select_faces`: 1-based numbers (FreeCAD's ``FaceN``), selector strings.
+    **options
+        Tessellation: ``element`` ("tri" | "quad"), ``size`` (mm), ``linear_deflection``
+        (mm), ``angular_deflection`` (rad) of :func:`rreo_core.cad.mesh_faces`; everything
+        else (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``force``...) goes to
+        :func:`rreo_core.blank.develop`.
+
+    Returns
+    -------
+    CadBlank
+        The blank: ``outline``, ``metrics`` (with ``deflection``), ``to_dxf(path)``,
+        ``to_cq()``.
+
+    Raises
+    ------
+    CadError
+        Bad shape or selection, faces that could not be meshed.
+    ClosedSurfaceError
+        The selected faces are closed (e.g. a whole solid): choose faces.
+    QualityError
+        The blank fails its quality certificate.
+    """
+    from .cad.occ import mesh_faces
+
+    mesh_opts = {k: options.pop(k) for k in MESH_OPTIONS if k in options}
+    topo, numbers = select_faces(shape, faces)
+    meshes, info = mesh_faces(topo, numbers, **mesh_opts)
+    sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
+    blank = develop(meshes, sources=sources, **options)
+    out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
+    out.info = dict(out.info)
+    out.info.update(
+        {
+            "deflection": info["linear_deflection"],
+            "angular_deflection": info["angular_deflection"],
+            "tessellation": {k: v for k, v in info.items() if k not in ("linear_deflection", "angular_deflection")},
+        }
+    )
+    return out
+
+
+def _workplane_flatten(self, faces=None, **options):
+    """``Workplane.flatten(faces=None, **options)``: :func:`flatten_faces` on this Workplane."""
+    return flatten_faces(self, faces, **options)
+
+
+def register():
+    """Add ``cq.Workplane.flatten`` (CadQuery plugin style); a no-op without CadQuery."""
+    try:
+        import cadquery as cq
+    except ImportError:
+        return False
+    cq.Workplane.flatten = _workplane_flatten
+    return True
+
+
+register()
