@@ -1,0 +1,197 @@
+"""Mesh files in and OBJ out: :func:`read_mesh` and :func:`write_obj`.
+
+Pure numpy (and scipy for STL welding); no meshio at run time.  The format readers
+live in :mod:`rreo_core.readers`.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+
+import numpy as np
+
+from .atomic import atomic_path, check_output_path
+from .errors import FileFormatError, MeshError
+from .mesh import SurfaceMesh
+from .readers import fe, surface
+from .readers._common import Source
+from .readers.surface import STL_WELD_RELATIVE_TOLERANCE
+
+__all__ = ["read_mesh", "write_obj", "SUPPORTED_EXTENSIONS", "STL_WELD_RELATIVE_TOLERANCE"]
+
+#: File extension (lower case, with dot) -> format name understood by :func:`read_mesh`.
+SUPPORTED_EXTENSIONS = {
+    ".obj": "obj",
+    ".off": "off",
+    ".stl": "stl",
+    ".ply": "ply",
+    ".inp": "abaqus",
+    ".bdf": "nastran",
+    ".nas": "nastran",
+    ".dat": "nastran",
+    ".k": "lsdyna",
+    ".key": "lsdyna",
+    ".dyn": "lsdyna",
+}
+
+_READERS = {
+    "obj": surface.read_obj,
+    "off": surface.read_off,
+    "stl": surface.read_stl,
+    "ply": surface.read_ply,
+    "abaqus": fe.read_abaqus,
+    "nastran": fe.read_nastran,
+    "lsdyna": fe.read_lsdyna,
+}
+
+
+def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) -> SurfaceMesh:
+    """Read a surface mesh file into a :class:`~rreo_core.mesh.SurfaceMesh`.
+
+    The format follows the extension (case-insensitive) unless ``format`` is given:
+
+    - ``.obj`` Wavefront OBJ: ``v`` and ``f`` (``i``, ``i/t``, ``i//n``, ``i/t/n``;
+      negative = relative).  Polygons with k > 4 sides become ``(k-2)//2`` quads plus,
+      for odd k, one triangle, cut along parallel chords (see
+      :func:`rreo_core.readers._common.split_polygons`).
+    - ``.off`` OFF / COFF / NOFF / CNOFF / STOFF (ASCII).
+    - ``.stl`` ASCII or binary (detected from the size; a binary file may start with
+      ``solid``).  Duplicated corners are welded: exactly equal ones, then those closer
+      than ``weld_tolerance`` times the bounding-box diagonal.  Triangles that become
+      degenerate are dropped (logged).
+    - ``.ply`` ASCII, binary little or big endian: vertex ``x y z`` and face
+      ``vertex_indices`` / ``vertex_index``.
+    - ``.inp`` Abaqus: ``*NODE`` and shell/membrane/plane ``*ELEMENT`` types (S3, S3R,
+      S4, S4R, S4R5, S8R, CPS3, CPS4, CPE4, M3D3, M3D4, STRI3, STRI65, SFM3D4, R3D4, ...;
+      quadratic elements give their corner nodes), ``*PART`` / ``*INSTANCE``
+      (translation and rotation lines), ``**`` comments.
+    - ``.bdf`` / ``.nas`` / ``.dat`` Nastran bulk data: GRID, CTRIA3, CTRIAR, CTRIA6,
+      CQUAD4, CQUADR, CQUAD8, CSHEAR; small, large (``*``) and free (comma) fields with
+      continuations; GRID points in ``CORD2R`` / ``CORD2C`` / ``CORD2S`` systems (any
+      reference chain) are converted to the basic system.
+    - ``.k`` / ``.key`` / ``.dyn`` LS-DYNA keyword: ``*NODE`` and ``*ELEMENT_SHELL``
+      (``_THICKNESS``, ``_BETA``, ``_MCID``, ``_OFFSET``, ``_DOF`` variants), fixed
+      columns or comma free format; ``n3 == n4`` is a triangle.
+
+    Node / element ids of FE files are mapped to 0..n-1 in file order; unreferenced
+    nodes are kept.  FE quads with a repeated corner (``n3 == n4``) become triangles.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The mesh file.
+    format : str, optional
+        One of ``SUPPORTED_EXTENSIONS.values()`` to override the extension.
+    weld_tolerance : float
+        STL only: relative weld distance (0 = exactly equal points only).
+
+    Returns
+    -------
+    SurfaceMesh
+
+    Raises
+    ------
+    FileFormatError
+        Missing, empty, unknown or unreadable file; the message names the file, the
+        line where possible, and what was expected.
+    MeshError
+        The file was read but the mesh is invalid (message prefixed with the file name).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> p = os.path.join(tempfile.mkdtemp(), "square.obj")
+    >>> write_obj(p, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], quads=[[0, 1, 2, 3]])
+    >>> read_mesh(p)
+    SurfaceMesh(4 vertices, 0 triangles, 1 quads)
+    """
+    path = os.fspath(path)
+    name = os.path.basename(path) or path
+    if format is None:
+        ext = os.path.splitext(path)[1].lower()
+        format = SUPPORTED_EXTENSIONS.get(ext)
+        if format is None:
+            exts = ", ".join(sorted(SUPPORTED_EXTENSIONS))
+            raise FileFormatError(
+                f"{name}: unknown mesh file extension {ext or '(none)'!r}; supported: {exts}"
+            )
+    elif format not in _READERS:
+        raise FileFormatError(f"unknown mesh format {format!r}; supported: {', '.join(sorted(_READERS))}")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except FileNotFoundError:
+        raise FileFormatError(f"{name}: no such file ({path})") from None
+    except IsADirectoryError:
+        raise FileFormatError(f"{name}: is a folder, not a mesh file") from None
+    except OSError as exc:
+        raise FileFormatError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+    if not data.strip():
+        raise FileFormatError(f"{name}: the file is empty")
+    src = Source(name, data)
+    if format == "stl":
+        v, t, q = surface.read_stl(src, weld_tolerance)
+    else:
+        v, t, q = _READERS[format](src)
+    if len(t) + len(q) == 0:
+        raise src.error("no surface elements (triangles or quads) found")
+    try:
+        return SurfaceMesh(v, t, q)
+    except MeshError as exc:
+        raise type(exc)(f"{name}: {exc}") from None
+
+
+def write_obj(path, vertices, triangles=None, quads=None, *, comment=None):
+    """Write a mesh as Wavefront OBJ, atomically, with full float precision.
+
+    Vertices are written in the given order as ``v x y z`` with ``%.17g`` (so reading
+    the file back gives bit-identical coordinates); triangles then quads as ``f`` lines
+    (1-based), quads stay quads.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file (replaced atomically: a failure leaves any previous file intact).
+    vertices : (n, 3) or (n, 2) float
+        Coordinates; 2-D points get z = 0 (a flat mesh).
+    triangles : (t, 3) int, optional
+    quads : (q, 4) int, optional
+    comment : str, optional
+        Written as ``#`` lines at the top.
+
+    Raises
+    ------
+    MeshError
+        Invalid arrays (shape, non-finite values, indices out of range).
+    OutputError
+        The output folder does not exist or the path is a folder.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    if v.ndim != 2 or v.shape[1] not in (2, 3):
+        raise MeshError(f"vertices must be (n, 3) or (n, 2) float, got shape {v.shape}")
+    if not np.isfinite(v).all():
+        raise MeshError("vertices hold NaN or infinite values: refusing to write them")
+    if v.shape[1] == 2:
+        v = np.column_stack([v, np.zeros(len(v))])
+    blocks = []
+    for arr, width, what in ((triangles, 3, "triangles"), (quads, 4, "quads")):
+        if arr is None or np.size(arr) == 0:
+            continue
+        a = np.asarray(arr)
+        if a.ndim != 2 or a.shape[1] != width or not np.issubdtype(a.dtype, np.integer):
+            raise MeshError(f"{what} must be (k, {width}) int, got {a.dtype} shape {a.shape}")
+        if a.min() < 0 or a.max() >= len(v):
+            raise MeshError(f"{what} refer to vertices outside 0..{len(v) - 1}")
+        blocks.append(a.astype(np.int64) + 1)
+    check_output_path(path)
+    buf = io.StringIO()
+    if comment:
+        for line in str(comment).splitlines():
+            buf.write(f"# {line}\n")
+    np.savetxt(buf, v, fmt="v %.17g %.17g %.17g")
+    for b in blocks:
+        np.savetxt(buf, b, fmt="f" + " %d" * b.shape[1])
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="ascii", newline="\n") as fh:
+            fh.write(buf.getvalue())

@@ -1,0 +1,331 @@
+"""Shared machinery of the mesh-file readers: vectorised tokenising, errors, id maps.
+
+Every reader works on the whole file as ``bytes``; text is never split into a Python
+list of per-line objects on the hot path.  Numbers are found by vectorised byte
+classification (:func:`numbers_per_line`) and converted by one ``np.fromstring``
+call, so that a million-element file is read in seconds.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+
+import numpy as np
+
+from ..errors import FileFormatError
+
+#: ASCII whitespace, the token separator of every text format (what ``bytes.split()`` uses).
+_WS = np.zeros(256, dtype=bool)
+_WS[list(b" \t\r\n\x0b\x0c")] = True
+
+#: Largest absolute vertex index accepted in any file (far beyond any real mesh; keeps
+#: int64 arithmetic and float -> int conversion exact).
+MAX_INDEX = 2**52
+
+
+class Source:
+    """The file being read: its display name and helpers to raise located errors.
+
+    Parameters
+    ----------
+    name : str
+        Name shown in messages (the file's base name).
+    data : bytes
+        The whole file content.
+    """
+
+    def __init__(self, name: str, data: bytes):
+        self.name = name
+        self.data = data
+
+    def error(self, message: str, line: int | None = None) -> FileFormatError:
+        """Return a :class:`FileFormatError` ``"<name> line <line>: <message>"``."""
+        where = f"{self.name} line {int(line)}" if line is not None else self.name
+        return FileFormatError(f"{where}: {message}")
+
+    def line_of_offset(self, offset: int) -> int:
+        """1-based line number of byte ``offset`` in the original data."""
+        return self.data.count(b"\n", 0, int(offset)) + 1
+
+
+def normalise_newlines(data: bytes) -> bytes:
+    """Turn CR LF and lone CR line ends into LF (line numbers are kept)."""
+    if b"\r" not in data:
+        return data
+    return data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+
+
+def line_starts(data: bytes) -> np.ndarray:
+    """(L,) int64 byte offset of the first byte of every line (L = newlines + 1)."""
+    b = np.frombuffer(data, dtype=np.uint8)
+    return np.concatenate(([0], np.flatnonzero(b == 10) + 1)).astype(np.int64)
+
+
+def numbers_per_line(src: Source, text: bytes, first_line=None, what="number"):
+    """Parse whitespace-separated numbers of every line of ``text`` at once.
+
+    Parameters
+    ----------
+    src : Source
+        For error messages.
+    text : bytes
+        Lines separated by ``b"\\n"``.  Separators other than ASCII whitespace must
+        have been replaced beforehand (e.g. commas).
+    first_line : (L,) int, optional
+        File line number of each line of ``text`` (for messages); default ``1..L``.
+    what : str
+        What the numbers are, for messages.
+
+    Returns
+    -------
+    values : (k,) float64
+        All numbers in reading order.
+    counts : (L,) int64
+        How many numbers each line holds.
+    """
+    b = np.frombuffer(text, dtype=np.uint8)
+    n_lines = int(np.count_nonzero(b == 10)) + 1
+    if b.size == 0:
+        return np.zeros(0), np.zeros(n_lines, dtype=np.int64)
+    tok = ~_WS[b]
+    starts = np.flatnonzero(tok & np.concatenate(([True], ~tok[:-1])))
+    line_of_byte = np.cumsum(b == 10)
+    counts = np.bincount(line_of_byte[starts], minlength=n_lines).astype(np.int64)
+    values = None
+    if starts.size:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", DeprecationWarning)
+                values = np.fromstring(text.decode("latin-1"), dtype=np.float64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            values = None
+        if values is not None and values.size != starts.size:
+            values = None
+    else:
+        values = np.zeros(0)
+    if values is None:
+        _raise_bad_token(src, text, starts, line_of_byte, first_line, what)
+    return values, counts
+
+
+def _raise_bad_token(src, text, starts, line_of_byte, first_line, what):
+    """Find the first token that is not a plain number and raise a located error."""
+    tokens = text.split()
+    for i, t in enumerate(tokens):
+        try:
+            float(t)
+            ok = re.fullmatch(rb"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", t, re.I)
+        except ValueError:
+            ok = None
+        if ok is None:
+            local = int(line_of_byte[starts[i]]) if i < len(starts) else 0
+            line = int(first_line[local]) if first_line is not None else local + 1
+            shown = t[:40].decode("latin-1")
+            raise src.error(f"expected a {what}, found {shown!r}", line)
+    raise src.error(f"could not read the {what}s")  # pragma: no cover - defensive
+
+
+def as_indices(src: Source, values, what: str, line_of=None) -> np.ndarray:
+    """Convert float tokens to int64 indices, refusing fractions and absurd sizes.
+
+    Parameters
+    ----------
+    values : (...,) float
+        Parsed numbers that must be integers.
+    what : str
+        What they are ("vertex index", "node id"), for messages.
+    line_of : callable, optional
+        ``line_of(flat_position) -> line number`` for messages.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    bad = ~np.isfinite(v) | (np.abs(v) > MAX_INDEX) | (v != np.round(v))
+    if bad.any():
+        i = int(np.flatnonzero(bad.ravel())[0])
+        line = line_of(i) if line_of is not None else None
+        raise src.error(f"expected an integer {what}, found {v.ravel()[i]!r}", line)
+    return v.astype(np.int64)
+
+
+def check_finite(src: Source, xyz: np.ndarray, line_of=None):
+    """Raise a located error if any coordinate is NaN or infinite.
+
+    Parameters
+    ----------
+    xyz : (n, 3) float
+    line_of : callable, optional
+        ``line_of(vertex_index) -> line number``.
+    """
+    finite = np.isfinite(xyz).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        line = line_of(i) if line_of is not None else None
+        raise src.error(
+            f"vertex {i} has a non-finite coordinate {xyz[i].tolist()} "
+            f"({int((~finite).sum())} such vertices): the file is corrupt",
+            line,
+        )
+
+
+def map_ids(src: Source, ids: np.ndarray, refs: np.ndarray, line_of_ref=None, what="node"):
+    """Map arbitrary integer ids to 0..n-1 in file order.
+
+    Parameters
+    ----------
+    ids : (n,) int64
+        Defined ids in file order; must be unique.
+    refs : (m, k) int64
+        Ids referenced by the elements.
+    line_of_ref : callable, optional
+        ``line_of_ref(element_row) -> line number`` for messages.
+    what : str
+        "node" or "grid" (FE vocabulary), for messages.
+
+    Returns
+    -------
+    (m, k) int64 indices into ``ids``.
+    """
+    order = np.argsort(ids, kind="stable")
+    sid = ids[order]
+    dup = np.flatnonzero(sid[1:] == sid[:-1])
+    if dup.size:
+        raise src.error(f"{what} {int(sid[dup[0]])} is defined more than once: ids must be unique")
+    if sid.size == 0:
+        raise src.error(f"no {what}s are defined")
+    pos = np.searchsorted(sid, refs)
+    pos_c = np.minimum(pos, sid.size - 1)
+    missing = sid[pos_c] != refs
+    if missing.any():
+        e, c = np.argwhere(missing)[0]
+        line = line_of_ref(int(e)) if line_of_ref is not None else None
+        raise src.error(
+            f"element refers to {what} {int(refs[e, c])}, which is not defined "
+            f"({sid.size} {what}s are defined)",
+            line,
+        )
+    return order[pos_c]
+
+
+def split_polygons(polys: dict):
+    """Split polygons into triangles and quads, keeping orientation.
+
+    A k-gon is cut along parallel chords into a strip: quads ``(k-1-j, j, j+1, k-2-j)``
+    for ``j = 0, 1, ...`` and, for odd k, one closing triangle.  For a convex polygon
+    every piece is convex; compared with a fan from one corner, the strip gives pieces
+    of similar size and no sliver elements at one vertex (for a regular k-gon the
+    chords are parallel).
+
+    Parameters
+    ----------
+    polys : dict int -> (m, k) int64
+        Polygons grouped by side count k >= 3.
+
+    Returns
+    -------
+    triangles : (t, 3) int64
+    quads : (q, 4) int64
+    """
+    tris, quads = [], []
+    for k in sorted(polys):
+        f = polys[k]
+        if k == 3:
+            tris.append(f)
+            continue
+        if k == 4:
+            quads.append(f)
+            continue
+        left, right = 0, k - 1
+        qpat, tpat = [], []
+        while right - left + 1 >= 4:
+            qpat.append([right, left, left + 1, right - 1])
+            left, right = left + 1, right - 1
+        if right - left + 1 == 3:
+            tpat.append([right, left, left + 1])
+        if qpat:
+            quads.append(f[:, np.array(qpat)].reshape(-1, 4))
+        if tpat:
+            tris.append(f[:, np.array(tpat)].reshape(-1, 3))
+    t = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    q = np.concatenate(quads) if quads else np.zeros((0, 4), dtype=np.int64)
+    return t, q
+
+
+def collapse_degenerate_quads(quads: np.ndarray, triangles: np.ndarray):
+    """Turn quads with one pair of cyclically adjacent equal corners into triangles.
+
+    FE pre-processors write triangles as quads with a repeated node (``n3 == n4``).
+
+    Parameters
+    ----------
+    quads : (q, 4) int
+    triangles : (t, 3) int
+
+    Returns
+    -------
+    triangles : (t', 3) int64
+        The given triangles followed by the collapsed quads, in quad order.
+    quads : (q', 4) int64
+        The remaining quads.
+    """
+    quads = np.asarray(quads, dtype=np.int64).reshape(-1, 4)
+    same = quads == np.roll(quads, -1, axis=1)  # same[:, i]: corner i equals corner i+1
+    one = same.sum(axis=1) == 1
+    if not one.any():
+        return np.asarray(triangles, dtype=np.int64).reshape(-1, 3), quads
+    deg = quads[one]
+    drop = np.argmax(same[one], axis=1)  # drop corner i+1 (equal to corner i)
+    keep = np.ones(deg.shape, dtype=bool)
+    keep[np.arange(len(deg)), (drop + 1) % 4] = False
+    new_tris = deg[keep].reshape(-1, 3)
+    tris = np.concatenate([np.asarray(triangles, dtype=np.int64).reshape(-1, 3), new_tris])
+    return tris, quads[~one]
+
+
+def padded_lines(text: bytes, width: int) -> np.ndarray:
+    """(L, width) uint8 matrix of the lines of ``text``, space-padded / truncated.
+
+    Used for fixed-column formats (LS-DYNA, Nastran small/large field).
+    """
+    b = np.frombuffer(text, dtype=np.uint8)
+    starts = line_starts(text)
+    ends = np.concatenate((starts[1:] - 1, [b.size]))
+    lengths = ends - starts
+    cols = np.arange(width)
+    idx = starts[:, None] + cols[None, :]
+    inside = cols[None, :] < lengths[:, None]
+    out = np.full((starts.size, width), ord(" "), dtype=np.uint8)
+    if b.size:
+        out[inside] = b[np.minimum(idx[inside], b.size - 1)]
+    return out
+
+
+def fixed_fields_text(matrix: np.ndarray, widths, blank: bytes = b"0") -> bytes:
+    """Re-join fixed-width fields with separating spaces; blank fields become ``blank``.
+
+    Parameters
+    ----------
+    matrix : (L, W) uint8
+        Padded lines (:func:`padded_lines`), W >= sum(widths).
+    widths : sequence of int
+        Field widths from column 0.
+    blank : bytes
+        One-byte replacement for an all-blank field (written in its last column).
+
+    Returns
+    -------
+    bytes
+        ``L`` lines of ``len(widths)`` whitespace-separated tokens each (fields that run
+        together in the file, such as ``-1.5-2.5``, are separated).
+    """
+    pieces = []
+    col = 0
+    for w in widths:
+        f = matrix[:, col : col + w].copy()
+        empty = np.all(_WS[f] | (f == 0), axis=1)
+        f[empty, w - 1] = blank[0]
+        pieces.append(f)
+        pieces.append(np.full((matrix.shape[0], 1), ord(" "), dtype=np.uint8))
+        col += w
+    pieces[-1] = np.full((matrix.shape[0], 1), ord("\n"), dtype=np.uint8)
+    out = np.concatenate(pieces, axis=1)
+    return out.tobytes()[:-1]
