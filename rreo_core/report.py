@@ -150,6 +150,7 @@ def _render(path, pieces, loops, metrics, title, units):
     """Draw and write the report; return its plain-data summary."""
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
     from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
@@ -210,7 +211,7 @@ def _render(path, pieces, loops, metrics, title, units):
         ax.set_title(title or "rreo blank: area strain of the flat sheet", fontsize=12)
 
         cax = fig.add_axes(CBAR_RECT)
-        sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=CMAP)
+        sm = ScalarMappable(norm=norm, cmap=CMAP)
         cb = fig.colorbar(sm, cax=cax)
         cb.set_label("area strain  A_flat / A_3D - 1  [%]")
         cax.text(0.5, 1.02, "stretched", transform=cax.transAxes, ha="center", va="bottom", color="#b2182b", fontsize=9)

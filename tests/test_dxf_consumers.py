@@ -218,3 +218,12 @@ def test_librecad_renders_the_drawing_with_its_shape(dxf_file, tmp_path):
     outer = colour_near(PLATE_W / 2, 0)
     assert outer.max() < 0.4, outer
     assert dark_near(SQ_X0 + SQ_SIZE / 2 + SQ_HOLE / 2, SQ_SIZE / 2)
+
+
+def test_a_missing_program_skips_locally_and_fails_under_ci(monkeypatch):
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true"):
+        _require("rreo-no-such-program")
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception, match="not installed"):
+        _require("rreo-no-such-program")
