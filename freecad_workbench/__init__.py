@@ -1,0 +1,141 @@
+"""rreo's FreeCAD workbench: flatten selected faces into a parametric sheet-metal blank.
+
+Headless use (macros, ``freecadcmd``)::
+
+    import freecad_workbench as rw
+    blank = rw.flatten_faces(doc.Cylinder, ["Face1"], PoissonRatio=0.3)
+    rw.export_dxf(blank, "/tmp/blank.dxf")
+
+Importing this package needs neither FreeCAD's GUI nor the engine: the work happens in
+:mod:`.feature` (App), :mod:`.adapter` (faces -> meshes), :mod:`.commands`,
+:mod:`.taskpanel` and :mod:`.viewprovider` (GUI only).
+"""
+
+from __future__ import annotations
+
+import os
+
+ICON_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "icons")
+WORKBENCH_ICON = os.path.join(ICON_DIR, "rreo_workbench.svg")
+
+#: Gap between blanks written to one DXF file, in mm.
+DXF_GAP_MM = 10.0
+
+
+def icon(name: str) -> str:
+    """Absolute path of ``icons/<name>.svg``."""
+    return os.path.join(ICON_DIR, name + ".svg")
+
+
+def _normalise_faces(obj, faces):
+    if isinstance(faces, str):
+        faces = [faces]
+    faces = list(faces or [])
+    if not faces:
+        from rreo_core.errors import CadError
+
+        raise CadError(f"no faces given for {getattr(obj, 'Label', obj)}: pass names such as ['Face1']")
+    return faces
+
+
+def flatten_faces(obj, faces, *, recompute=True, name="FlatBlank", with_sketch=True, **options):
+    """Create a parametric ``FlatBlank`` from faces of one object (or several).
+
+    Parameters
+    ----------
+    obj : App.DocumentObject or list of (DocumentObject, list of str)
+        The part; or a ready link list ``[(obj, ["Face1"]), (other, ["Face2"])]`` (then
+        ``faces`` is ignored and may be None).
+    faces : list of str
+        Face names of ``obj`` (``"Face1"``...).
+    recompute : bool
+        Recompute the document so the blank's Shape, results and Sketch are filled.
+    **options
+        FlatBlank properties: ``ElementType``, ``ElementSize``, ``Deflection``, ``Theta``,
+        ``PoissonRatio``, ``Tolerance``, ``MaxIterations``, ``InitialMap``, ``SolverMode``,
+        ``OutlineMode``, ``OutlineTolerance``.
+
+    Returns
+    -------
+    App.DocumentObject
+        The FlatBlank (``Part::FeaturePython``).
+
+    Raises
+    ------
+    rreo_core.errors.RreoError
+        The engine's typed error when the recompute fails (the object is kept, marked invalid).
+    """
+    from . import feature
+
+    if isinstance(obj, (list, tuple)):
+        source = [(o, list(s)) for o, s in obj]
+        doc = source[0][0].Document
+    else:
+        source = [(obj, _normalise_faces(obj, faces))]
+        doc = obj.Document
+    blank = feature.create(source, name=name, doc=doc, with_sketch=with_sketch, **options)
+    if recompute:
+        recompute_blank(blank)
+    return blank
+
+
+def recompute_blank(blank):
+    """Recompute a blank and its document; raise the engine's error instead of a silent mark."""
+    doc = blank.Document
+    doc.recompute()
+    if "Invalid" in blank.State or blank.Shape.isNull():
+        # re-run to surface the typed error (FreeCAD only logs exceptions from execute)
+        blank.Proxy.execute(blank)
+    return blank
+
+
+def _blanks(blank_or_list):
+    items = blank_or_list if isinstance(blank_or_list, (list, tuple)) else [blank_or_list]
+    from rreo_core.errors import InputError
+
+    out = []
+    for b in items:  # one iteration per blank
+        if getattr(getattr(b, "Proxy", None), "__class__", None).__name__ != "FlatBlank":
+            raise InputError(f"{getattr(b, 'Label', b)!r} is not a FlatBlank: select blanks to export")
+        out.append(b)
+    if not out:
+        raise InputError("no blank to export: select one or more FlatBlank objects")
+    return out
+
+
+def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
+    """Write one or several FlatBlanks to a DXF file, as the command line does.
+
+    Parameters
+    ----------
+    blank_or_list : FlatBlank object or list of them
+        Several blanks are placed side by side, :data:`DXF_GAP_MM` apart.
+    path : str
+        Output ``.dxf`` (written atomically, millimetres, closed LWPOLYLINE per loop on
+        ``CUT_OUTER`` / ``CUT_INNER``).
+    version : str
+        DXF version, ``"R2000"`` (default) or ``"R12"`` ...
+    tolerance : float, optional
+        Chord deviation in mm; default each blank's ``OutlineTolerance``.
+
+    Returns
+    -------
+    dict
+        The summary of :func:`rreo_core.dxf.write_dxf` (loops, areas, bounds).
+    """
+    from rreo_core.dxf import write_dxf
+
+    blanks = _blanks(blank_or_list)
+    engine = [b.Proxy.blank(b) for b in blanks]
+    tol = float(blanks[0].OutlineTolerance) if tolerance is None else float(tolerance)
+    if len(engine) == 1:
+        return engine[0].to_dxf(path, version=version, tolerance=tol)
+    outlines, x = [], 0.0
+    for eb in engine:  # one iteration per blank
+        xmin, ymin, xmax, _ = eb.outline.bounds()
+        outlines.append(eb.outline.translated((x - xmin, -ymin)))
+        x += (xmax - xmin) + DXF_GAP_MM
+    return write_dxf(path, outlines, version=version, tolerance=tol)
+
+
+__all__ = ["flatten_faces", "export_dxf", "recompute_blank", "icon", "WORKBENCH_ICON"]

@@ -1,0 +1,454 @@
+"""FreeCAD faces -> :class:`rreo_core.SurfaceMesh` (the first hop of the pipeline).
+
+Triangles come from FreeCAD's own tessellation (OpenCASCADE BRepMesh): all selected faces
+of one object are meshed in ONE call on a fresh copy of the shape, so shared edges get
+identical nodes and earlier display meshes do not leak in.  Each face is then read back
+(FreeCAD welds coincident nodes inside a face, including the two sides of a periodic
+seam), oriented along the face's outward normal, cut open along its seam edges, and the
+faces are welded together by position.
+
+Seam decision: the lateral face of a full cylinder is, in OpenCASCADE, a disc whose
+boundary runs along the seam edge twice.  We keep it a disc (the seam is cut), so a full
+tube face flattens to its rolled blank, the rectangle 2 pi R x H, instead of becoming an
+annulus that no flat blank can represent.  A seam shared with another selected face
+(impossible in valid B-rep) would not be cut.
+
+Quadrilaterals come from the headless CAD path (:func:`rreo_core.cad.mesh_faces`, gmsh),
+fed with the shape as a BREP file, when that path can be imported in FreeCAD's Python.
+
+The pure-array helpers (:func:`cut_along_edges`, :func:`weld_by_position`,
+:func:`subdivide`) need only numpy and scipy and are tested without FreeCAD.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from rreo_core.errors import CadError
+from rreo_core.mesh import SurfaceMesh
+
+#: Default chord deflection relative to the bounding-box diagonal of the selected faces.
+#: Same rule as the CLI's CAD path (``rreo_core.cad``), so both mesh alike.
+DEFAULT_RELATIVE_DEFLECTION = 2.0e-5
+#: Bounds of the default chord deflection, in mm.
+DEFAULT_MIN_DEFLECTION_MM = 0.001
+DEFAULT_MAX_DEFLECTION_MM = 0.01
+#: Nodes of different faces closer than this (relative to the selection's diagonal) are one node.
+WELD_RELATIVE_TOLERANCE = 1.0e-9
+#: A node lies on a seam edge when closer than this fraction of the chord deflection.
+SEAM_DISTANCE_FRACTION = 0.1
+#: Upper bound on the elements produced by :func:`subdivide` (memory guard).
+MAX_ELEMENTS = 400_000
+
+TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
+
+
+# ----------------------------------------------------------------------------- pure arrays
+def default_deflection(diagonal: float) -> float:
+    """Default chord deflection (mm) for faces whose bounding box has this diagonal (mm)."""
+    d = DEFAULT_RELATIVE_DEFLECTION * float(diagonal)
+    return float(np.clip(d, DEFAULT_MIN_DEFLECTION_MM, DEFAULT_MAX_DEFLECTION_MM))
+
+
+def cut_along_edges(triangles, cut_edges):
+    """Split the vertices of a triangle mesh so that the given edges become boundary.
+
+    Corners of the same vertex stay one vertex when they are connected through interior,
+    uncut edges around it; every other fan of corners gets its own copy of the vertex.
+    This opens a seam, and also splits bow-tie vertices.
+
+    Parameters
+    ----------
+    triangles : (t, 3) int
+        Consistently oriented triangles.
+    cut_edges : (c, 2) int
+        Vertex pairs (either order) of the edges to cut.
+
+    Returns
+    -------
+    triangles : (t, 3) int
+        The same triangles on the new vertex numbering.
+    source : (n', ) int
+        Old vertex id of each new vertex.
+
+    Examples
+    --------
+    >>> tris = np.array([[0, 1, 2], [0, 2, 3]])
+    >>> new, src = cut_along_edges(tris, [[0, 2]])
+    >>> len(src)   # two triangles that now share no edge: 0 and 2 are doubled
+    6
+    """
+    tris = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    he = tris[:, TRI_EDGES].reshape(-1, 2)
+    h = len(he)
+    n = int(tris.max()) + 1 if h else 0
+    key = np.sort(he, axis=1)
+    code = key[:, 0] * n + key[:, 1]
+    cut = np.sort(np.asarray(cut_edges, dtype=np.int64).reshape(-1, 2), axis=1)
+    is_cut = np.isin(code, cut[:, 0] * n + cut[:, 1])
+    uniq, inv, count = np.unique(code, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    inner = np.flatnonzero((count[inv] == 2) & ~is_cut)
+    order = inner[np.argsort(inv[inner], kind="stable")]
+    a, b = order[0::2], order[1::2]
+    nxt = 3 * (np.arange(h) // 3) + (np.arange(h) % 3 + 1) % 3
+    # half-edge a: u->v in triangle e, b: v->u in f.  Corner (e,u) is a, corner (f,u) is nxt[b].
+    rows = np.concatenate([a, nxt[a]])
+    cols = np.concatenate([nxt[b], b])
+    g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h, h))
+    _, lab = connected_components(g, directed=False)
+    pairs = np.stack([he[:, 0], lab], axis=1)
+    uniq_pairs, new_id = np.unique(pairs, axis=0, return_inverse=True)
+    return new_id.ravel().reshape(-1, 3), uniq_pairs[:, 0]
+
+
+def weld_by_position(vertices, triangles, groups, tolerance):
+    """Merge vertices of DIFFERENT groups that are closer than ``tolerance``.
+
+    Vertices of one group (one face) are never merged directly, so a cut seam stays cut;
+    they can still meet through a vertex of another face (the end of a slit).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    triangles : (t, 3) int
+    groups : (n,) int
+        Face index of each vertex.
+    tolerance : float
+        Weld distance (mm).
+
+    Returns
+    -------
+    vertices : (n', 3) float
+    triangles : (t', 3) int
+        Remapped triangles; triangles that collapse (repeat a vertex) are dropped.
+    """
+    v = np.asarray(vertices, dtype=float)
+    groups = np.asarray(groups)
+    n = len(v)
+    pairs = np.asarray(cKDTree(v).query_pairs(tolerance, output_type="ndarray"), dtype=np.int64).reshape(-1, 2)
+    pairs = pairs[groups[pairs[:, 0]] != groups[pairs[:, 1]]]
+    g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, lab = connected_components(g, directed=False)
+    _, first, new_id = np.unique(lab, return_index=True, return_inverse=True)
+    new_id = new_id.ravel()
+    tris = new_id[np.asarray(triangles, dtype=np.int64)]
+    s = np.sort(tris, axis=1)
+    ok = np.all(s[:, 1:] != s[:, :-1], axis=1)
+    return v[first], tris[ok]
+
+
+def subdivide(vertices, triangles, size):
+    """Split every triangle into k x k similar triangles so no edge exceeds ``size``.
+
+    One global ``k = ceil(longest edge / size)`` keeps the mesh conforming (each edge is
+    split into k equal parts on both sides).  New nodes lie on the flat triangles: the
+    geometry stays the tessellation's (its accuracy is set by the chord deflection); only
+    the solver's element size changes.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    triangles : (t, 3) int
+    size : float
+        Target maximum edge length (mm); <= 0 returns the input.
+
+    Returns
+    -------
+    vertices : (n', 3) float
+    triangles : (t k^2, 3) int
+
+    Raises
+    ------
+    CadError
+        When the result would exceed :data:`MAX_ELEMENTS`.
+    """
+    v = np.asarray(vertices, dtype=float)
+    t = np.asarray(triangles, dtype=np.int64)
+    if size is None or size <= 0 or len(t) == 0:
+        return v, t
+    longest = np.linalg.norm(v[t[:, TRI_EDGES[:, 1]]] - v[t[:, TRI_EDGES[:, 0]]], axis=2).max()
+    k = int(np.ceil(longest / size - 1e-9))
+    if k <= 1:
+        return v, t
+    if len(t) * k * k > MAX_ELEMENTS:
+        raise CadError(
+            f"element size {size:g} mm would give {len(t) * k * k} triangles (limit {MAX_ELEMENTS}): "
+            "choose a larger element size"
+        )
+    # barycentric lattice (i, j) with i + j <= k; node weight (k-i-j, i, j)/k of corners (0, 1, 2)
+    ii, jj = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
+    ok = ii + jj <= k
+    ii, jj = ii[ok], jj[ok]
+    w = np.stack([k - ii - jj, ii, jj], axis=1) / k
+    lid = -np.ones((k + 1, k + 1), dtype=np.int64)
+    lid[ii, jj] = np.arange(len(ii))
+    i0, j0 = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+    up = i0 + j0 <= k - 1
+    dn = i0 + j0 <= k - 2
+    local = np.concatenate(
+        [
+            np.stack([lid[i0[up], j0[up]], lid[i0[up] + 1, j0[up]], lid[i0[up], j0[up] + 1]], axis=1),
+            np.stack([lid[i0[dn] + 1, j0[dn]], lid[i0[dn] + 1, j0[dn] + 1], lid[i0[dn], j0[dn] + 1]], axis=1),
+        ]
+    )
+    # identify lattice nodes topologically (never by position, so cut seams stay cut):
+    # a corner is its vertex, an edge node is (edge, weight at its larger vertex), the
+    # rest belong to one triangle
+    nt, nl = len(t), len(ii)
+    wi = np.stack([k - ii - jj, ii, jj], axis=1)  # (L, 3) integer weights
+    nz = (wi > 0).sum(axis=1)
+    keys = np.zeros((nt, nl, 4), dtype=np.int64)
+    corner = nz == 1
+    c_loc = np.argmax(wi, axis=1)
+    keys[:, corner, 1] = t[:, c_loc[corner]]
+    edge = nz == 2
+    # the two corners with non-zero weight of each edge node
+    e_loc = np.argsort(wi == 0, axis=1, kind="stable")[:, :2]
+    va, vb = t[:, e_loc[edge, 0]], t[:, e_loc[edge, 1]]
+    wa, wb = wi[edge, e_loc[edge, 0]], wi[edge, e_loc[edge, 1]]
+    lo, hi = np.minimum(va, vb), np.maximum(va, vb)
+    keys[:, edge, 0] = 1
+    keys[:, edge, 1], keys[:, edge, 2] = lo, hi
+    keys[:, edge, 3] = np.where(vb > va, wb[None, :], wa[None, :])
+    inner = nz == 3
+    keys[:, inner, 0] = 2
+    keys[:, inner, 1] = np.arange(nt)[:, None]
+    keys[:, inner, 2] = np.flatnonzero(inner)[None, :]
+    uniq, first, new_id = np.unique(keys.reshape(-1, 4), axis=0, return_index=True, return_inverse=True)
+    pts = np.einsum("lc,tcd->tld", w, v[t]).reshape(-1, 3)
+    tri = new_id.ravel()[(local[None, :, :] + (np.arange(nt) * nl)[:, None, None]).reshape(-1, 3)]
+    return pts[first], tri
+
+
+def _point_polyline_distance(points, poly):
+    """(n,) float distance of each point to a polyline, and (n,) float arc parameter.
+
+    The parameter is ``segment index + fraction`` of the nearest point on the polyline.
+    """
+    a = poly[:-1]
+    d = poly[1:] - a
+    dd = np.maximum(np.einsum("sd,sd->s", d, d), 1e-300)
+    best = np.full(len(points), np.inf)
+    param = np.zeros(len(points))
+    chunk = max(1, 2_000_000 // max(len(a), 1))
+    for s in range(0, len(points), chunk):  # chunks of points bound the memory
+        p = points[s : s + chunk]
+        tt = np.clip(np.einsum("psd,sd->ps", p[:, None, :] - a[None], d) / dd, 0.0, 1.0)
+        dist = np.linalg.norm(p[:, None, :] - (a[None] + tt[..., None] * d[None]), axis=2)
+        k = np.argmin(dist, axis=1)
+        r = np.arange(len(p))
+        best[s : s + chunk] = dist[r, k]
+        param[s : s + chunk] = k + tt[r, k]
+    return best, param
+
+
+def seam_cut_edges(vertices, triangles, polylines, tolerance):
+    """Mesh edges that run along the given seam polylines.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    triangles : (t, 3) int
+    polylines : list of (k, 3) float
+        Dense discretisations of the face's seam edges.
+    tolerance : float
+        Distance (mm) under which a node counts as lying on a seam.
+
+    Returns
+    -------
+    (c, 2) int
+        Edges joining nodes that are consecutive along a seam.
+    """
+    t = np.asarray(triangles, dtype=np.int64)
+    edges = np.unique(np.sort(t[:, TRI_EDGES].reshape(-1, 2), axis=1), axis=0)
+    n = len(vertices)
+    codes = edges[:, 0] * n + edges[:, 1]
+    out = []
+    for poly in polylines:  # one iteration per seam edge
+        lo, hi = poly.min(axis=0) - tolerance, poly.max(axis=0) + tolerance
+        cand = np.flatnonzero(np.all((vertices >= lo) & (vertices <= hi), axis=1))
+        if len(cand) < 2:
+            continue
+        dist, par = _point_polyline_distance(vertices[cand], poly)
+        on = cand[dist <= tolerance]
+        on = on[np.argsort(par[dist <= tolerance], kind="stable")]
+        if len(on) < 2:
+            continue
+        cons = np.stack([on, np.roll(on, -1)], axis=1)
+        cons = np.sort(cons, axis=1)
+        out.append(cons[np.isin(cons[:, 0] * n + cons[:, 1], codes)])
+    return np.concatenate(out) if out else np.zeros((0, 2), dtype=np.int64)
+
+
+# ----------------------------------------------------------------------------- FreeCAD side
+def _face_index(name: str) -> int:
+    """'Face12' -> 11, with a CadError for anything else."""
+    if not (isinstance(name, str) and name.startswith("Face") and name[4:].isdigit()):
+        raise CadError(f"{name!r} is not a face name such as 'Face1': select faces, not edges or vertices")
+    return int(name[4:]) - 1
+
+
+def _arrays(points, facets):
+    v = np.array([(p.x, p.y, p.z) for p in points], dtype=float).reshape(-1, 3)
+    return v, np.asarray(facets, dtype=np.int64).reshape(-1, 3)
+
+
+def tessellate_faces(shape, face_names, deflection=None):
+    """Tessellate named faces of one shape into one welded, oriented, seam-cut triangle mesh.
+
+    Parameters
+    ----------
+    shape : Part.Shape
+        The object's shape (global placement applied).
+    face_names : list of str
+        ``["Face1", ...]``.
+    deflection : float, optional
+        Chord deflection in mm; default :func:`default_deflection` of the faces' diagonal.
+
+    Returns
+    -------
+    vertices : (n, 3) float
+    triangles : (t, 3) int
+        Counter-clockwise about each face's outward normal.
+    deflection : float
+        The deflection used.
+    """
+    import Part
+
+    if not face_names:
+        raise CadError("no faces were selected: select one or more faces of the part")
+    # a deep copy without triangulation: display meshes must not change the result
+    shape = shape.copy(True, False)
+    n_faces = len(shape.Faces)
+    idx = []
+    for name in face_names:  # one iteration per selected face
+        i = _face_index(name)
+        if i >= n_faces:
+            raise CadError(f"{name} does not exist: the shape has {n_faces} faces")
+        if i not in idx:
+            idx.append(i)
+    faces = [shape.Faces[i] for i in idx]
+    comp = Part.makeCompound(faces)
+    diag = comp.BoundBox.DiagonalLength
+    defl = default_deflection(diag) if not deflection else float(deflection)
+    comp.tessellate(defl)  # one BRepMesh call for all faces: shared edges conform
+    verts, tris, groups = [], [], []
+    offset = 0
+    for fi, face in enumerate(faces):  # one iteration per face (reuses the mesh above)
+        v, t = _arrays(*face.tessellate(defl))
+        if len(t) == 0:
+            raise CadError(f"{face_names[fi]} could not be meshed by FreeCAD (no triangles)")
+        t = _orient_like_face(face, v, t)
+        seams = [
+            np.array([(p.x, p.y, p.z) for p in e.discretize(Deflection=defl * SEAM_DISTANCE_FRACTION / 2)])
+            for e in face.Edges
+            if e.isSeam(face)
+        ]
+        if seams:
+            cut = seam_cut_edges(v, t, seams, defl * SEAM_DISTANCE_FRACTION)
+            if len(cut):
+                t, src = cut_along_edges(t, cut)
+                v = v[src]
+        verts.append(v)
+        tris.append(t + offset)
+        groups.append(np.full(len(v), fi))
+        offset += len(v)
+    v, t = weld_by_position(
+        np.concatenate(verts), np.concatenate(tris), np.concatenate(groups), WELD_RELATIVE_TOLERANCE * max(diag, 1.0)
+    )
+    return v, t, defl
+
+
+def _orient_like_face(face, v, t):
+    """Reverse the triangles when they disagree with the face's outward normal.
+
+    The test uses the largest triangle: its normal against ``face.normalAt`` at the
+    parameters of its centroid (``normalAt`` includes the face orientation).
+    """
+    a = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    k = int(np.argmax(np.linalg.norm(a, axis=1)))
+    import FreeCAD as App
+
+    c = v[t[k]].mean(axis=0)
+    u, w = face.Surface.parameter(App.Vector(*c))
+    nrm = face.normalAt(u, w)
+    if float(np.dot(a[k], [nrm.x, nrm.y, nrm.z])) < 0:
+        return t[:, ::-1].copy()
+    return t
+
+
+def _quad_meshes(shape, face_names, size, deflection):
+    """Quad-dominant meshes from the headless CAD path, through a BREP file."""
+    try:
+        from rreo_core.cad import load_shape, mesh_faces
+
+        import OCP  # noqa: F401
+    except ImportError as exc:
+        raise CadError(
+            "quadrilateral elements need rreo's CAD path (OCP and gmsh) in FreeCAD's Python, "
+            f"which is not available here ({exc}); use ElementType 'Triangles', or export the part "
+            "as STEP and run `rreo flatten part.step --element quad` from the command line"
+        ) from None
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "part.brep")
+        shape.exportBrep(path)
+        occ_shape = load_shape(path)
+    numbers = [_face_index(n) + 1 for n in face_names]
+    meshes, _ = mesh_faces(
+        occ_shape, numbers, element="quad", size=size or None, linear_deflection=deflection or None
+    )
+    return meshes
+
+
+def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0):
+    """One SurfaceMesh per linked object from a ``PropertyLinkSubList`` value.
+
+    Parameters
+    ----------
+    links : list of (DocumentObject, tuple of str)
+        ``[(obj, ("Face1", "Face3")), ...]``; entries of the same object are merged.
+    element : {"Triangles", "Quads"}
+    size : float
+        Target element size in mm, 0 for the tessellation as it is.
+    deflection : float
+        Chord deflection in mm, 0 for the default.
+
+    Returns
+    -------
+    meshes : list of SurfaceMesh
+    sources : list of str
+        ``"Label: Face1, Face3"`` of each mesh.
+    """
+    merged = {}
+    for obj, subs in links:  # one iteration per linked object
+        if obj is None:
+            raise CadError("a source object of the blank was deleted: edit the blank's Source")
+        subs = [subs] if isinstance(subs, str) else list(subs)
+        merged.setdefault(obj.Name, (obj, []))[1].extend(s for s in subs if s)
+    if not merged:
+        raise CadError("the blank has no source faces: select faces and run Flatten again")
+    meshes, sources = [], []
+    for obj, subs in merged.values():  # one iteration per object
+        label = f"{obj.Label}: {', '.join(subs)}"
+        shape = getattr(obj, "Shape", None)
+        if shape is None or shape.isNull():
+            raise CadError(f"{obj.Label} has no shape to flatten")
+        if element == "Quads":
+            quad = _quad_meshes(shape, subs, size, deflection)
+            meshes.extend(quad)
+            sources.extend([label] * len(quad))
+            continue
+        if element != "Triangles":
+            raise CadError(f"ElementType must be 'Triangles' or 'Quads', got {element!r}")
+        v, t, _ = tessellate_faces(shape, subs, deflection or None)
+        v, t = subdivide(v, t, size)
+        meshes.append(SurfaceMesh(v, t))
+        sources.append(label)
+    return meshes, sources

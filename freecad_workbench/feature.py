@@ -1,0 +1,291 @@
+"""The parametric ``FlatBlank`` document object (App side, works headless).
+
+``FlatBlank`` links the source faces, holds the mesh and solver parameters, and on
+recompute runs the same engine as the command line (:func:`rreo_core.blank.develop`):
+its ``Shape`` is the flat blank (faces with holes on the XY plane) and its ``Sketch``
+link points at a ``Sketcher::SketchObject`` rebuilt with the outline.
+
+The proxy class path ``freecad_workbench.feature.FlatBlank`` is stored in saved files:
+keep it stable (or leave a shim) so old documents reopen.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import FreeCAD as App
+
+from rreo_core.errors import InputError
+
+#: Proxy type tag, stored in files.
+TYPE = "RREO::FlatBlank"
+ELEMENT_TYPES = ["Triangles", "Quads"]
+INIT_CHOICES = ["auto", "lscm", "floater"]
+MODE_CHOICES = ["fast", "paper"]
+OUTLINE_MODES = ["lines", "bsplines"]
+#: Default chord deviation when simplifying the outline for Shape, Sketch and DXF (mm).
+DEFAULT_OUTLINE_TOLERANCE_MM = 0.01
+#: B-spline mode: a turn sharper than this (degrees) between chords is kept as a corner.
+CORNER_ANGLE_DEG = 30.0
+
+# (type, name, group, tooltip, default) of the editable parameters
+PARAMETERS = [
+    ("App::PropertyEnumeration", "ElementType", "Mesh", "Triangles (FreeCAD tessellation) or quads (gmsh)", None),
+    ("App::PropertyLength", "ElementSize", "Mesh", "Target element edge length; 0 keeps the tessellation", 0.0),
+    ("App::PropertyLength", "Deflection", "Mesh", "Chord deflection of the tessellation; 0 = automatic", 0.0),
+    ("App::PropertyFloat", "Theta", "Solver", "Step weight theta of eq. (11), 0.6-0.8 in the paper", 0.7),
+    ("App::PropertyFloat", "PoissonRatio", "Solver", "Poisson's ratio: 0 keeps angles, towards 1 areas", 0.3),
+    ("App::PropertyFloat", "Tolerance", "Solver", "Stop when the relative step is below this", None),
+    ("App::PropertyInteger", "MaxIterations", "Solver", "Iteration cap", None),
+    ("App::PropertyEnumeration", "InitialMap", "Solver", "Initial map: auto, LSCM or Floater", None),
+    ("App::PropertyEnumeration", "SolverMode", "Solver", "fast, or paper (re-factorise every step)", None),
+    ("App::PropertyEnumeration", "OutlineMode", "Outline", "Sketch geometry: lines or B-splines", None),
+    ("App::PropertyLength", "OutlineTolerance", "Outline", "Chord deviation of Shape/Sketch/DXF", DEFAULT_OUTLINE_TOLERANCE_MM),
+    ("App::PropertyBool", "Force", "Solver", "Keep a blank that fails its quality certificate", False),
+]
+ENUMS = {"ElementType": ELEMENT_TYPES, "InitialMap": INIT_CHOICES, "SolverMode": MODE_CHOICES, "OutlineMode": OUTLINE_MODES}
+
+# read-only results: (type, name, tooltip)
+RESULTS = [
+    ("App::PropertyInteger", "Iterations", "Solver iterations"),
+    ("App::PropertyBool", "Converged", "The solver met its tolerance"),
+    ("App::PropertyString", "StopReason", "Why the solver stopped"),
+    ("App::PropertyFloat", "AreaDistortion", "D_area, eq. (13)"),
+    ("App::PropertyFloat", "AngleDistortion", "Mean squared relative corner-angle error"),
+    ("App::PropertyFloat", "MaxAreaStrain", "Largest |A_flat/A_3d - 1| of an element"),
+    ("App::PropertyInteger", "FlippedElements", "Elements turned over in the blank"),
+    ("App::PropertyArea", "Area3D", "Area of the meshed source faces"),
+    ("App::PropertyArea", "Area2D", "Area of the flat mesh"),
+    ("App::PropertyInteger", "Elements", "Elements of the mesh"),
+    ("App::PropertyStringList", "Warnings", "Warnings of the engine"),
+]
+
+
+def _solver_defaults():
+    from rreo_core import solver
+
+    return {"Tolerance": solver.DEFAULT_TOL, "MaxIterations": solver.DEFAULT_MAX_ITER}
+
+
+class FlatBlank:
+    """Proxy of a ``Part::FeaturePython`` holding a developed blank."""
+
+    def __init__(self, obj):
+        obj.Proxy = self
+        self._blank = None
+        self._meshes = None
+        self.ensure_properties(obj)
+
+    # ------------------------------------------------------------------ properties
+    def ensure_properties(self, obj):
+        """Add missing properties (new objects and files from older versions)."""
+        have = set(obj.PropertiesList)
+        if "Source" not in have:
+            obj.addProperty("App::PropertyLinkSubList", "Source", "Blank", "Faces to develop")
+        defaults = _solver_defaults()
+        for typ, name, group, tip, default in PARAMETERS:  # one iteration per property
+            if name in have:
+                continue
+            obj.addProperty(typ, name, group, tip)
+            if name in ENUMS:
+                setattr(obj, name, ENUMS[name])
+                setattr(obj, name, ENUMS[name][0])
+            else:
+                setattr(obj, name, defaults.get(name, default))
+        if "Sketch" not in have:
+            obj.addProperty("App::PropertyLink", "Sketch", "Blank", "Sketch holding the outline (rebuilt on recompute)")
+        for typ, name, tip in RESULTS:  # one iteration per property
+            if name not in have:
+                obj.addProperty(typ, name, "Results", tip)
+            obj.setEditorMode(name, 1)  # read-only
+
+    def onDocumentRestored(self, obj):
+        self._blank = None
+        self._meshes = None
+        self.ensure_properties(obj)
+
+    def __getstate__(self):
+        return None
+
+    def __setstate__(self, state):
+        self._blank = None
+        self._meshes = None
+
+    dumps = __getstate__
+    loads = __setstate__
+
+    # ------------------------------------------------------------------ recompute
+    def solver_options(self, obj):
+        """The keyword arguments of :func:`rreo_core.blank.develop` from the properties."""
+        return {
+            "theta": float(obj.Theta),
+            "nu": float(obj.PoissonRatio),
+            "tol": float(obj.Tolerance),
+            "max_iter": int(obj.MaxIterations),
+            "init": str(obj.InitialMap),
+            "mode": str(obj.SolverMode),
+        }
+
+    def meshes(self, obj):
+        from . import adapter
+
+        return adapter.meshes_from_links(
+            obj.Source,
+            element=str(obj.ElementType),
+            size=float(obj.ElementSize),
+            deflection=float(obj.Deflection),
+        )
+
+    def execute(self, obj):
+        """Mesh the source faces, develop them, and rebuild Shape, results and Sketch."""
+        from rreo_core.blank import develop
+
+        meshes, sources = self.meshes(obj)
+        # repair=False: the adapter's mesh is already welded and oriented, and the engine's
+        # repair would weld the intentionally cut seams shut again
+        blank = develop(meshes, repair=False, force=bool(obj.Force), sources=sources, **self.solver_options(obj))
+        self._meshes, self._blank = meshes, blank
+        tol = float(obj.OutlineTolerance)
+        loops = simplified_loops(blank.outline, tol)
+        obj.Shape = outline_shape(loops)
+        self._set_results(obj, blank, meshes)
+        if obj.Sketch is not None:
+            fill_sketch(obj.Sketch, loops, str(obj.OutlineMode))
+
+    def _set_results(self, obj, blank, meshes):
+        m = blank.metrics
+        obj.Iterations = int(m["iterations"])
+        obj.Converged = bool(m["converged"])
+        obj.StopReason = str(m["stop_reason"])
+        obj.AreaDistortion = float(m["d_area"])
+        obj.AngleDistortion = float(m["angle_distortion"])
+        obj.MaxAreaStrain = float(m["max_area_strain"])
+        obj.FlippedElements = int(m["flipped"])
+        obj.Area3D = float(m["area_3d"])
+        obj.Area2D = float(m["area_2d"])
+        obj.Elements = int(sum(mm.n_elements for mm in meshes))
+        obj.Warnings = [str(w) for w in blank.warnings]
+
+    def blank(self, obj):
+        """The engine's Blank of the last recompute (recomputing when none is cached)."""
+        if self._blank is None:
+            self.execute(obj)
+        return self._blank
+
+
+
+# ----------------------------------------------------------------------------- geometry
+def simplified_loops(outline, tolerance):
+    """[(points (k, 2) float, is_outer, part)] of the outline, simplified within ``tolerance``."""
+    from rreo_core.outline import simplify_closed
+
+    out = []
+    for lp in outline.loops:  # one iteration per loop
+        keep = simplify_closed(lp.points, tolerance)
+        out.append((lp.points[keep], lp.is_outer, lp.part))
+    return out
+
+
+def _vectors(points):
+    return [App.Vector(float(x), float(y), 0.0) for x, y in points]
+
+
+def outline_shape(loops):
+    """Flat faces with holes on the XY plane, one per part (a compound when several)."""
+    import Part
+
+    faces = []
+    by_part = {}
+    for pts, is_outer, part in loops:  # one iteration per loop
+        v = _vectors(pts)
+        wire = Part.makePolygon(v + v[:1])
+        by_part.setdefault(part, []).append((is_outer, wire))
+    for part, wires in by_part.items():  # one iteration per part
+        # the bullseye face maker nests holes inside their outer wire
+        made = Part.makeFace([w for _, w in wires], "Part::FaceMakerBullseye")
+        faces.extend(made.Faces)
+    if len(faces) == 1:
+        return faces[0]
+    return Part.makeCompound(faces)
+
+
+def _corner_splits(pts):
+    """Indices of points where the loop turns by more than :data:`CORNER_ANGLE_DEG`."""
+    d_in = pts - np.roll(pts, 1, axis=0)
+    d_out = np.roll(pts, -1, axis=0) - pts
+    cos = np.einsum("ij,ij->i", d_in, d_out) / (np.linalg.norm(d_in, axis=1) * np.linalg.norm(d_out, axis=1))
+    return np.flatnonzero(cos < np.cos(np.radians(CORNER_ANGLE_DEG)))
+
+
+def fill_sketch(sketch, loops, mode="lines"):
+    """Replace the sketch's geometry by the loops, closed with Coincident constraints.
+
+    Parameters
+    ----------
+    sketch : Sketcher::SketchObject
+    loops : list of (points (k, 2), is_outer, part)
+    mode : {"lines", "bsplines"}
+        ``"bsplines"`` interpolates a B-spline between consecutive corners of a loop
+        (straight pieces of two points stay lines).
+    """
+    import Part
+    import Sketcher
+
+    sketch.deleteAllGeometry()
+    geo, cons = [], []
+    for pts, _, _ in loops:  # one iteration per loop
+        k = len(pts)
+        first = len(geo)
+        if mode == "bsplines":
+            cuts = _corner_splits(pts)
+            if len(cuts) == 0:
+                cuts = np.array([0, k // 3, (2 * k) // 3])
+            ring = np.concatenate([pts, pts])
+            pieces = [ring[a : (b if b > a else b + k) + 1] for a, b in zip(cuts, np.roll(cuts, -1))]
+        else:
+            pieces = [np.stack([pts[i], pts[(i + 1) % k]]) for i in range(k)]
+        for piece in pieces:  # one iteration per sketch curve
+            v = _vectors(piece)
+            if len(v) == 2:
+                geo.append(Part.LineSegment(v[0], v[1]))
+            else:
+                bs = Part.BSplineCurve()
+                bs.interpolate(v)
+                geo.append(bs)
+        n = len(geo) - first
+        cons.extend(Sketcher.Constraint("Coincident", first + i, 2, first + (i + 1) % n, 1) for i in range(n))
+    sketch.addGeometry(geo, False)
+    sketch.addConstraint(cons)
+    # the blank links the sketch, so the sketch was recomputed before the blank changed
+    # it: recompute it now, or it would stay touched after the document's recompute
+    sketch.recompute()
+    sketch.purgeTouched()
+
+
+def create(source, name="FlatBlank", doc=None, with_sketch=True, **params):
+    """Create a FlatBlank (and its Sketch) in ``doc`` without recomputing.
+
+    Parameters
+    ----------
+    source : list of (DocumentObject, list of str)
+    with_sketch : bool
+        Also create the ``Sketcher::SketchObject`` the blank fills.
+    **params
+        Property values, e.g. ``PoissonRatio=0.45``, ``ElementSize=2``.
+    """
+    doc = doc or App.ActiveDocument
+    obj = doc.addObject("Part::FeaturePython", name)
+    FlatBlank(obj)
+    obj.Source = [(o, tuple(s)) for o, s in source]
+    for key, value in params.items():  # one iteration per option
+        if key not in obj.PropertiesList:
+            raise InputError(f"unknown FlatBlank parameter {key!r}: use one of {[p[1] for p in PARAMETERS]}")
+        setattr(obj, key, value)
+    if with_sketch:
+        sk = doc.addObject("Sketcher::SketchObject", name + "Sketch")
+        obj.Sketch = sk
+    if App.GuiUp:
+        from .viewprovider import ViewProviderFlatBlank
+
+        ViewProviderFlatBlank(obj.ViewObject)
+    return obj

@@ -1,0 +1,220 @@
+"""Headless tests of the FreeCAD workbench, run inside ``freecadcmd`` (see ``run_tests.py``).
+
+Expected values come from the geometry: developable faces flatten to their exact
+development, doubly curved faces keep their area, DXF files are read back with ezdxf.
+"""
+
+import math
+import os
+import tempfile
+import unittest
+
+import numpy as np
+
+import FreeCAD as App
+import Part
+
+import freecad_workbench as rw
+from freecad_workbench import adapter
+from rreo_core.blank import develop
+from rreo_core.errors import CadError
+
+#: Exactness asked of developable faces (mm), from the issue.
+EXACT_MM = 0.05
+#: Chord deflection used by the tests (mm): fine enough for EXACT_MM, fast enough.
+DEFLECTION_MM = 0.005
+
+
+def sorted_size(shape):
+    bb = shape.BoundBox
+    return sorted([bb.XLength, bb.YLength]), bb.ZLength
+
+
+class WorkbenchCase(unittest.TestCase):
+    def setUp(self):
+        self.doc = App.newDocument("rreo_test")
+        self.tmp = tempfile.mkdtemp(prefix="rreo_fc_")
+
+    def tearDown(self):
+        App.closeDocument(self.doc.Name)
+
+    def cylinder(self, radius=10.0, height=20.0, angle=360.0):
+        c = self.doc.addObject("Part::Cylinder", "Cylinder")
+        c.Radius, c.Height, c.Angle = radius, height, angle
+        self.doc.recompute()
+        return c
+
+
+class TestDevelopable(WorkbenchCase):
+    def test_full_cylinder_face_is_cut_at_its_seam_into_the_exact_rectangle(self):
+        r, h = 10.0, 20.0
+        c = self.cylinder(r, h)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM)
+        (w, l), dz = sorted_size(b.Shape)
+        self.assertLess(dz, 1e-9)
+        self.assertAlmostEqual(w, h, delta=EXACT_MM)
+        self.assertAlmostEqual(l, 2 * math.pi * r, delta=EXACT_MM)
+        self.assertEqual(len(b.Shape.Faces), 1)
+        self.assertEqual(len(b.Shape.Faces[0].Wires), 1)
+        self.assertAlmostEqual(b.Shape.Area, 2 * math.pi * r * h, delta=EXACT_MM * (2 * h + 4 * math.pi * r))
+        self.assertTrue(b.Converged)
+        self.assertEqual(b.FlippedElements, 0)
+
+    def test_result_is_the_engine_result_for_the_same_mesh(self):
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, PoissonRatio=0.25)
+        meshes, _ = adapter.meshes_from_links(b.Source, deflection=DEFLECTION_MM)
+        ref = develop(meshes, repair=False, nu=0.25)
+        eng = b.Proxy.blank(b)
+        self.assertEqual(b.Area2D, ref.metrics["area_2d"])
+        self.assertEqual(b.Iterations, ref.metrics["iterations"])
+        np.testing.assert_array_equal(eng.outline.loops[0].points, ref.outline.loops[0].points)
+
+    def test_two_adjacent_faces_develop_into_one_blank(self):
+        r, h = 10.0, 20.0
+        c = self.cylinder(r, h, 90.0)
+        lateral = c.Shape.Faces[0]
+        side = [
+            f"Face{i + 1}"
+            for i, f in enumerate(c.Shape.Faces)
+            if abs(f.Area - r * h) < 1e-6 and any(e.isSame(g) for e in f.Edges for g in lateral.Edges)
+        ][0]
+        b = rw.flatten_faces(c, ["Face1", side], Deflection=DEFLECTION_MM)
+        self.assertEqual(len(b.Shape.Faces), 1)  # one connected blank
+        (w, l), _ = sorted_size(b.Shape)
+        self.assertAlmostEqual(w, h, delta=EXACT_MM)
+        self.assertAlmostEqual(l, math.pi * r / 2 + r, delta=EXACT_MM)
+
+    def test_face_with_holes_keeps_its_holes(self):
+        box = self.doc.addObject("Part::Box", "Plate")
+        box.Length, box.Width, box.Height = 100.0, 50.0, 2.0
+        holes = []
+        for x in (25.0, 75.0):  # two through holes of radius 8
+            cy = self.doc.addObject("Part::Cylinder", "Hole")
+            cy.Radius, cy.Height = 8.0, 4.0
+            cy.Placement.Base = App.Vector(x, 25.0, -1.0)
+            holes.append(cy)
+        fused = self.doc.addObject("Part::MultiFuse", "Holes")
+        fused.Shapes = holes
+        cut = self.doc.addObject("Part::Cut", "Cut")
+        cut.Base, cut.Tool = box, fused
+        self.doc.recompute()
+        top = [f"Face{i + 1}" for i, f in enumerate(cut.Shape.Faces) if abs(f.CenterOfMass.z - 2.0) < 1e-9][0]
+        b = rw.flatten_faces(cut, [top], Deflection=DEFLECTION_MM)
+        face = b.Shape.Faces[0]
+        self.assertEqual(len(face.Wires), 3)
+        exact = 100.0 * 50.0 - 2 * math.pi * 8.0**2
+        perimeter = 300.0 + 4 * math.pi * 8.0
+        self.assertAlmostEqual(b.Shape.Area, exact, delta=perimeter * 2 * b.OutlineTolerance.Value + 0.01)
+        inner = sorted(w.Length for w in face.Wires)[:2]
+        for length in inner:
+            self.assertAlmostEqual(length, 2 * math.pi * 8.0, delta=EXACT_MM)
+
+
+class TestDoublyCurved(WorkbenchCase):
+    def test_spherical_cap_keeps_its_area_without_flips(self):
+        s = self.doc.addObject("Part::Sphere", "Sphere")
+        s.Radius, s.Angle1, s.Angle2 = 100.0, -90.0, -60.0
+        self.doc.recompute()
+        b = rw.flatten_faces(s, ["Face1"], Deflection=0.05)
+        area = s.Shape.Faces[0].Area
+        self.assertLess(abs(b.Shape.Area - area) / area, 1e-3)
+        self.assertEqual(b.FlippedElements, 0)
+        self.assertGreater(b.AreaDistortion, 0.0)  # a sphere is not developable
+
+
+class TestParametric(WorkbenchCase):
+    def test_changing_the_source_updates_blank_and_sketch(self):
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM)
+        sk = b.Sketch
+        self.assertAlmostEqual(sorted_size(sk.Shape)[0][0], 20.0, delta=EXACT_MM)
+        self.assertAlmostEqual(sorted_size(sk.Shape)[0][1], 2 * math.pi * 10.0 / 3, delta=EXACT_MM)
+        c.Height = 35.0
+        self.doc.recompute()
+        (w, l), _ = sorted_size(b.Shape)
+        self.assertAlmostEqual(w, 2 * math.pi * 10.0 / 3, delta=EXACT_MM)
+        self.assertAlmostEqual(l, 35.0, delta=EXACT_MM)
+        self.assertAlmostEqual(sorted_size(sk.Shape)[0][1], 35.0, delta=EXACT_MM)
+        self.assertEqual([o.Name for o in self.doc.Objects if "Invalid" in o.State or "Touched" in o.State], [])
+
+    def test_recompute_is_idempotent(self):
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM)
+        first = [v.Point for v in b.Shape.Vertexes]
+        n_geo = len(b.Sketch.Geometry)
+        b.touch()
+        self.doc.recompute()
+        self.assertEqual([v.Point for v in b.Shape.Vertexes], first)
+        self.assertEqual(len(b.Sketch.Geometry), n_geo)
+
+    def test_sketch_loops_are_closed_by_coincident_constraints(self):
+        c = self.cylinder(10.0, 20.0, 120.0)
+        s = self.doc.addObject("Part::Sphere", "Sphere")
+        s.Radius, s.Angle1, s.Angle2 = 100.0, -90.0, -60.0
+        self.doc.recompute()
+        for src, mode in ((c, "lines"), (c, "bsplines"), (s, "bsplines")):
+            b = rw.flatten_faces(src, ["Face1"], Deflection=0.05, OutlineMode=mode, name="B" + mode)
+            sk = b.Sketch
+            kinds = {type(g).__name__ for g in sk.Geometry}
+            # the cylinder's rectangle has only straight sides; the cap is round
+            self.assertIn("BSplineCurve" if src is s else "LineSegment", kinds)
+            coinc = [k for k in sk.Constraints if k.Type == "Coincident"]
+            self.assertEqual(len(coinc), len(sk.Geometry))
+            self.assertEqual(len(sk.Shape.Wires), 1)
+            self.assertTrue(sk.Shape.Wires[0].isClosed())
+            self.assertAlmostEqual(Part.Face(sk.Shape.Wires[0]).Area, b.Shape.Area, delta=0.01 * b.Shape.Area)
+
+    def test_save_reopen_recompute(self):
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, PoissonRatio=0.4)
+        area, name = b.Shape.Area, b.Name
+        path = os.path.join(self.tmp, "blank.FCStd")
+        self.doc.saveAs(path)
+        App.closeDocument(self.doc.Name)
+        self.doc = App.openDocument(path)
+        b = self.doc.getObject(name)
+        self.assertEqual(type(b.Proxy).__name__, "FlatBlank")
+        self.assertAlmostEqual(b.PoissonRatio, 0.4)
+        self.assertAlmostEqual(b.Shape.Area, area, places=6)
+        self.doc.getObject("Cylinder").Height = 30.0
+        self.doc.recompute()
+        self.assertAlmostEqual(sorted_size(b.Shape)[0][1], 30.0, delta=EXACT_MM)
+        self.assertEqual(b.getEditorMode("Iterations"), ["ReadOnly"])
+
+    def test_edge_instead_of_face_is_refused_with_a_clear_message(self):
+        c = self.cylinder()
+        with self.assertRaises(CadError) as ctx:
+            rw.flatten_faces(c, ["Edge1"])
+        self.assertIn("not a face", str(ctx.exception))
+
+
+class TestDxf(WorkbenchCase):
+    def test_export_reads_back_in_mm_with_closed_loops_and_the_blank_area(self):
+        import ezdxf
+
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM)
+        b2 = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, name="Second")
+        path = os.path.join(self.tmp, "blank.dxf")
+        rw.export_dxf(b, path)
+        doc = ezdxf.readfile(path)
+        self.assertEqual(doc.header["$INSUNITS"], 4)
+        polys = doc.modelspace().query("LWPOLYLINE")
+        self.assertEqual(len(polys), 1)
+        self.assertEqual(polys[0].dxf.layer, "CUT_OUTER")
+        self.assertTrue(polys[0].closed)
+        p = np.array([q[:2] for q in polys[0].get_points()])
+        area = 0.5 * abs(np.dot(p[:, 0], np.roll(p[:, 1], -1)) - np.dot(p[:, 1], np.roll(p[:, 0], -1)))
+        self.assertAlmostEqual(area, b.Shape.Area, delta=1e-6 * area)
+        both = os.path.join(self.tmp, "both.dxf")
+        summary = rw.export_dxf([b, b2], both)
+        self.assertEqual(summary["n_outer"], 2)
+        polys = ezdxf.readfile(both).modelspace().query("LWPOLYLINE")
+        boxes = [np.array([q[:2] for q in e.get_points()]) for e in polys]
+        # side by side, not overlapping
+        self.assertLess(min(boxes[0][:, 0].max(), boxes[1][:, 0].max()), max(boxes[0][:, 0].min(), boxes[1][:, 0].min()))
+
+
+if __name__ == "__main__":
+    unittest.main()
