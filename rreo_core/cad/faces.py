@@ -10,6 +10,9 @@ from .occ import _ocp, face_map
 #: order of the membrane strain needed to flatten the face; 1e-4 is far below any forming
 #: tolerance but far above the K of a developable face sampled numerically (~1e-12).
 DOUBLY_CURVED_KA = 1.0e-4
+#: Relative precision of the face area integration.  BRepGProp's default (no epsilon) is off
+#: by -0.09 % on the Machina flange's B-spline skins (486 923 vs 487 361 mm^2).
+AREA_RELATIVE_EPS = 1.0e-7
 #: UV sample grid per direction for the Gaussian curvature test.
 CURVATURE_SAMPLES = 7
 #: Resolution passed to the local-properties evaluator, in mm.
@@ -94,7 +97,7 @@ def list_faces(shape):
         gtype = BRepAdaptor_Surface(face).GetType()
         name = _SURFACE_NAMES.get(getattr(gtype, "name", str(gtype)).split(".")[-1], "other")
         props = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(face, props)
+        BRepGProp.SurfaceProperties_s(face, props, AREA_RELATIVE_EPS)
         area = float(props.Mass())
         if name in _DEVELOPABLE:
             kmax = 0.0
