@@ -54,7 +54,8 @@ def cst_stiffness(x: np.ndarray, D: np.ndarray) -> np.ndarray:
     # B holds 2A * (true B); k = |A| B^T D B / (2A)^2 = B^T D B / (4 |A|)
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = 1.0 / (2.0 * np.abs(a2))
-    return np.einsum("mji,jk,mkl->mil", B, D, B) * scale[:, None, None]
+    k = np.swapaxes(B, 1, 2) @ (D @ B)
+    return k * scale[:, None, None]
 
 
 def _q4_shape_derivatives():
@@ -101,7 +102,8 @@ def q4_stiffness(x: np.ndarray, D: np.ndarray) -> np.ndarray:
     B[:, :, 1, 1::2] = dNx[:, :, 1]
     B[:, :, 2, 0::2] = dNx[:, :, 1]
     B[:, :, 2, 1::2] = dNx[:, :, 0]
-    return np.einsum("mgji,jk,mgkl,mg->mil", B, D, B, np.abs(det))
+    kg = np.swapaxes(B, 2, 3) @ ((D @ B) * np.abs(det)[:, :, None, None])
+    return kg.sum(axis=1)
 
 
 def element_stiffness(kind: str, x: np.ndarray, D: np.ndarray) -> np.ndarray:

@@ -190,7 +190,7 @@ def _flatten_patches(mesh, parts, opts, progress):
     n = mesh.n_vertices
     uv = np.full((n, 2), np.nan)
     results = [(_flatten_used(sub, opts, progress), ids) for sub, ids in parts]
-    size = max(np.nanmax(r.uv, axis=0) - np.nanmin(r.uv, axis=0) for r, _ in results).max()
+    size = max(float((np.nanmax(r.uv, axis=0) - np.nanmin(r.uv, axis=0)).max()) for r, _ in results)
     x = 0.0
     for r, ids in results:  # one per patch
         lo = np.nanmin(r.uv, axis=0)

@@ -1,0 +1,378 @@
+"""The ``rreo`` command line.
+
+Exit status: 0 success; 2 bad input or usage (one line on stderr, nothing written);
+3 the blank failed its quality check (no DXF unless ``--force``); 1 internal error;
+130 interrupted (Ctrl-C: nothing written, earlier outputs untouched).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import time
+
+from . import __version__
+from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
+
+#: Input length units and their factor to millimetres.
+UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
+CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
+#: Show the progress line only for runs longer than this (seconds).
+PROGRESS_DELAY_S = 1.0
+
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_QUALITY, EXIT_INTERRUPT = 0, 1, 2, 3, 130
+
+
+class UsageError(InputError):
+    """Bad command-line usage."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one clear line, exit 2
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _positive(kind):
+    def conv(s):
+        try:
+            v = kind(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {s!r}")
+        return v
+
+    return conv
+
+
+def _nonneg_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+    if not v >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {s!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="rreo",
+        description="Sheet-metal blank development: flatten curved surfaces (meshes or CAD faces) "
+        "into a flat blank (DXF) with the RR/EO method.",
+        epilog="Examples:\n  rreo demo -o out\n  rreo flatten part.obj -o blank.dxf --report blank.png\n"
+        "  rreo faces part.step\n  rreo flatten part.step --faces 1,3 -o blank.dxf --json metrics.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--version", action="version", version=f"rreo {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    f = sub.add_parser(
+        "flatten",
+        help="flatten a mesh or CAD file into a DXF blank",
+        description="Flatten a surface given as a mesh file (OBJ, OFF, STL, PLY, Abaqus .inp, Nastran "
+        ".bdf/.nas, LS-DYNA .k) or as faces of a CAD file (STEP, IGES, BREP) into a flat blank.",
+    )
+    f.add_argument("input", metavar="INPUT", help="mesh or CAD file")
+    f.add_argument("-o", "--output", metavar="OUT.dxf", help="DXF blank to write")
+    f.add_argument("--json", metavar="METRICS.json", help="write the metrics as JSON")
+    f.add_argument("--mesh-out", metavar="FLAT.obj", help="write the flat mesh (z = 0) as OBJ")
+    f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
+    f.add_argument("--report", metavar="REPORT.png", help="write a strain-map report (PNG, or SVG by extension)")
+    g = f.add_argument_group("solver")
+    g.add_argument("--theta", type=float, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
+    g.add_argument("--nu", type=float, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
+                   "towards 1 keeps areas (default 0.3, sheet steel)")
+    g.add_argument("--tol", type=_positive(float), default=None, help="relative step tolerance (default 1e-7)")
+    g.add_argument("--max-iter", type=int, default=None, help="iteration cap (default 300)")
+    g.add_argument("--init", choices=("auto", "lscm", "floater"), default="auto", help="initial map (default auto)")
+    g.add_argument("--mode", choices=("fast", "paper"), default="fast",
+                   help="fast (default) or paper-faithful re-factorisation every iteration; same answer")
+    o = f.add_argument_group("units and output")
+    o.add_argument("--units", choices=sorted(UNITS), default=None,
+                   help="length unit of a mesh file (default mm); CAD files carry their own units")
+    o.add_argument("--tolerance", type=_nonneg_float, default=0.01, metavar="MM",
+                   help="chord deviation allowed when simplifying DXF loops (default 0.01 mm)")
+    o.add_argument("--dxf-version", choices=("R2000", "R12"), default="R2000", help="DXF version (default R2000)")
+    o.add_argument("--labels", action="store_true", help="write part labels on layer MARK")
+    o.add_argument("--force", action="store_true", help="write the blank even if it fails its quality check")
+    o.add_argument("--quiet", action="store_true", help="no progress output")
+    c = f.add_argument_group("CAD input (STEP / IGES / BREP)")
+    c.add_argument("--faces", metavar="LIST", help="faces to flatten, FreeCAD numbering, e.g. 1,3,5-7 (default all)")
+    c.add_argument("--element", choices=("tri", "quad"), default="tri", help="element type (quad needs gmsh)")
+    c.add_argument("--size", type=_positive(float), metavar="MM", help="target element size in mm")
+    c.add_argument("--linear-deflection", type=_positive(float), metavar="MM", help="chord deflection in mm")
+    c.add_argument("--angular-deflection", type=_positive(float), metavar="RAD", help="angular deflection in rad")
+    f.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+
+    fa = sub.add_parser("faces", help="list the faces of a CAD file", description="List the faces of a STEP/IGES/BREP "
+                        "file: number, surface type, area, doubly curved, holes, neighbours.")
+    fa.add_argument("input", metavar="CADFILE")
+    fa.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    fa.add_argument("--debug", action="store_true", help="show tracebacks")
+
+    d = sub.add_parser("demo", help="flatten the built-in sample part", description="Flatten the built-in sample "
+                       "(a doubly-curved formed panel with a hole, quads and triangles) and write "
+                       "DIR/blank.dxf, DIR/report.png and DIR/metrics.json.")
+    d.add_argument("-o", "--output-dir", default="rreo-demo", metavar="DIR", help="output folder (default ./rreo-demo)")
+    d.add_argument("--quiet", action="store_true", help="no progress output")
+    d.add_argument("--debug", action="store_true", help="show tracebacks")
+    return p
+
+
+class Progress:
+    """A one-line progress display on stderr, shown only after PROGRESS_DELAY_S and on a terminal."""
+
+    def __init__(self, enabled: bool, label: str = "flattening"):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self.label = label
+        self.shown = False
+
+    def __call__(self, iteration, step):
+        if self.enabled and time.perf_counter() - self.t0 > PROGRESS_DELAY_S:
+            sys.stderr.write(f"\r{self.label}: iteration {iteration:4d}  step {step:.2e}  "
+                             f"{time.perf_counter() - self.t0:6.1f} s ")
+            sys.stderr.flush()
+            self.shown = True
+        return False
+
+    def close(self):
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _outputs(args):
+    outs = [getattr(args, k) for k in ("output", "json", "mesh_out", "surface_out", "report")]
+    return [x for x in outs if x]
+
+
+def _check_paths(args):
+    from .atomic import check_output_path
+
+    if not os.path.exists(args.input):
+        raise InputError(f"input file {args.input!r} does not exist")
+    if os.path.isdir(args.input):
+        raise InputError(f"input {args.input!r} is a folder, not a file")
+    outs = _outputs(args)
+    if not outs:
+        raise UsageError("nothing to write: give -o OUT.dxf (and/or --json, --mesh-out, --surface-out, --report)")
+    for o in outs:
+        check_output_path(o, [args.input])
+    if len({os.path.abspath(o) for o in outs}) != len(outs):
+        raise OutputError("two outputs have the same file name: give each output its own path")
+    if args.output and not args.output.lower().endswith(".dxf"):
+        raise OutputError(f"-o {args.output!r}: the blank is written as DXF, give a name ending in .dxf")
+    if args.report and os.path.splitext(args.report)[1].lower() not in (".png", ".svg"):
+        raise OutputError(f"--report {args.report!r}: give a name ending in .png or .svg")
+
+
+def _load(args):
+    """Read the input: list of SurfaceMesh, their labels, units factor and info."""
+    ext = os.path.splitext(args.input)[1].lower()
+    name = os.path.basename(args.input)
+    if ext in CAD_EXTENSIONS:
+        if args.units not in (None, "mm"):
+            raise UsageError("--units applies to mesh files; CAD files carry their own units (read as mm)")
+        from .cad import load_meshes
+
+        opts = dict(element=args.element, size=args.size, linear_deflection=args.linear_deflection,
+                    angular_deflection=args.angular_deflection)
+        meshes, info = load_meshes(args.input, faces=args.faces, **opts)
+        labels = [f"{name} faces {','.join(map(str, g))}" for g in info.get("groups", [[]] * len(meshes))]
+        return meshes, labels, 1.0, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}}
+    for opt in ("faces", "size", "linear_deflection", "angular_deflection"):
+        if getattr(args, opt) is not None:
+            raise UsageError(f"--{opt.replace('_', '-')} applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
+    if args.element != "tri":
+        raise UsageError("--element applies to CAD files; a mesh file is flattened with its own elements")
+    from .meshfiles import read_mesh
+
+    mesh = read_mesh(args.input)
+    units = args.units or "mm"
+    return [mesh], [name], UNITS[units], {"input": {"path": args.input, "kind": "mesh", "units": units}}
+
+
+def _jsonable(obj):
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _solver_options(args):
+    from .solver import DEFAULT_MAX_ITER, DEFAULT_TOL
+
+    return dict(theta=args.theta, nu=args.nu, tol=args.tol or DEFAULT_TOL,
+                max_iter=DEFAULT_MAX_ITER if args.max_iter is None else args.max_iter,
+                init=args.init, mode=args.mode)
+
+
+def write_outputs(blank, args, extra):
+    """Write every requested output atomically; returns the metrics dict."""
+    from .atomic import write_text_atomic
+
+    metrics = _jsonable(blank.metrics)
+    metrics.update(_jsonable(extra))
+    metrics["ok"] = bool(blank.ok)
+    write_dxf = args.output and (blank.ok or args.force)
+    if write_dxf:
+        metrics["dxf"] = _jsonable(blank.to_dxf(args.output, version=args.dxf_version, tolerance=args.tolerance,
+                                                labels=args.labels))
+    if (args.mesh_out or args.surface_out) and (blank.ok or args.force):
+        _write_meshes(blank, args.mesh_out, args.surface_out)
+    if args.report:
+        from .report import write_blank_report
+
+        write_blank_report(args.report, blank, title=os.path.basename(args.input))
+    if args.json:
+        write_text_atomic(args.json, json.dumps(metrics, indent=2, allow_nan=True) + "\n")
+    return metrics
+
+
+def _write_meshes(blank, flat_path, surface_path):
+    import numpy as np
+
+    from .meshfiles import write_obj
+
+    V, T, Q, UV = [], [], [], []
+    off = 0
+    for p in blank.parts:  # one per part
+        V.append(p.mesh.vertices)
+        UV.append(p.uv)
+        T.append(p.mesh.triangles + off)
+        Q.append(p.mesh.quads + off)
+        off += p.mesh.n_vertices
+    V, T, Q, UV = np.vstack(V), np.vstack(T), np.vstack(Q), np.vstack(UV)
+    if surface_path:
+        write_obj(surface_path, V, T, Q, comment="rreo: the 3D mesh that was flattened (mm)")
+    if flat_path:
+        write_obj(flat_path, np.column_stack([UV, np.zeros(len(UV))]), T, Q,
+                  comment="rreo: the flat blank mesh (mm, z = 0), same vertex order as the surface mesh")
+
+
+def cmd_flatten(args):
+    _check_paths(args)
+    t0 = time.perf_counter()
+    meshes, labels, scale, extra = _load(args)
+    from .blank import develop
+
+    prog = Progress(not args.quiet)
+    try:
+        blank = develop(meshes, units_scale=scale, force=True, progress=prog, sources=labels, **_solver_options(args))
+    finally:
+        prog.close()
+    blank.time_s = time.perf_counter() - t0
+    metrics = write_outputs(blank, args, extra)
+    if not blank.ok:
+        what = "written anyway (--force)" if args.force else "no DXF written (use --force to write it)"
+        raise QualityError(f"the blank failed its quality check: {'; '.join(blank.certificate.failures)}; {what}",
+                           blank.certificate, blank)
+    if not args.quiet:
+        _summary(metrics, args)
+    return EXIT_OK
+
+
+def _summary(m, args):
+    s = m["size"]
+    lines = [
+        f"blank: {s['width']:.2f} x {s['height']:.2f} mm, area {m['blank_area']:.1f} mm^2 "
+        f"(surface {m['area_3d']:.1f} mm^2), {m['n_parts']} part(s), {m['n_holes']} hole(s)",
+        f"D_area {m['d_area']:.3e}, mean angle error {m['angle_error_deg']:.3f} deg, "
+        f"max area strain {100 * m['max_area_strain']:.2f} %, flipped {m['flipped']}, "
+        f"{m['iterations']} iterations ({m['stop_reason']}), {m['time_s']:.2f} s",
+    ]
+    for w in m["warnings"]:
+        lines.append(f"warning: {w}")
+    if args.output:
+        lines.append(f"wrote {args.output}")
+    sys.stderr.write("\n".join(lines) + "\n")
+
+
+def cmd_faces(args):
+    if not os.path.exists(args.input):
+        raise InputError(f"input file {args.input!r} does not exist")
+    ext = os.path.splitext(args.input)[1].lower()
+    if ext not in CAD_EXTENSIONS:
+        raise InputError(f"'rreo faces' lists faces of CAD files ({', '.join(CAD_EXTENSIONS)}), got {ext or 'no extension'}")
+    from .cad import format_face_table, list_faces, load_shape
+
+    rows = list_faces(load_shape(args.input))
+    if args.json:
+        sys.stdout.write(json.dumps(_jsonable(rows), indent=2) + "\n")
+    else:
+        sys.stdout.write(format_face_table(rows) + "\n")
+    return EXIT_OK
+
+
+def cmd_demo(args):
+    from .samples import FORMED_PANEL
+
+    out = args.output_dir
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise OutputError(f"{out!r} exists and is not a folder")
+    os.makedirs(out, exist_ok=True)
+    ns = build_parser().parse_args(
+        ["flatten", FORMED_PANEL, "-o", os.path.join(out, "blank.dxf"), "--report", os.path.join(out, "report.png"),
+         "--json", os.path.join(out, "metrics.json")] + (["--quiet"] if args.quiet else [])
+    )
+    code = cmd_flatten(ns)
+    if not args.quiet:
+        sys.stderr.write(f"demo outputs in {os.path.abspath(out)}: blank.dxf, report.png, metrics.json\n")
+    return code
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            build_parser().print_help(sys.stderr)
+            return EXIT_INPUT
+        return {"flatten": cmd_flatten, "faces": cmd_faces, "demo": cmd_demo}[args.command](args)
+    except KeyboardInterrupt:
+        sys.stderr.write("rreo: interrupted: nothing was written\n")
+        return EXIT_INTERRUPT
+    except QualityError as exc:
+        if debug:
+            raise
+        sys.stderr.write(f"rreo: {exc}\n")
+        return EXIT_QUALITY
+    except Cancelled as exc:
+        sys.stderr.write(f"rreo: {exc}\n")
+        return EXIT_INTERRUPT
+    except InputError as exc:
+        if debug:
+            raise
+        sys.stderr.write(f"rreo: error: {exc}\n")
+        return EXIT_INPUT
+    except RreoError as exc:
+        if debug:
+            raise
+        sys.stderr.write(f"rreo: error: {exc}\n")
+        return EXIT_INTERNAL
+    except SystemExit as exc:  # --help / --version
+        return int(exc.code or 0)
+    except Exception as exc:  # a bug: say so in one line, details with --debug
+        if debug:
+            raise
+        sys.stderr.write(f"rreo: internal error: {type(exc).__name__}: {exc} (rerun with --debug and report it)\n")
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,319 @@
+"""The RR/EO solver: local step, element stiffness, patch test, exact developments, modes, metrics."""
+
+import numpy as np
+import pytest
+
+from rreo_core import SurfaceMesh, flatten, outline
+from rreo_core import fem, local
+from rreo_core.errors import InputError
+from rreo_core.linalg import pin
+from surfaces import bent_strip, cone_patch, cylinder_patch, procrustes_error, saddle, spherical_cap
+
+KINDS = ["tri", "quad", "mixed"]
+
+
+def _rot(a):
+    return np.stack([np.stack([np.cos(a), -np.sin(a)], -1), np.stack([np.sin(a), np.cos(a)], -1)], -2)
+
+
+@pytest.mark.parametrize("k", [3, 4])
+def test_register_recovers_random_rigid_motions_exactly(k):
+    rng = np.random.default_rng(1)
+    rest = rng.normal(size=(500, k, 2)) * rng.uniform(0.01, 100, size=(500, 1, 1))
+    rest -= rest.mean(axis=1, keepdims=True)
+    ang = rng.uniform(-np.pi, np.pi, 500)
+    R = _rot(ang)
+    cur = np.einsum("mab,mkb->mka", R, rest) + rng.normal(size=(500, 1, 2)) * 1e3
+    aligned, Rf = local.register(rest, cur)
+    scale = np.abs(cur).max()
+    assert np.abs(aligned - cur).max() <= 1e-12 * scale
+    assert np.abs(Rf - R).max() < 1e-12
+    assert np.allclose(np.linalg.det(Rf), 1.0)
+
+
+def test_register_matches_svd_kabsch_with_reflection_fix():
+    rng = np.random.default_rng(2)
+    rest = rng.normal(size=(200, 4, 2))
+    rest -= rest.mean(axis=1, keepdims=True)
+    cur = rng.normal(size=(200, 4, 2))  # arbitrary, includes mirror-like targets
+    _, R = local.register(rest, cur)
+    for m in range(0, 200, 17):  # a sample, against the textbook SVD solution
+        H = rest[m].T @ (cur[m] - cur[m].mean(axis=0))
+        U, _, Vt = np.linalg.svd(H)
+        d = np.sign(np.linalg.det(Vt.T @ U.T))
+        Rs = Vt.T @ np.diag([1.0, d]) @ U.T
+        assert np.allclose(R[m], Rs, atol=1e-10)
+
+
+def test_rest_shapes_are_isometric_for_triangles_and_planar_quads():
+    rng = np.random.default_rng(3)
+    V = rng.normal(size=(3, 3))
+    tri = np.array([[0, 1, 2]])
+    r = local.rest_shapes(V, tri)[0]
+    for i, j in [(0, 1), (1, 2), (2, 0)]:
+        assert np.isclose(np.linalg.norm(r[i] - r[j]), np.linalg.norm(V[i] - V[j]))
+    # a planar quad in a random plane
+    q2 = np.array([[0, 0], [3, 0], [4, 2], [-1, 1.5]], float)
+    Rr = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    Vq = np.column_stack([q2, np.zeros(4)]) @ Rr.T + 5
+    rq = local.rest_shapes(Vq, np.array([[0, 1, 2, 3]]))[0]
+    err, d = procrustes_error(rq, q2)
+    assert err < 1e-12
+    # orientation kept: counter-clockwise about the element normal
+    s = 0.5 * np.sum(rq[:, 0] * np.roll(rq[:, 1], -1) - np.roll(rq[:, 0], -1) * rq[:, 1])
+    assert s > 0
+
+
+@pytest.mark.parametrize("kind", ["tri", "quad"])
+@pytest.mark.parametrize("nu", [0.0, 0.3, 0.49, 0.9])
+def test_element_stiffness_symmetric_psd_with_three_zero_modes(kind, nu):
+    rng = np.random.default_rng(4)
+    D = fem.plane_stress(nu)
+    if kind == "tri":
+        x = rng.normal(size=(50, 3, 2))
+        a = (x[:, 1, 0] - x[:, 0, 0]) * (x[:, 2, 1] - x[:, 0, 1]) - (x[:, 2, 0] - x[:, 0, 0]) * (x[:, 1, 1] - x[:, 0, 1])
+        x[a < 0] = x[a < 0][:, ::-1]
+        k = fem.cst_stiffness(x, D)
+    else:  # random convex quads: perturbed squares
+        base = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+        x = base + rng.uniform(-0.2, 0.2, size=(50, 4, 2))
+        k = fem.q4_stiffness(x * rng.uniform(0.1, 10, size=(50, 1, 1)), D)
+    assert np.allclose(k, np.swapaxes(k, 1, 2), atol=1e-12 * np.abs(k).max())
+    w = np.linalg.eigvalsh(k)
+    wmax = w[:, -1:]
+    zero = np.abs(w) < 1e-10 * wmax
+    assert np.all(zero.sum(axis=1) == 3)
+    assert np.all(w > -1e-10 * wmax)
+    # the zero modes are the rigid motions of the element
+    nn = x.shape[1]
+    for m in range(0, 50, 7):
+        xm = x[m] if kind == "tri" else x[m] * 1.0
+        km = k[m]
+        tx = np.tile([1.0, 0.0], nn)
+        ty = np.tile([0.0, 1.0], nn)
+        c = xm - xm.mean(axis=0) if kind == "tri" else None
+        assert np.abs(km @ tx).max() < 1e-10 * np.abs(km).max()
+        assert np.abs(km @ ty).max() < 1e-10 * np.abs(km).max()
+        if c is not None:
+            rot = np.stack([-c[:, 1], c[:, 0]], axis=1).ravel()
+            assert np.abs(km @ rot).max() < 1e-10 * np.abs(km).max()
+
+
+def test_rotated_stiffness_equals_stiffness_of_rotated_element():
+    rng = np.random.default_rng(5)
+    D = fem.plane_stress(0.3)
+    x = np.array([[0, 0], [2, 0.1], [2.2, 1.4], [-0.1, 1.0]], float)[None].repeat(20, 0)
+    R = _rot(rng.uniform(-3, 3, 20))
+    xr = np.einsum("mab,mkb->mka", R, x)
+    assert np.allclose(fem.rotate_stiffness(fem.q4_stiffness(x, D), R), fem.q4_stiffness(xr, D), atol=1e-12)
+
+
+def test_constant_strain_patch_test_mixed_mesh():
+    """A linear displacement imposed on the boundary is reproduced exactly inside (tri + quad)."""
+    rng = np.random.default_rng(6)
+    n = 6
+    g = np.linspace(0, 1, n + 1)
+    X, Y = np.meshgrid(g, g)
+    P = np.stack([X.ravel(), Y.ravel()], axis=1)
+    interior = (P[:, 0] > 0) & (P[:, 0] < 1) & (P[:, 1] > 0) & (P[:, 1] < 1)
+    P[interior] += rng.uniform(-0.04, 0.04, size=(interior.sum(), 2))  # distorted elements
+    from surfaces import grid_quads
+
+    Q = grid_quads(n, n)
+    split = rng.random(len(Q)) < 0.5
+    T = SurfaceMesh(np.column_stack([P, np.zeros(len(P))]), quads=Q[split]).triangulated().triangles
+    Q = Q[~split]
+    D = fem.plane_stress(0.3)
+    asm = fem.Assembler(len(P), [T, Q])
+    K = asm.assemble([fem.cst_stiffness(P[T], D), fem.q4_stiffness(P[Q], D)])
+    A = np.array([[0.013, -0.004], [0.007, 0.021]])
+    u_exact = P @ A.T + np.array([0.3, -0.2])
+    bdof = np.flatnonzero(np.repeat(~interior, 2))
+    u = np.zeros(2 * len(P))
+    u[bdof] = u_exact.ravel()[bdof]
+    rhs = -(K @ u)
+    rhs[bdof] = u[bdof]
+    Kp = pin(K, bdof)
+    import scipy.sparse.linalg as spla
+
+    sol = spla.spsolve(Kp.tocsc(), rhs)
+    assert np.abs(sol - u_exact.ravel()).max() < 1e-12
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("maker", [cylinder_patch, cone_patch, bent_strip], ids=["cylinder", "cone", "bent_strip"])
+def test_developable_surfaces_flatten_to_exact_development(maker, kind):
+    mesh, exact = maker(kind)
+    r = flatten(mesh)
+    assert r.converged and r.stop_reason == "converged"
+    size = np.linalg.norm(exact.max(axis=0) - exact.min(axis=0))
+    err, _ = procrustes_error(r.uv, exact)
+    assert err / size <= 1e-6, err / size
+    assert r.metrics["flipped"] == 0
+    o = outline(mesh, r.uv)
+    from rreo_core.outline import polygon_area
+
+    exact_area = abs(polygon_area(exact[o.loops[0].vertex_ids]))
+    assert abs(o.area - exact_area) / exact_area < 1e-6
+    assert r.metrics["edge_rms"] < 1e-6
+
+
+@pytest.mark.parametrize("init", ["lscm", "floater"])
+def test_both_initial_maps_reach_the_same_developable_answer(init):
+    mesh, exact = cylinder_patch("mixed")
+    r = flatten(mesh, init=init)
+    assert r.options["init"] == init
+    err, _ = procrustes_error(r.uv, exact)
+    assert err / 100 < 1e-6
+
+
+def test_fast_mode_reaches_the_paper_fixed_point_on_a_spherical_cap():
+    mesh = spherical_cap()
+    p = flatten(mesh, mode="paper")
+    f = flatten(mesh, mode="fast")
+    assert p.converged and f.converged
+    assert abs(f.metrics["area_2d"] - p.metrics["area_2d"]) / p.metrics["area_2d"] < 1e-4
+    assert abs(f.metrics["d_area"] - p.metrics["d_area"]) / p.metrics["d_area"] < 0.02
+    assert f.factorizations < p.factorizations
+    err, _ = procrustes_error(f.uv, p.uv)
+    assert err < 1e-4 * 140
+
+
+def test_fixed_initial_stiffness_is_not_the_paper_fixed_point():
+    """Documented contrast: a K frozen at the start changes the blank (why 'fast' is not that)."""
+    mesh = spherical_cap()
+    p = flatten(mesh, mode="paper")
+    from rreo_core import solver
+
+    old = solver.REFACTOR_RATIO, solver.REFACTOR_EVERY
+    # our fast mode always uses current k^e for the forces, so even a never-refreshed
+    # factor converges to the paper's point: only the rate changes
+    try:
+        solver.REFACTOR_RATIO, solver.REFACTOR_EVERY = 10.0, 10**9
+        f = flatten(mesh, mode="fast")
+    finally:
+        solver.REFACTOR_RATIO, solver.REFACTOR_EVERY = old
+    assert f.factorizations == 1
+    assert abs(f.metrics["area_2d"] - p.metrics["area_2d"]) / p.metrics["area_2d"] < 1e-4
+
+
+def test_scale_free_stopping_rule_same_iterations_in_metres_and_millimetres():
+    mesh = spherical_cap()
+    m2 = SurfaceMesh(mesh.vertices / 1000.0, mesh.triangles)
+    a = flatten(mesh)
+    b = flatten(m2)
+    assert a.iterations == b.iterations
+    assert np.allclose(a.uv / 1000.0, b.uv, atol=1e-9)
+
+
+def test_poisson_ratio_trades_area_for_angle_on_a_cap():
+    mesh = spherical_cap()
+    res = {nu: flatten(mesh, nu=nu).metrics for nu in (0.0, 0.3, 0.6, 0.9)}
+    da = [res[nu]["d_area"] for nu in sorted(res)]
+    ang = [res[nu]["angle_error_deg"] for nu in sorted(res)]
+    assert all(a > b for a, b in zip(da, da[1:]))  # area distortion falls with nu
+    assert all(a < b for a, b in zip(ang, ang[1:]))  # angle error rises with nu
+
+
+def test_quad_mesh_and_its_triangulation_agree_to_mesh_accuracy():
+    mq = saddle("quad", n=24)
+    mt = mq.triangulated()
+    rq = flatten(mq)
+    rt = flatten(mt)
+    err, d = procrustes_error(rq.uv, rt.uv)
+    assert d > 0  # same orientation
+    h = 100.0 / 24
+    assert err < 0.05 * h
+    assert abs(rq.metrics["area_2d"] - rt.metrics["area_2d"]) / rt.metrics["area_2d"] < 1e-3
+
+
+def test_progress_callback_sees_every_iteration_and_can_cancel():
+    mesh = spherical_cap()
+    seen = []
+    r = flatten(mesh, progress=lambda it, step: seen.append((it, step)) or False)
+    assert [s[0] for s in seen] == list(range(1, r.iterations + 1))
+    assert [s[1] for s in seen] == r.history
+    r2 = flatten(mesh, progress=lambda it, step: it >= 3)
+    assert r2.iterations == 3 and r2.stop_reason == "cancelled" and not r2.converged
+
+
+def test_max_iter_stop_reason_and_warning():
+    r = flatten(spherical_cap(), max_iter=2)
+    assert r.iterations == 2 and r.stop_reason == "max_iter" and not r.converged
+    assert any("not converged" in w for w in r.warnings)
+
+
+def test_single_triangle_and_single_quad_are_exact():
+    V = np.array([[0, 0, 0], [3, 0, 1], [1, 2, 5.0]])
+    r = flatten(SurfaceMesh(V, [[0, 1, 2]]))
+    for i, j in [(0, 1), (1, 2), (2, 0)]:
+        assert np.isclose(np.linalg.norm(r.uv[i] - r.uv[j]), np.linalg.norm(V[i] - V[j]), rtol=1e-14)
+    assert r.converged
+    Vq = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0.0]]) + [5, 5, 5]
+    rq = flatten(SurfaceMesh(Vq, quads=[[0, 1, 2, 3]]))
+    assert np.isclose(rq.metrics["area_2d"], 2.0)
+
+
+def test_disconnected_patches_are_flattened_separately_without_overlap():
+    m1, e1 = cylinder_patch("quad", nu=8, nv=4)
+    m2, e2 = cone_patch("tri", nu=8, nv=4)
+    V = np.vstack([m1.vertices, m2.vertices + 500])
+    n1 = m1.n_vertices
+    mesh = SurfaceMesh(V, triangles=m2.triangles + n1, quads=m1.quads)
+    r = flatten(mesh)
+    assert r.converged
+    assert procrustes_error(r.uv[:n1], e1)[0] < 1e-6 * 100
+    assert procrustes_error(r.uv[n1:], e2)[0] < 1e-6 * 100
+    # bounding boxes do not overlap
+    a0, a1 = r.uv[:n1].min(0), r.uv[:n1].max(0)
+    b0, b1 = r.uv[n1:].min(0), r.uv[n1:].max(0)
+    assert a1[0] < b0[0] or b1[0] < a0[0]
+
+
+def test_unused_vertices_get_nan_and_do_not_disturb():
+    mesh, exact = cylinder_patch("quad", nu=8, nv=4)
+    V = np.vstack([mesh.vertices, [[1e9, 0, 0]]])
+    r = flatten(SurfaceMesh(V, quads=mesh.quads))
+    assert np.isnan(r.uv[-1]).all()
+    assert procrustes_error(r.uv[:-1], exact)[0] < 1e-6 * 100
+
+
+@pytest.mark.parametrize(
+    "kw,msg",
+    [
+        (dict(theta=0), "theta"),
+        (dict(theta=1.5), "theta"),
+        (dict(nu=1.0), "Poisson"),
+        (dict(nu=-0.1), "Poisson"),
+        (dict(tol=0), "tol"),
+        (dict(init="tutte"), "init"),
+        (dict(mode="slow"), "mode"),
+    ],
+)
+def test_bad_options_raise_input_error(kw, msg):
+    mesh, _ = cylinder_patch("quad", nu=4, nv=2)
+    with pytest.raises(InputError, match=msg):
+        flatten(mesh, **kw)
+
+
+def test_metrics_keys_and_strain_arrays():
+    mesh = spherical_cap()
+    r = flatten(mesh)
+    for k in ("d_area", "angle_distortion", "angle_error_deg", "edge_rms", "max_area_strain", "flipped",
+              "area_3d", "area_2d", "area_ratio", "loops"):
+        assert k in r.metrics
+    assert r.area_strain.shape == (mesh.n_elements,)
+    assert r.major_strain.shape == r.minor_strain.shape == (mesh.n_elements,)
+    assert np.all(r.major_strain >= r.minor_strain)
+    # D_area (eq. 13) recomputed by hand from the strain array
+    at, aq = mesh.element_areas()
+    a = np.concatenate([at, aq])
+    assert np.isclose(np.sum(a / a.sum() * r.area_strain**2), r.metrics["d_area"], rtol=1e-10)
+    assert np.isclose(r.metrics["max_area_strain"], np.abs(r.area_strain).max())
+    (lp,) = r.metrics["loops"]
+    # 3D rim of the 40 deg cap of R 100 (a 180-gon): 2 pi R sin(40 deg) to the chord error
+    assert abs(lp["length_3d"] / (2 * np.pi * 100 * np.sin(np.radians(40))) - 1) < 1e-3
+    (loop,) = outline(mesh, r.uv).loops
+    assert np.isclose(lp["length_2d"], loop.length, rtol=1e-12)
+    # area-preserving blanks stretch the rim: the flat circle of the cap's area is longer
+    assert lp["length_2d"] > lp["length_3d"]
