@@ -164,16 +164,29 @@ def _loop_lengths(p: BlankPart):
     return out
 
 
-def principal_transform(uv: np.ndarray, boundary_ids: np.ndarray) -> np.ndarray:
-    """(2, 3) rigid transform turning the blank so its principal axis lies along X."""
-    p = uv[boundary_ids]
-    c = p.mean(axis=0)
-    cov = np.cov((p - c).T)
-    w, V = np.linalg.eigh(cov)
-    ax = V[:, np.argmax(w)]
-    ang = -np.arctan2(ax[1], ax[0])
+def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
+    """(2, 3) rigid transform turning the blank the way the part is seen from its top.
+
+    The part is viewed along its area-weighted average normal with the global X axis
+    (or Y, if the normal is close to X) pointing right; the blank is rotated (never
+    mirrored) to best match that view (2D Procrustes), so the blank on screen and in the
+    DXF looks like the part seen from above.
+    """
+    from .initial import average_normal
+
+    n = average_normal(mesh)
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = a - np.dot(a, n) * n
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    ok = np.isfinite(uv).all(axis=1)
+    p = np.stack([mesh.vertices[ok] @ e1, mesh.vertices[ok] @ e2], axis=1)
+    q = uv[ok]
+    pc, qc = p.mean(axis=0), q.mean(axis=0)
+    h = (q - qc).T @ (p - pc)
+    ang = np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
     R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
-    return np.hstack([R, (-R @ c)[:, None]])
+    return np.hstack([R, (pc - R @ qc)[:, None]])
 
 
 def _attempt(mesh, options, progress):
@@ -274,12 +287,12 @@ def develop(
         warnings += [f"{src}: {w}" if src else w for w in r.warnings]
         parts.append((sub, r, ol, src))
         certs.append(cert)
-    # place the parts left to right, principal axis along X, bottom-aligned at y = 0
+    # place the parts left to right as seen from the top, bottom-aligned at y = 0
     placed = []
     x = 0.0
     for sub, r, ol, src in parts:
         bid = np.concatenate([lp.vertex_ids for lp in ol.outer])
-        T = principal_transform(r.uv, bid)
+        T = view_transform(sub, r.uv)
         uvp = r.uv @ T[:, :2].T + T[:, 2]
         lo = np.nanmin(uvp[bid], axis=0)
         hi = np.nanmax(uvp[bid], axis=0)
