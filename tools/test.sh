@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# Set up everything the tests need (pip extras + FreeCAD, Xvfb, LibreCAD via apt) and run the whole suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash tools/setup.sh test
+exec .venv/bin/python -m pytest -q -p no:cacheprovider tests "$@"
