@@ -1,7 +1,7 @@
 """Run the FreeCAD workbench tests inside real FreeCAD (headless suite and GUI under Xvfb).
 
 FreeCAD uses Debian's ``/usr/bin/python3`` with numpy 1.x; ezdxf comes from a venv made
-with ``--system-site-packages`` under ``.cache/freecad-venv`` (created on first use, numpy
+with ``--system-site-packages`` in ``~/.cache/rreo-freecad-venv`` (created on first use, numpy
 pinned below 2 so it never shadows Debian's numpy).  Without FreeCAD the tests are skipped
 with a reason; under ``CI=true`` they fail instead.
 """
@@ -16,7 +16,10 @@ import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HERE = os.path.join(REPO, "tests", "freecad")
-VENV = os.path.join(REPO, ".cache", "freecad-venv")
+#: Outside the repository (nothing to git-ignore); override with RREO_FREECAD_VENV.
+VENV = os.environ.get("RREO_FREECAD_VENV") or os.path.join(
+    os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "rreo-freecad-venv"
+)
 #: FreeCAD's interpreter on Debian/Ubuntu packages.
 FREECAD_PYTHON = "/usr/bin/python3"
 #: What the venv installs (numpy<2 keeps Debian's numpy in charge).
