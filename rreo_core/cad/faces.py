@@ -10,9 +10,10 @@ from .occ import _ocp, face_map
 #: order of the membrane strain needed to flatten the face; 1e-4 is far below any forming
 #: tolerance but far above the K of a developable face sampled numerically (~1e-12).
 DOUBLY_CURVED_KA = 1.0e-4
-#: Relative precision of the face area integration.  BRepGProp's default (no epsilon) is off
-#: by -0.09 % on the Machina flange's B-spline skins (486 923 vs 487 361 mm^2).
-AREA_RELATIVE_EPS = 1.0e-7
+#: Face areas use BRepGProp's default Gauss integration.  Its adaptive mode (with an epsilon)
+#: was measured unstable on trimmed faces (race-car nose face 12: 74 628 / 76 558 / 75 945 mm^2
+#: for eps 1e-2 / 1e-4 / 1e-6, the mesh converges to 76 057, the default gives 76 061); the
+#: default is off by -0.09 % on the Machina flange skins, which the table accepts.
 #: UV sample grid per direction for the Gaussian curvature test.
 CURVATURE_SAMPLES = 7
 #: Resolution passed to the local-properties evaluator, in mm.
@@ -59,12 +60,14 @@ def max_gaussian_curvature(face, samples: int = CURVATURE_SAMPLES) -> float:
     return kmax
 
 
-def list_faces(shape):
+def list_faces(shape, faces=None):
     """One row per face of ``shape``, numbered like FreeCAD's ``FaceN``.
 
     Parameters
     ----------
     shape : TopoDS_Shape
+    faces : iterable of int, optional
+        1-based numbers of the faces to list (default all).
 
     Returns
     -------
@@ -88,16 +91,19 @@ def list_faces(shape):
     from OCP.TopoDS import TopoDS
     from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
 
+    from .occ import get_faces
+
+    numbers, _ = get_faces(shape, faces)
     fmap = face_map(shape)
     anc = TopTools_IndexedDataMapOfShapeListOfShape()
     TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, anc)
     rows = []
-    for k in range(1, fmap.Extent() + 1):  # one iteration per face
+    for k in numbers:  # one iteration per face
         face = TopoDS.Face_s(fmap.FindKey(k))
         gtype = BRepAdaptor_Surface(face).GetType()
         name = _SURFACE_NAMES.get(getattr(gtype, "name", str(gtype)).split(".")[-1], "other")
         props = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(face, props, AREA_RELATIVE_EPS)
+        BRepGProp.SurfaceProperties_s(face, props)
         area = float(props.Mass())
         if name in _DEVELOPABLE:
             kmax = 0.0
