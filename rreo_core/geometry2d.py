@@ -147,6 +147,11 @@ def segments_intersect_any(loops):
     p0, p1, lid, sid, size = _loop_segments(loops)
     if len(p0) < 2:
         return []
+    # work in the unit box: the tests are then independent of offset and size
+    origin = np.minimum(p0.min(axis=0), p1.min(axis=0))
+    span = float(np.max(np.maximum(p0.max(axis=0), p1.max(axis=0)) - origin))
+    span = span if span > 0 and np.isfinite(span) else 1.0
+    p0, p1 = (p0 - origin) / span, (p1 - origin) / span
     i, j = _candidate_pairs(p0, p1)
     same = lid[i] == lid[j]
     d = np.abs(sid[i] - sid[j])
