@@ -150,7 +150,7 @@ def test_spherical_cap_area_and_no_flips():
 
 def test_full_sphere_seam_and_poles_weld_to_a_closed_surface():
     with pytest.raises(ClosedSurfaceError, match="choose the faces"):
-        mesh_faces(cq.Solid.makeSphere(30).wrapped, None)
+        mesh_faces(cq.Solid.makeSphere(30).wrapped, None, linear_deflection=0.05)
 
 
 # ---------------------------------------------------------------------------------- quads (gmsh)
