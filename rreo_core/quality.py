@@ -24,6 +24,10 @@ FLIP_REL_AREA = 1e-12
 #: Allowed relative deviation of the blank area from the surface area: |A_2d / A_3d - 1|.
 #: Sheet metal stretches by a few percent at most; a blank 20 % off is not a development.
 AREA_RATIO_BOUND = 0.2
+#: Allowed relative change of a boundary loop's length from the surface to the blank:
+#: |L_2d / L_3d - 1|.  A tube opened into a ring (it needs a cut) changes its loops by tens of
+#: percent; a spherical cap of 60 degrees under area-preserving flattening by about 15 %.
+LOOP_LENGTH_BOUND = 0.2
 #: At most this many locations are named in one message.
 MAX_PLACES = 3
 
@@ -188,6 +192,31 @@ def _loop_checks(loop_points, loop_part, loop_outer, names):
     return out
 
 
+def _loop_length_check(mesh, loops):
+    """``(name, passed, detail)``: each loop keeps its length within ``LOOP_LENGTH_BOUND``."""
+    v = mesh.vertices
+    ratio = np.array(
+        [
+            lp.length / max(float(np.linalg.norm(np.roll(v[lp.vertex_ids], -1, axis=0) - v[lp.vertex_ids], axis=1).sum()), 1e-300)
+            for lp in loops  # one per loop
+        ]
+    )
+    bad = np.flatnonzero(~(np.abs(ratio - 1) < LOOP_LENGTH_BOUND))
+    if len(bad) == 0:
+        worst = float(np.max(np.abs(ratio - 1)))
+        return "loop_lengths", True, f"boundary loop lengths kept within {100 * worst:.3g} %"
+    k = int(bad[np.argmax(np.abs(ratio[bad] - 1))])
+    names = _loop_names(loops)
+    return (
+        "loop_lengths",
+        False,
+        f"{names[k]} is {ratio[k]:.3g} times its length on the surface"
+        + (f" ({len(bad)} loops change length by more than {100 * LOOP_LENGTH_BOUND:.0f} %)" if len(bad) > 1 else "")
+        + ": the blank is badly stretched there; a tube or a closed band needs a cut, a strongly "
+        "curved surface must be cut into patches",
+    )
+
+
 def _verdict(head, why, ok_detail):
     """``(passed, detail, failure)`` of a loop check; ``head`` None means passed."""
     if head is None:
@@ -240,6 +269,8 @@ def certify(mesh: SurfaceMesh, uv, outline, result=None) -> Certificate:
       cross themselves nor each other (proper crossings, touching, collinear overlaps).
     - ``holes_inside_outer``: every hole lies inside its part's outer loop and in no other hole.
     - ``parts_do_not_overlap``: loops of different parts neither cross nor nest.
+    - ``loop_lengths``: every boundary loop keeps its 3-D length within ``LOOP_LENGTH_BOUND``
+      (a tube opened into a ring fails here).
     - ``converged``: ``result.converged`` (only when ``result`` is given).
     - ``area_ratio``: ``|A_2d / A_3d - 1| < AREA_RATIO_BOUND`` with ``A_2d`` the sum of signed
       flat element areas.
@@ -287,7 +318,7 @@ def certify(mesh: SurfaceMesh, uv, outline, result=None) -> Certificate:
         )
         record("finite", False, msg)
         for name in ("no_flipped_elements", "loops_do_not_self_intersect", "loops_do_not_overlap",
-                     "holes_inside_outer", "parts_do_not_overlap", "area_ratio"):
+                     "holes_inside_outer", "parts_do_not_overlap", "loop_lengths", "area_ratio"):
             record(name, False, "not checked: the flat positions are not finite", "")
     else:
         record("finite", True, "all flat positions are finite")
@@ -337,6 +368,8 @@ def _geometry_checks(mesh, uv, outline, record):
         )
         for name, (passed, detail, failure) in res.items():
             record(name, passed, detail, failure)
+    if loops:
+        record(*_loop_length_check(mesh, loops))
     a3 = mesh.area()
     t, q = mesh.triangles, mesh.quads
     x, y = uv[:, 0], uv[:, 1]

@@ -46,7 +46,7 @@ def test_planar_mesh_with_uv_equal_xy_passes(quads):
     assert c.failures == []
     assert set(c.checks) == {
         "finite", "no_flipped_elements", "loops_do_not_self_intersect", "loops_do_not_overlap",
-        "holes_inside_outer", "parts_do_not_overlap", "area_ratio",
+        "holes_inside_outer", "parts_do_not_overlap", "loop_lengths", "area_ratio",
     }
     assert all(p for p, _ in c.checks.values())
     assert "1 holes, all inside" in c.checks["holes_inside_outer"][1]
@@ -210,14 +210,36 @@ def test_area_ratio_bound():
     m = plane_grid(4, 4)
     uv = m.vertices[:, :2] * 1.5
     c = certify(m, uv, outline(m, uv))
-    assert [k for k, (p, _) in c.checks.items() if not p] == ["area_ratio"]
+    assert [k for k, (p, _) in c.checks.items() if not p] == ["loop_lengths", "area_ratio"]
     assert c.checks["area_ratio"][1] == "blank area 2.25 = 2.25 x surface area 1 (allowed 1 +- 0.2)"
-    assert c.failures == [
+    assert c.failures[-1:] == [
         "the blank area is 225 % of the surface area (allowed 80 % to 120 %): "
         "the surface is strongly non-developable: cut it into patches"
     ]
     s = np.sqrt(1 + AREA_RATIO_BOUND) * 0.99
     assert certify(m, m.vertices[:, :2] * s, outline(m, m.vertices[:, :2] * s)).ok
+
+
+def test_tube_opened_into_a_ring_fails_on_loop_lengths():
+    n, k = 64, 4
+    th, z = np.meshgrid(np.linspace(0, 2 * np.pi, n, endpoint=False), np.linspace(0, 1, k + 1), indexing="ij")
+    v = np.stack([np.cos(th.ravel()), np.sin(th.ravel()), z.ravel()], axis=1)
+    vid = np.arange(v.shape[0]).reshape(n, k + 1)
+    nxt = np.roll(vid, -1, axis=0)
+    cells = np.stack([vid[:, :-1], nxt[:, :-1], nxt[:, 1:], vid[:, 1:]], axis=-1).reshape(-1, 4)
+    m = SurfaceMesh(v, None, cells)
+    m.check_topology()
+    # ring of the same area: radii 0.5 .. 1.5 (outer loop 1.5 x, inner 0.5 x its 3-D length)
+    r = 1.5 - z.ravel()
+    uv = np.stack([r * np.cos(th.ravel()), r * np.sin(th.ravel())], axis=1)
+    assert not flipped_elements(m, uv).any()
+    c = certify(m, uv, outline(m, uv))
+    assert [name for name, (p, _) in c.checks.items() if not p] == ["loop_lengths"]
+    assert c.failures == [
+        "boundary loop 1 (hole of part 1) is 0.5 times its length on the surface (2 loops change length by "
+        "more than 20 %): the blank is badly stretched there; a tube or a closed band needs a cut, a "
+        "strongly curved surface must be cut into patches"
+    ]
 
 
 def cylinder_patch(n=16, k=6, radius=10.0, angle=np.pi / 2, height=8.0):
