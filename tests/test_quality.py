@@ -229,14 +229,14 @@ def test_tube_opened_into_a_ring_fails_on_loop_lengths():
     cells = np.stack([vid[:, :-1], nxt[:, :-1], nxt[:, 1:], vid[:, 1:]], axis=-1).reshape(-1, 4)
     m = SurfaceMesh(v, None, cells)
     m.check_topology()
-    # ring of the same area: radii 0.5 .. 1.5 (outer loop 1.5 x, inner 0.5 x its 3-D length)
-    r = 1.5 - z.ravel()
+    # ring of 0.9 x the area: radii 0.4 .. 1.4 (outer loop 1.4 x, inner 0.4 x its 3-D length)
+    r = 1.4 - z.ravel()
     uv = np.stack([r * np.cos(th.ravel()), r * np.sin(th.ravel())], axis=1)
     assert not flipped_elements(m, uv).any()
     c = certify(m, uv, outline(m, uv))
     assert [name for name, (p, _) in c.checks.items() if not p] == ["loop_lengths"]
     assert c.failures == [
-        "boundary loop 1 (hole of part 1) is 0.5 times its length on the surface (2 loops change length by "
+        "boundary loop 1 (hole of part 1) is 0.4 times its length on the surface (2 loops change length by "
         "more than 20 %): the blank is badly stretched there; a tube or a closed band needs a cut, a "
         "strongly curved surface must be cut into patches"
     ]
