@@ -189,9 +189,10 @@ def write_obj(path, vertices, triangles=None, quads=None, *, comment=None):
     if comment:
         for line in str(comment).splitlines():
             buf.write(f"# {line}\n")
-    np.savetxt(buf, v, fmt="v %.17g %.17g %.17g")
+    # one C-level %-format per block: much faster than np.savetxt's per-row loop
+    buf.write(("v %.17g %.17g %.17g\n" * len(v)) % tuple(v.ravel().tolist()))
     for b in blocks:
-        np.savetxt(buf, b, fmt="f" + " %d" * b.shape[1])
+        buf.write((("f" + " %d" * b.shape[1] + "\n") * len(b)) % tuple(b.ravel().tolist()))
     with atomic_path(path) as tmp:
         with open(tmp, "w", encoding="ascii", newline="\n") as fh:
             fh.write(buf.getvalue())

@@ -85,13 +85,16 @@ def numbers_per_line(src: Source, text: bytes, first_line=None, what="number"):
         How many numbers each line holds.
     """
     b = np.frombuffer(text, dtype=np.uint8)
-    n_lines = int(np.count_nonzero(b == 10)) + 1
+    newlines = np.flatnonzero(b == 10)
+    n_lines = newlines.size + 1
     if b.size == 0:
         return np.zeros(0), np.zeros(n_lines, dtype=np.int64)
     tok = ~_WS[b]
-    starts = np.flatnonzero(tok & np.concatenate(([True], ~tok[:-1])))
-    line_of_byte = np.cumsum(b == 10)
-    counts = np.bincount(line_of_byte[starts], minlength=n_lines).astype(np.int64)
+    starts = np.flatnonzero(tok[1:] & ~tok[:-1]) + 1
+    if tok[0]:
+        starts = np.concatenate(([0], starts))
+    line_of_start = np.searchsorted(newlines, starts)
+    counts = np.bincount(line_of_start, minlength=n_lines).astype(np.int64)
     values = None
     if starts.size:
         try:
@@ -105,11 +108,11 @@ def numbers_per_line(src: Source, text: bytes, first_line=None, what="number"):
     else:
         values = np.zeros(0)
     if values is None:
-        _raise_bad_token(src, text, starts, line_of_byte, first_line, what)
+        _raise_bad_token(src, text, line_of_start, first_line, what)
     return values, counts
 
 
-def _raise_bad_token(src, text, starts, line_of_byte, first_line, what):
+def _raise_bad_token(src, text, line_of_start, first_line, what):
     """Find the first token that is not a plain number and raise a located error."""
     tokens = text.split()
     for i, t in enumerate(tokens):
@@ -119,7 +122,7 @@ def _raise_bad_token(src, text, starts, line_of_byte, first_line, what):
         except ValueError:
             ok = None
         if ok is None:
-            local = int(line_of_byte[starts[i]]) if i < len(starts) else 0
+            local = int(line_of_start[i]) if i < len(line_of_start) else 0
             line = int(first_line[local]) if first_line is not None else local + 1
             shown = t[:40].decode("latin-1")
             raise src.error(f"expected a {what}, found {shown!r}", line)
@@ -143,7 +146,7 @@ def as_indices(src: Source, values, what: str, line_of=None) -> np.ndarray:
     if bad.any():
         i = int(np.flatnonzero(bad.ravel())[0])
         line = line_of(i) if line_of is not None else None
-        raise src.error(f"expected an integer {what}, found {v.ravel()[i]!r}", line)
+        raise src.error(f"expected an integer {what}, found {v.ravel()[i]:.17g}", line)
     return v.astype(np.int64)
 
 

@@ -346,7 +346,7 @@ def _dyna_table(src, lines, numbers, widths, what):
         vals, counts = numbers_per_line(src, fixed_fields_text(mat, widths), numbers[~free], what)
         if (counts != len(widths)).any():
             i = int(np.flatnonzero(counts != len(widths))[0])
-            raise src.error(f"cannot read the fixed-column {what} fields", numbers[~free][i])
+            raise src.error(f"cannot split the fixed-column fields (a {what} has a space inside?)", numbers[~free][i])
         out[~free] = vals.reshape(-1, len(widths))
     if free.any():
         text = b"\n".join(arr[free])
@@ -359,7 +359,7 @@ def _dyna_table(src, lines, numbers, widths, what):
 def _dyna_nodes(src, block, first_line, wide):
     lines, numbers = _nonempty_lines(block, first_line)
     widths = [10 if wide else 8, 16, 16, 16]
-    table = _dyna_table(src, lines, numbers, widths, "node")
+    table = _dyna_table(src, lines, numbers, widths, "number in a *NODE line")
     ids = as_indices(src, table[:, 0], "node id", lambda i: int(numbers[i]))
     xyz = table[:, 1:4]
     check_finite(src, xyz, lambda i: int(numbers[i]))
@@ -375,7 +375,7 @@ def _dyna_shells(src, block, first_line, extra, wide):
             int(numbers[-1]),
         )
     lines, numbers = lines[::per], numbers[::per]
-    table = _dyna_table(src, lines, numbers, [10 if wide else 8] * 10, "element")
+    table = _dyna_table(src, lines, numbers, [10 if wide else 8] * 10, "number in an *ELEMENT_SHELL line")
     refs = as_indices(src, table[:, 2:6], "node id", lambda p: int(numbers[p // 4]))
     refs[:, 3] = np.where(refs[:, 3] == 0, refs[:, 2], refs[:, 3])  # n4 = 0: a triangle
     tri = refs[:, 2] == refs[:, 3]

@@ -255,7 +255,7 @@ def _count_prefixed(src, vals, n, line_of):
             raise src.error(f"the header declares {n} faces but the file ends after {done} (truncated file?)")
         k = vals[pos]
         if not (k == int(k) and 0 <= k <= 1_000_000):
-            raise src.error(f"expected a face corner count, found {k!r}", line_of(pos))
+            raise src.error(f"expected a face corner count, found {k:.17g}", line_of(pos))
         k = int(k)
         m = min(window, n - done, (vals.size - pos) // (k + 1))
         if m == 0:
@@ -350,16 +350,46 @@ def _read_ascii_stl(src):
     return corners
 
 
+def _weld_exact(corners):
+    """Merge exactly equal points (+0 and -0 are equal); keep first-occurrence order.
+
+    Sorting a 64-bit hash of the coordinate bits is several times faster than a
+    lexicographic row sort.  Rows with equal hash but different coordinates (a
+    collision, probability ~1e-7 for a million points) may stay unmerged; the tolerance
+    weld that follows merges them.
+
+    Parameters
+    ----------
+    corners : (m, 3) float64
+
+    Returns
+    -------
+    points : (n, 3) float64
+    index : (m,) int64
+        ``points[index] == corners``.
+    """
+    c = np.ascontiguousarray(corners, dtype=np.float64) + 0.0  # -0.0 -> +0.0
+    bits = c.view(np.uint64).reshape(-1, 3)
+    h = (bits[:, 0] * _H1) ^ (bits[:, 1] * _H2) ^ (bits[:, 2] * _H3)  # wraps modulo 2**64
+    order = np.argsort(h, kind="stable")
+    cs, hs = c[order], h[order]
+    new = np.ones(len(c), dtype=bool)
+    new[1:] = (hs[1:] != hs[:-1]) | (cs[1:] != cs[:-1]).any(axis=1)
+    group = np.cumsum(new) - 1
+    first = order[new]  # smallest original index of each group (stable sort)
+    rank = np.empty(first.size, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(first.size)
+    index = np.empty(len(c), dtype=np.int64)
+    index[order] = rank[group]
+    return c[np.sort(first)], index
+
+
+_H1, _H2, _H3 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9)
+
+
 def _weld(src, corners, weld_tolerance):
     """Merge equal (then nearly equal) corners; keep first-occurrence order."""
-    uniq, first, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    # renumber unique points by first occurrence in the file
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    pts = uniq[order]
-    idx = rank[inverse]
+    pts, idx = _weld_exact(corners)
     diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))) if len(pts) else 0.0
     if weld_tolerance and diag > 0 and len(pts) > 1:
         pairs = cKDTree(pts).query_pairs(weld_tolerance * diag, output_type="ndarray")
