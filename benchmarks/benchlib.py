@@ -208,11 +208,12 @@ def versions() -> dict:
 
     v = dict(python=sys.version.split()[0], numpy=numpy.__version__, scipy=scipy.__version__,
              backend=linalg.backend_name())
-    try:
-        import igl
+    from importlib import metadata
 
-        v["libigl"] = getattr(igl, "__version__", "?")
-    except ImportError:
-        v["libigl"] = "absent"
+    for dist in ("libigl", "scikit-sparse", "matplotlib", "cadquery"):
+        try:
+            v[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            v[dist] = "absent"
     v["RREO_SOLVER"] = os.environ.get("RREO_SOLVER", "")
     return v
