@@ -106,6 +106,79 @@ def q4_stiffness(x: np.ndarray, D: np.ndarray) -> np.ndarray:
     return kg.sum(axis=1)
 
 
+def cst_forces(x: np.ndarray, q: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """``k(x) q`` for constant-strain triangles without forming ``k`` (same numbers, O(m)).
+
+    Parameters
+    ----------
+    x : (m, 3, 2) float
+        Geometry the stiffness is built on.
+    q : (m, 3, 2) float
+        Nodal displacements.
+    D : (3, 3) float
+
+    Returns
+    -------
+    (m, 3, 2) float
+        Nodal forces ``|A| B^T D B q``.
+    """
+    x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
+    b = np.stack([x1[:, 1] - x2[:, 1], x2[:, 1] - x0[:, 1], x0[:, 1] - x1[:, 1]], axis=1)
+    c = np.stack([x2[:, 0] - x1[:, 0], x0[:, 0] - x2[:, 0], x1[:, 0] - x0[:, 0]], axis=1)
+    a2 = (x1[:, 0] - x0[:, 0]) * (x2[:, 1] - x0[:, 1]) - (x2[:, 0] - x0[:, 0]) * (x1[:, 1] - x0[:, 1])
+    u, v = q[..., 0], q[..., 1]
+    exx = np.einsum("mi,mi->m", b, u)
+    eyy = np.einsum("mi,mi->m", c, v)
+    gxy = np.einsum("mi,mi->m", c, u) + np.einsum("mi,mi->m", b, v)
+    # B holds 2A x the true B: stress from (2A) eps, forces |A| B^T sigma / (2A)^2
+    sxx = D[0, 0] * exx + D[0, 1] * eyy
+    syy = D[1, 0] * exx + D[1, 1] * eyy
+    sxy = D[2, 2] * gxy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = 1.0 / (2.0 * np.abs(a2))
+    fx = (b * sxx[:, None] + c * sxy[:, None]) * w[:, None]
+    fy = (c * syy[:, None] + b * sxy[:, None]) * w[:, None]
+    return np.stack([fx, fy], axis=2)
+
+
+def q4_forces(x: np.ndarray, q: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """``k(x) q`` for Q4 quadrilaterals (2x2 Gauss) without forming ``k``.
+
+    Parameters
+    ----------
+    x, q : (m, 4, 2) float
+    D : (3, 3) float
+
+    Returns
+    -------
+    (m, 4, 2) float
+    """
+    J = np.einsum("gan,mnd->mgad", _DN, x)  # (m, g, 2, 2)
+    det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        i00, i11 = J[..., 1, 1] / det, J[..., 0, 0] / det
+        i01, i10 = -J[..., 0, 1] / det, -J[..., 1, 0] / det
+    # dN/dx, dN/dy at every Gauss point: (m, g, 4)
+    dx = i00[..., None] * _DN[None, :, 0, :] + i01[..., None] * _DN[None, :, 1, :]
+    dy = i10[..., None] * _DN[None, :, 0, :] + i11[..., None] * _DN[None, :, 1, :]
+    u, v = q[..., 0], q[..., 1]
+    exx = np.einsum("mgn,mn->mg", dx, u)
+    eyy = np.einsum("mgn,mn->mg", dy, v)
+    gxy = np.einsum("mgn,mn->mg", dy, u) + np.einsum("mgn,mn->mg", dx, v)
+    w = np.abs(det)
+    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
+    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
+    sxy = D[2, 2] * gxy * w
+    fx = np.einsum("mgn,mg->mn", dx, sxx) + np.einsum("mgn,mg->mn", dy, sxy)
+    fy = np.einsum("mgn,mg->mn", dy, syy) + np.einsum("mgn,mg->mn", dx, sxy)
+    return np.stack([fx, fy], axis=2)
+
+
+def element_forces(kind: str, x: np.ndarray, q: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """Dispatch to :func:`cst_forces` or :func:`q4_forces`."""
+    return cst_forces(x, q, D) if kind == "tri" else q4_forces(x, q, D)
+
+
 def element_stiffness(kind: str, x: np.ndarray, D: np.ndarray) -> np.ndarray:
     """Dispatch to :func:`cst_stiffness` (``"tri"``) or :func:`q4_stiffness` (``"quad"``)."""
     return cst_stiffness(x, D) if kind == "tri" else q4_stiffness(x, D)
@@ -128,11 +201,12 @@ def element_dofs(elements: np.ndarray) -> np.ndarray:
 
 
 class Assembler:
-    """COO -> CSR assembly with the sparsity pattern computed once.
+    """COO -> CSR assembly with the sparsity pattern computed once, at node level.
 
-    ``assemble(blocks)`` sums the element matrices of all blocks into one CSR matrix of
-    shape ``(2n, 2n)`` by a single ``bincount`` over a precomputed scatter map, so
-    re-assembly every iteration costs one pass over the element data.
+    The pattern is found on node pairs (k^2 per element instead of (2k)^2 DOF pairs), and
+    the DOF-level CSR structure and scatter map are derived from it arithmetically: each
+    node pair is a 2x2 block.  ``assemble`` then costs one ``bincount`` over the element
+    data.
 
     Parameters
     ----------
@@ -142,23 +216,50 @@ class Assembler:
     """
 
     def __init__(self, n_vertices: int, element_blocks):
-        self.n = 2 * n_vertices
-        rows, cols = [], []
-        self.dofs = [element_dofs(el) for el in element_blocks]
-        for dof in self.dofs:
-            d = dof.shape[1]
-            rows.append(np.repeat(dof, d, axis=1).ravel())
-            cols.append(np.tile(dof, (1, d)).ravel())
-        rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
-        cols = np.concatenate(cols) if cols else np.zeros(0, np.int64)
-        key = rows * self.n + cols
-        uniq, self._scatter = np.unique(key, return_inverse=True)
-        self._scatter = self._scatter.ravel()
-        r = uniq // self.n
-        c = uniq % self.n
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=self.n))])
-        self.indices = c
-        self.nnz = len(uniq)
+        n = int(n_vertices)
+        self.n = 2 * n
+        self.blocks = [np.asarray(el, dtype=np.int64) for el in element_blocks]
+        self.dofs = [element_dofs(el) for el in self.blocks]
+        rows = np.concatenate([np.repeat(el, el.shape[1], axis=1).ravel() for el in self.blocks])
+        cols = np.concatenate([np.tile(el, (1, el.shape[1])).ravel() for el in self.blocks])
+        # node-level pattern: sort unique keys (row-major), position of every element pair
+        key = rows * n + cols
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        first = np.empty(len(ks), dtype=bool)
+        first[:1] = True
+        first[1:] = ks[1:] != ks[:-1]
+        upos = np.cumsum(first) - 1
+        pos = np.empty(len(key), dtype=np.int64)
+        pos[order] = upos
+        ukey = ks[first]
+        nr = ukey // n
+        nc = ukey % n
+        rowlen = np.bincount(nr, minlength=n)
+        nip = np.concatenate([[0], np.cumsum(rowlen)])
+        self.nnz = 4 * len(ukey)
+        # DOF-level CSR: dof row 2r+a holds, for every node column c of node row r, dofs 2c, 2c+1
+        self.indptr = np.concatenate([[0], np.cumsum(np.repeat(2 * rowlen, 2))])
+        within = np.arange(len(ukey)) - nip[nr]
+        idx = np.empty((len(ukey), 2, 2), dtype=np.int64)  # [pair, a, b] -> position
+        base = 4 * nip[nr] + 2 * within
+        for a in (0, 1):
+            for b in (0, 1):
+                idx[:, a, b] = base + a * 2 * rowlen[nr] + b
+        indices = np.empty(self.nnz, dtype=np.int64)
+        indices[idx[:, :, 0].ravel()] = np.repeat(2 * nc, 2)
+        indices[idx[:, :, 1].ravel()] = np.repeat(2 * nc + 1, 2)
+        self.indices = indices
+        # scatter map for the element matrices in (m, k, 2, k, 2) = (m, 2k, 2k) layout
+        self._scatter = []
+        off = 0
+        for el in self.blocks:
+            m, k = el.shape
+            p = pos[off : off + m * k * k].reshape(m, k, k)  # node pair (i, j) position
+            off += m * k * k
+            sc = idx[p]  # (m, i, j, a, b)
+            self._scatter.append(np.transpose(sc, (0, 1, 3, 2, 4)).reshape(-1))
+        self._scatter = np.concatenate(self._scatter) if self._scatter else np.zeros(0, np.int64)
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
@@ -167,8 +268,7 @@ class Assembler:
         return sp.csr_matrix((vals, self.indices, self.indptr), shape=(self.n, self.n))
 
     def scatter_vector(self, f_blocks) -> np.ndarray:
-        """Sum element vectors (list of (m, d)) into a global (2n,) vector (eq. 7)."""
-        out = np.zeros(self.n)
-        for dof, f in zip(self.dofs, f_blocks):
-            out += np.bincount(dof.ravel(), weights=f.ravel(), minlength=self.n)
-        return out
+        """Sum element vectors (list of (m, d) or (m, k, 2)) into a global (2n,) vector (eq. 7)."""
+        dofs = np.concatenate([d.ravel() for d in self.dofs])
+        f = np.concatenate([np.asarray(x).reshape(-1) for x in f_blocks])
+        return np.bincount(dofs, weights=f, minlength=self.n)

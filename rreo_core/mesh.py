@@ -186,8 +186,10 @@ class SurfaceMesh:
             Number of half-edges on each edge (1 boundary, 2 interior, >2 non-manifold).
         """
         he, _, _ = self.halfedges
-        key = np.sort(he, axis=1)
-        edges, inv, count = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        n = np.int64(self.n_vertices)
+        key = np.minimum(he[:, 0], he[:, 1]) * n + np.maximum(he[:, 0], he[:, 1])
+        ukey, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+        edges = np.stack([ukey // n, ukey % n], axis=1)
         return edges, inv.ravel(), count
 
     @functools.cached_property
@@ -333,8 +335,8 @@ class SurfaceMesh:
         g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h, h))
         _, lab = connected_components(g, directed=False)
         v = he[:, 0]
-        pair = np.unique(np.stack([v, lab], axis=1), axis=0)
-        return np.bincount(pair[:, 0], minlength=self.n_vertices)
+        pair = np.unique(v * np.int64(lab.max() + 1) + lab)
+        return np.bincount(pair // np.int64(lab.max() + 1), minlength=self.n_vertices)
 
     def _next_halfedge(self) -> np.ndarray:
         """(h,) int: the next half-edge inside the same element."""

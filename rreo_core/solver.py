@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from . import fem, initial, linalg, local, metrics
+from . import fem, initial, kernels, linalg, local, metrics
 from .errors import InputError
 from .mesh import SurfaceMesh
 
@@ -47,8 +47,10 @@ DEGENERATE_AREA_FRACTION = 0.05
 REFACTOR_RATIO = 0.6
 #: fast mode: re-factorise at least every this many iterations.
 REFACTOR_EVERY = 25
-#: Stop as diverged when the step grew this many iterations in a row.
+#: Stop as diverged when the step grew this many iterations in a row...
 DIVERGE_PATIENCE = 8
+#: ... or when it exceeds this multiple of the smallest step so far (and one edge length).
+DIVERGE_GROWTH = 100.0
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -247,32 +249,65 @@ class _Solver:
 
     def __init__(self, mesh: SurfaceMesh, nu: float):
         self.mesh = mesh
+        self.n = mesh.n_vertices
         self.D = fem.plane_stress(nu)
-        self.blocks = [(name, el) for name, el, _ in mesh.element_blocks()]
-        self.rest = [local.rest_shapes(mesh.vertices, el) for _, el in self.blocks]
-        self.rest_area = [np.abs(metrics._signed_area_2d(r)) for r in self.rest]
-        self.k_rest = [fem.element_stiffness(name, r, self.D) for (name, _), r in zip(self.blocks, self.rest)]
-        self.asm = fem.Assembler(mesh.n_vertices, [el for _, el in self.blocks])
+        self.blocks = []
+        for name, el, _ in mesh.element_blocks():
+            rest = local.rest_shapes(mesh.vertices, el)  # (m, k, 2), centred
+            vx = np.ascontiguousarray(rest[..., 0].T)
+            vy = np.ascontiguousarray(rest[..., 1].T)
+            self.blocks.append(
+                dict(name=name, el=el, elT=np.ascontiguousarray(el.T), vx=vx, vy=vy,
+                     a0=np.abs(kernels.signed_area(vx, vy)), rest=rest)
+            )
+        self.rest = [b["rest"] for b in self.blocks]
+        self.asm = fem.Assembler(mesh.n_vertices, [b["el"] for b in self.blocks])
         self.timings = dict(initial=0.0, assembly=0.0, factorization=0.0, solve=0.0, local=0.0)
+        self.n_guarded = 0
 
-    def forces(self, P):
-        """Registration + current stiffness + element forces (eq. 1-7)."""
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
+    def forces(self, P, with_stiffness=False):
+        """Registration + element forces with the current stiffness (eq. 1-7).
+
+        Elements whose current flat shape is degenerate or inverted use the stiffness
+        of their registered rest shape E'' (= R k(E') R^T, ALGORITHM.md's guard).
+
+        Returns
+        -------
+        ks : list of (m, d, d) float
+            Element stiffness matrices used (only when ``with_stiffness``).
+        F : (2n,) float
+            Internal forces ``F_in``, interleaved.
+        """
         t = time.perf_counter()
-        ks, fs = [], []
-        for (name, el), rest, k0, a0 in zip(self.blocks, self.rest, self.k_rest, self.rest_area):
-            cur = P[el]
-            aligned, R = local.register(rest, cur)
-            q = (aligned - cur).reshape(len(el), -1)
-            k = fem.element_stiffness(name, cur, self.D)
-            a = metrics._signed_area_2d(cur)
-            bad = ~(a > DEGENERATE_AREA_FRACTION * a0) | ~np.isfinite(k).all(axis=(1, 2))
-            if name == "quad":
-                bad |= np.any(metrics._corner_cross_2d(cur) <= 0, axis=1)
+        Px = np.ascontiguousarray(P[:, 0])
+        Py = np.ascontiguousarray(P[:, 1])
+        Fx = np.zeros(self.n)
+        Fy = np.zeros(self.n)
+        ks = []
+        guarded = 0
+        for b in self.blocks:
+            elT = b["elT"]
+            X = Px[elT]
+            Y = Py[elT]
+            qx, qy, _, _ = kernels.register(b["vx"], b["vy"], X, Y)
+            a = kernels.signed_area(X, Y)
+            bad = ~(a > DEGENERATE_AREA_FRACTION * b["a0"])
+            if b["name"] == "quad":
+                bad |= ~(kernels.min_corner_cross(X, Y) > 0)
             if bad.any():
-                k[bad] = fem.rotate_stiffness(k0[bad], R[bad])
-            ks.append(k)
-            fs.append(np.einsum("mij,mj->mi", k, q))
-        F = self.asm.scatter_vector(fs)
+                guarded += int(bad.sum())
+                X = np.where(bad, X + qx, X)
+                Y = np.where(bad, Y + qy, Y)
+            fx, fy = kernels.forces(b["name"], X, Y, qx, qy, self.D)
+            Fx += np.bincount(elT.ravel(), weights=fx.ravel(), minlength=self.n)
+            Fy += np.bincount(elT.ravel(), weights=fy.ravel(), minlength=self.n)
+            if with_stiffness:
+                ks.append(fem.element_stiffness(b["name"], np.stack([X.T, Y.T], axis=-1), self.D))
+        self.n_guarded = guarded
+        F = np.empty(2 * self.n)
+        F[0::2] = Fx
+        F[1::2] = Fy
         self.timings["local"] += time.perf_counter() - t
         return ks, F
 
@@ -345,8 +380,9 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     if mesh.n_elements == 1:
         stop, converged, max_iter = "single_element", True, 0
     while it < max_iter:
-        ks, F = S.forces(P)
-        if factor is None or mode == "paper":
+        need_k = factor is None or mode == "paper"
+        ks, F = S.forces(P, with_stiffness=need_k)
+        if need_k:
             pins = _pins(P)
             factor = S.factor(ks, pins)
             factor_age = 0
@@ -378,7 +414,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
                 continue
             stop, converged = "converged", True
             break
-        if grow >= DIVERGE_PATIENCE:
+        if grow >= DIVERGE_PATIENCE or (step > 1.0 and step > DIVERGE_GROWTH * min(history)):
             stop = "diverged"
             warnings.append("the iteration diverged (the step grew for several iterations)")
             break

@@ -1,0 +1,126 @@
+"""The per-iteration hot loop in structure-of-arrays layout.
+
+Arrays are ``(k, m)``: one row per local node, one column per element, x and y apart.
+Sums over the k nodes are then k - 1 contiguous row additions instead of strided
+reductions, which makes the local step several times faster than the ``(m, k, 2)``
+reference kernels in :mod:`rreo_core.local` and :mod:`rreo_core.fem` (which the tests
+check these against, to rounding).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .fem import _DN
+
+
+def register(vx, vy, X, Y):
+    """Rigid registration (eq. 1-4) of centred rest shapes onto current elements.
+
+    Parameters
+    ----------
+    vx, vy : (k, m) float
+        Rest shapes E', centred on their centroid.
+    X, Y : (k, m) float
+        Current flat element E_t.
+
+    Returns
+    -------
+    qx, qy : (k, m) float
+        ``E'' - E_t`` with ``E'' = R E' + T``.
+    c, s : (m,) float
+        cos and sin of the rotation.
+    """
+    k = X.shape[0]
+    mx = X.sum(axis=0) / k
+    my = Y.sum(axis=0) / k
+    px = X - mx
+    py = Y - my
+    a = (vx * px).sum(axis=0) + (vy * py).sum(axis=0)  # H00 + H11
+    b = (vx * py).sum(axis=0) - (vy * px).sum(axis=0)  # H01 - H10
+    r = np.hypot(a, b)
+    ok = r > 0
+    c = np.where(ok, a / np.where(ok, r, 1.0), 1.0)
+    s = np.where(ok, b / np.where(ok, r, 1.0), 0.0)
+    qx = c * vx - s * vy - px
+    qy = s * vx + c * vy - py
+    return qx, qy, c, s
+
+
+def signed_area(X, Y):
+    """(m,) signed area of (k, m) polygons (shoelace)."""
+    k = X.shape[0]
+    if k == 3:
+        return 0.5 * ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
+    return 0.5 * ((X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0]))
+
+
+def min_corner_cross(X, Y):
+    """(m,) smallest corner cross product (next - p) x (prev - p) of (k, m) polygons."""
+    k = X.shape[0]
+    out = None
+    for i in range(k):  # over the k corners
+        n, p = (i + 1) % k, (i - 1) % k
+        c = (X[n] - X[i]) * (Y[p] - Y[i]) - (Y[n] - Y[i]) * (X[p] - X[i])
+        out = c if out is None else np.minimum(out, c)
+    return out
+
+
+def cst_forces(X, Y, qx, qy, D):
+    """``k(E_t) q`` of constant-strain triangles, (3, m) layout.
+
+    Returns
+    -------
+    fx, fy : (3, m) float
+    """
+    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
+    c = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
+    a2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    exx = (b * qx).sum(axis=0)
+    eyy = (c * qy).sum(axis=0)
+    gxy = (c * qx).sum(axis=0) + (b * qy).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = 1.0 / (2.0 * np.abs(a2))
+    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
+    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
+    sxy = D[2, 2] * gxy * w
+    return b * sxx + c * sxy, c * syy + b * sxy
+
+
+def q4_forces(X, Y, qx, qy, D):
+    """``k(E_t) q`` of Q4 quadrilaterals with 2x2 Gauss points, (4, m) layout.
+
+    Returns
+    -------
+    fx, fy : (4, m) float
+    """
+    fx = np.zeros_like(X)
+    fy = np.zeros_like(Y)
+    for g in range(4):  # over the four Gauss points
+        dxi = _DN[g, 0][:, None]
+        deta = _DN[g, 1][:, None]
+        j00 = (dxi * X).sum(axis=0)
+        j01 = (dxi * Y).sum(axis=0)
+        j10 = (deta * X).sum(axis=0)
+        j11 = (deta * Y).sum(axis=0)
+        det = j00 * j11 - j01 * j10
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+        # physical derivatives of the 4 shape functions: (4, m)
+        dx = (j11 * inv) * dxi - (j01 * inv) * deta
+        dy = (-j10 * inv) * dxi + (j00 * inv) * deta
+        exx = (dx * qx).sum(axis=0)
+        eyy = (dy * qy).sum(axis=0)
+        gxy = (dy * qx).sum(axis=0) + (dx * qy).sum(axis=0)
+        w = np.abs(det)
+        sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
+        syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
+        sxy = D[2, 2] * gxy * w
+        fx += dx * sxx + dy * sxy
+        fy += dy * syy + dx * sxy
+    return fx, fy
+
+
+def forces(kind, X, Y, qx, qy, D):
+    """Dispatch to :func:`cst_forces` or :func:`q4_forces`."""
+    return cst_forces(X, Y, qx, qy, D) if kind == "tri" else q4_forces(X, Y, qx, qy, D)
