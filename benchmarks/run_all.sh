@@ -48,6 +48,8 @@ section() { local t0=$(date +%s); "$@"; echo; echo "_(section took $(( $(date +%
   echo "## Scale: 1e4 - 1e6 elements (\`benchmarks/scale.py ${scale_args[*]:-}\`)"
   echo
   section $PY benchmarks/scale.py "${scale_args[@]}"
+  echo
+  section $PY benchmarks/freecad_command.py $( [[ -n "$quick" ]] && echo --repeat 1 )
 } > "$tmp"
 total=$(( $(date +%s) - start ))
 { cat "$tmp"; echo; echo "Whole run: ${total} s ($(( total / 60 )) min)."; } > "$tmp.2"
