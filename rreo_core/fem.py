@@ -250,21 +250,28 @@ class Assembler:
         indices[idx[:, :, 0].ravel()] = np.repeat(2 * nc, 2)
         indices[idx[:, :, 1].ravel()] = np.repeat(2 * nc + 1, 2)
         self.indices = indices
-        # scatter map for the element matrices in (m, k, 2, k, 2) = (m, 2k, 2k) layout
-        self._scatter = []
+        # per element block: the node-pair position of every (i, j) entry; the four DOF
+        # components (a, b) of a pair are summed with one bincount each
+        self._pos = []
         off = 0
         for el in self.blocks:
             m, k = el.shape
-            p = pos[off : off + m * k * k].reshape(m, k, k)  # node pair (i, j) position
+            self._pos.append(pos[off : off + m * k * k].reshape(m, k, k))
             off += m * k * k
-            sc = idx[p]  # (m, i, j, a, b)
-            self._scatter.append(np.transpose(sc, (0, 1, 3, 2, 4)).reshape(-1))
-        self._scatter = np.concatenate(self._scatter) if self._scatter else np.zeros(0, np.int64)
+        self._idx = idx
+        self.nnzb = len(ukey)
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
-        data = np.concatenate([k.reshape(-1) for k in k_blocks])
-        vals = np.bincount(self._scatter, weights=data, minlength=self.nnz)
+        vals = np.zeros(self.nnz)
+        for a in (0, 1):
+            for b in (0, 1):
+                acc = np.zeros(self.nnzb)
+                for p, k in zip(self._pos, k_blocks):
+                    m, kk, _ = p.shape
+                    comp = k.reshape(m, kk, 2, kk, 2)[:, :, a, :, b]  # (m, i, j)
+                    acc += np.bincount(p.ravel(), weights=comp.ravel(), minlength=self.nnzb)
+                vals[self._idx[:, a, b]] = acc
         return sp.csr_matrix((vals, self.indices, self.indptr), shape=(self.n, self.n))
 
     def scatter_vector(self, f_blocks) -> np.ndarray:

@@ -261,3 +261,44 @@ def lscm(mesh: SurfaceMesh, loops=None) -> np.ndarray:
     z = linalg.solve_with(solve, rhs)
     uv = np.stack([z[:n], z[n:]], axis=1)
     return uv
+
+
+#: The orthogonal projection is used as a start only if every element keeps at least this
+#: fraction of its 3D area in projection (no element close to standing on edge).
+PROJECTION_MIN_AREA_RATIO = 0.3
+
+
+def projection(mesh: SurfaceMesh):
+    """Orthogonal projection on the plane of the average normal: a free start for height fields.
+
+    Sheet-metal parts are mostly height fields over their average plane; then the
+    projection is a fold-free map with no linear solve at all.
+
+    Returns
+    -------
+    uv : (n, 2) float
+    ok : bool
+        True when every element projects with positive orientation and keeps at least
+        :data:`PROJECTION_MIN_AREA_RATIO` of its area.
+    """
+    n = average_normal(mesh)
+    e1, e2 = _plane_basis(n)
+    v = mesh.vertices - mesh.vertices[mesh.used_vertices].mean(axis=0)
+    uv = np.stack([v @ e1, v @ e2], axis=1)
+    ok = True
+    for name, el, _ in mesh.element_blocks():
+        X, Y = uv[el, 0].T, uv[el, 1].T
+        x3 = mesh.vertices[el]
+        if name == "tri":
+            a2 = 0.5 * ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
+            a3 = 0.5 * np.linalg.norm(np.cross(x3[:, 1] - x3[:, 0], x3[:, 2] - x3[:, 0]), axis=1)
+        else:
+            a2 = 0.5 * ((X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0]))
+            a3 = 0.5 * np.linalg.norm(np.cross(x3[:, 2] - x3[:, 0], x3[:, 3] - x3[:, 1]), axis=1)
+            # every corner must stay convex-compatible (no bow-tie in projection)
+            for i in range(4):  # over the four corners
+                j, k = (i + 1) % 4, (i - 1) % 4
+                c = (X[j] - X[i]) * (Y[k] - Y[i]) - (Y[j] - Y[i]) * (X[k] - X[i])
+                ok = ok and bool(np.all(c > 0))
+        ok = ok and bool(np.all(a2 >= PROJECTION_MIN_AREA_RATIO * a3))
+    return uv, ok

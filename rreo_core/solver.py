@@ -51,10 +51,14 @@ REFACTOR_EVERY = 25
 DIVERGE_PATIENCE = 8
 #: ... or when it exceeds this multiple of the smallest step so far (and one edge length).
 DIVERGE_GROWTH = 100.0
+#: fast mode: Anderson acceleration memory (0 disables it).  The accelerated iterate is a
+#: combination of earlier RR/EO steps; convergence is still judged on the plain RR/EO
+#: step at the current positions, so the fixed point is unchanged.
+ANDERSON_MEMORY = 5
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
-INIT_CHOICES = ("auto", "lscm", "floater")
+INIT_CHOICES = ("auto", "lscm", "floater", "projection")
 MODE_CHOICES = ("fast", "paper")
 
 
@@ -266,7 +270,7 @@ class _Solver:
         self.n_guarded = 0
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")
-    def forces(self, P, with_stiffness=False):
+    def forces(self, P, with_stiffness=False, stiffness_on="current"):
         """Registration + element forces with the current stiffness (eq. 1-7).
 
         Elements whose current flat shape is degenerate or inverted use the stiffness
@@ -275,7 +279,10 @@ class _Solver:
         Returns
         -------
         ks : list of (m, d, d) float
-            Element stiffness matrices used (only when ``with_stiffness``).
+            Element stiffness matrices for K (only when ``with_stiffness``): on the
+            current elements (``stiffness_on="current"``, the paper) or on the registered
+            rest shapes E'' (``"registered"``: the fast mode's preconditioner, which is
+            what the current elements tend to at convergence).
         F : (2n,) float
             Internal forces ``F_in``, interleaved.
         """
@@ -303,6 +310,8 @@ class _Solver:
             Fx += np.bincount(elT.ravel(), weights=fx.ravel(), minlength=self.n)
             Fy += np.bincount(elT.ravel(), weights=fy.ravel(), minlength=self.n)
             if with_stiffness:
+                if stiffness_on == "registered":
+                    X, Y = Px[elT] + qx, Py[elT] + qy
                 ks.append(fem.element_stiffness(b["name"], np.stack([X.T, Y.T], axis=-1), self.D))
         self.n_guarded = guarded
         F = np.empty(2 * self.n)
@@ -358,9 +367,12 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         P = initial.floater(mesh, loops)
         used_init = "floater"
     else:
-        P = initial.lscm(mesh, loops)
-        used_init = "lscm"
-        if init == "auto" and (
+        P, ok = initial.projection(mesh) if init == "auto" else (None, False)
+        used_init = "projection"
+        if not ok:
+            P = initial.lscm(mesh, loops)
+            used_init = "lscm"
+        if init == "auto" and used_init == "lscm" and (
             not np.isfinite(P).all() or metrics.flipped_elements(mesh, P).any()
         ):
             warnings.append("the LSCM start folds over: started from Floater's convex map instead")
@@ -377,16 +389,19 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     n_fact = 0
     grow = 0
     it = 0
+    accel = mode == "fast" and ANDERSON_MEMORY > 0
+    aa_dF, aa_dG, aa_prev = [], [], None
     if mesh.n_elements == 1:
         stop, converged, max_iter = "single_element", True, 0
     while it < max_iter:
         need_k = factor is None or mode == "paper"
-        ks, F = S.forces(P, with_stiffness=need_k)
+        ks, F = S.forces(P, with_stiffness=need_k, stiffness_on="current" if mode == "paper" else "registered")
         if need_k:
             pins = _pins(P)
             factor = S.factor(ks, pins)
             factor_age = 0
             n_fact += 1
+            aa_dF, aa_dG, aa_prev = [], [], None  # the map changed: restart acceleration
         rhs = theta * F
         rhs[pins] = 0.0
         ts = time.perf_counter()
@@ -398,10 +413,24 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
             stop = "diverged"
             warnings.append("the iteration produced non-finite positions and was stopped")
             break
-        P = P + q
+        prev = history[-1] if history else np.inf
+        g = P + q
+        if accel:
+            if step > prev:  # the residual grew: drop the history, take the plain step
+                aa_dF, aa_dG, aa_prev = [], [], None
+            f = q.ravel()
+            if aa_prev is not None:
+                aa_dF.append(f - aa_prev[0])
+                aa_dG.append(g.ravel() - aa_prev[1])
+                del aa_dF[:-ANDERSON_MEMORY], aa_dG[:-ANDERSON_MEMORY]
+            aa_prev = (f, g.ravel())
+            if aa_dF:
+                dF = np.stack(aa_dF, axis=1)
+                gamma = np.linalg.lstsq(dF, f, rcond=None)[0]
+                g = g - (np.stack(aa_dG, axis=1) @ gamma).reshape(-1, 2)
+        P = g
         it += 1
         factor_age += 1
-        prev = history[-1] if history else np.inf
         history.append(step)
         grow = grow + 1 if step > prev else 0
         if progress is not None and progress(it, step):
