@@ -1,18 +1,30 @@
 """The ``rreo`` command line.
 
 Exit status: 0 success; 2 bad input or usage (one line on stderr, nothing written);
-3 the blank failed its quality check (no DXF unless ``--force``); 1 internal error;
-130 interrupted (Ctrl-C: nothing written, earlier outputs untouched).
+3 the blank failed its quality check (no DXF unless ``--force``; with ``--force`` the DXF
+is written and the status is still 3); 1 internal error; 130 interrupted (Ctrl-C: nothing
+written, earlier outputs untouched).
+
+Outputs are all-or-nothing: every file of a run is first written to a hidden temporary
+file beside its target and the temporaries are renamed onto their targets together at the
+very end, so a failed or interrupted run changes no output file and leaves no partial one.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
+import math
 import os
+import re
+import signal
 import sys
+import tempfile
+import threading
 import time
+import warnings
 
 from . import __version__
 from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
@@ -35,27 +47,45 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
-def _positive(kind):
+def _arg_type(kind, ok, need):
+    """An argparse type: parse with ``kind`` (int or float), then require ``ok(value)``.
+
+    ``need`` says in words what is allowed ("positive", "in (0, 1]"); NaN is never allowed.
+    """
+
     def conv(s):
         try:
             v = kind(s)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
-        if not v > 0:
-            raise argparse.ArgumentTypeError(f"must be positive, got {s!r}")
+            raise argparse.ArgumentTypeError(
+                f"expected {'a whole number' if kind is int else 'a number'}, got {s!r}"
+            ) from None
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"must be {need}, got {s!r}")
         return v
 
     return conv
 
 
-def _nonneg_float(s):
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
-    if not v >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {s!r}")
-    return v
+def _positive(kind):
+    return _arg_type(kind, lambda v: v > 0, "positive")
+
+
+_nonneg_float = _arg_type(float, lambda v: v >= 0, ">= 0")
+_count = _arg_type(int, lambda v: v >= 0, ">= 0")
+_theta = _arg_type(float, lambda v: 0 < v <= 1, "in (0, 1]")
+_poisson = _arg_type(float, lambda v: 0 <= v < 1, "in [0, 1) (plane stress)")
+
+
+EPILOG = """\
+exit status:
+  0    success
+  1    internal error (a bug: rerun with --debug and report it)
+  2    bad input or usage: one line on stderr says what and what to do; nothing is written
+  3    the blank failed its quality check: no DXF (the --json and --report files say why);
+       with --force the DXF is written anyway and the exit status is still 3
+  130  interrupted (Ctrl-C): no output file is changed
+"""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,8 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rreo",
         description="Sheet-metal blank development: flatten curved surfaces (meshes or CAD faces) "
         "into a flat blank (DXF) with the RR/EO method.",
-        epilog="Examples:\n  rreo demo -o out\n  rreo flatten part.obj -o blank.dxf --report blank.png\n"
-        "  rreo faces part.step\n  rreo flatten part.step --faces 1,3 -o blank.dxf --json metrics.json",
+        epilog="examples:\n  rreo demo -o out\n  rreo flatten part.obj -o blank.dxf --report blank.png\n"
+        "  rreo faces part.step\n  rreo flatten part.step --faces 1,3 -o blank.dxf --json metrics.json\n\n" + EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"rreo {__version__}")
@@ -75,7 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
         "flatten",
         help="flatten a mesh or CAD file into a DXF blank",
         description="Flatten a surface given as a mesh file (OBJ, OFF, STL, PLY, Abaqus .inp, Nastran "
-        ".bdf/.nas, LS-DYNA .k) or as faces of a CAD file (STEP, IGES, BREP) into a flat blank.",
+        ".bdf/.nas, LS-DYNA .k) or as faces of a CAD file (STEP, IGES, BREP) into a flat blank. "
+        "All outputs of a run are written together at the end, or none.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     f.add_argument("input", metavar="INPUT", help="mesh or CAD file")
     f.add_argument("-o", "--output", metavar="OUT.dxf", help="DXF blank to write")
@@ -84,11 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
     f.add_argument("--report", metavar="REPORT.png", help="write a strain-map report (PNG, or SVG by extension)")
     g = f.add_argument_group("solver")
-    g.add_argument("--theta", type=float, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
-    g.add_argument("--nu", type=float, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
+    g.add_argument("--theta", type=_theta, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
+    g.add_argument("--nu", type=_poisson, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
                    "towards 1 keeps areas (default 0.3, sheet steel)")
     g.add_argument("--tol", type=_positive(float), default=None, help="relative step tolerance (default 1e-7)")
-    g.add_argument("--max-iter", type=int, default=None, help="iteration cap (default 300)")
+    g.add_argument("--max-iter", type=_count, default=None, help="iteration cap (default 300)")
     g.add_argument("--init", choices=("auto", "lscm", "floater"), default="auto", help="initial map (default auto)")
     g.add_argument("--mode", choices=("fast", "paper"), default="fast",
                    help="fast (default) or paper-faithful re-factorisation every iteration; same answer")
@@ -99,8 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="chord deviation allowed when simplifying DXF loops (default 0.01 mm)")
     o.add_argument("--dxf-version", choices=("R2000", "R12"), default="R2000", help="DXF version (default R2000)")
     o.add_argument("--labels", action="store_true", help="write part labels on layer MARK")
-    o.add_argument("--force", action="store_true", help="write the blank even if it fails its quality check")
-    o.add_argument("--quiet", action="store_true", help="no progress output")
+    o.add_argument("--force", action="store_true",
+                   help="write the DXF (and meshes) even if the blank fails its quality check; exit status still 3")
+    o.add_argument("--quiet", action="store_true", help="no progress bar and no summary (errors are still printed)")
     c = f.add_argument_group("CAD input (STEP / IGES / BREP)")
     c.add_argument("--faces", metavar="LIST", help="faces to flatten, FreeCAD numbering, e.g. 1,3,5-7 (default all)")
     c.add_argument("--element", choices=("tri", "quad"), default="tri", help="element type (quad needs gmsh)")
@@ -125,26 +159,117 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class Progress:
-    """A one-line progress display on stderr, shown only after PROGRESS_DELAY_S and on a terminal."""
+    """A one-line progress bar on a terminal, shown only once a run lasts PROGRESS_DELAY_S.
 
-    def __init__(self, enabled: bool, label: str = "flattening"):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.t0 = time.perf_counter()
+    Used as the solver's ``progress(iteration, step) -> bool`` callback (never asks to stop).
+    The bar fills with the larger of ``iteration / max_iter`` and the share of the way, on a
+    log scale, from the first step size down to the tolerance ``tol``.
+
+    Parameters
+    ----------
+    enabled : bool
+        False for ``--quiet``.
+    stream : file, optional
+        Where to draw (default ``sys.stderr``); nothing is drawn unless ``stream.isatty()``.
+    tol, max_iter : float, int
+        The solver's stopping rule, for the bar's fill.
+    clock : callable, optional
+        Seconds since an arbitrary origin (default ``time.perf_counter``).
+    """
+
+    WIDTH = 24
+
+    def __init__(self, enabled: bool, stream=None, *, label: str = "flattening", tol: float = 1e-7,
+                 max_iter: int = 300, clock=time.perf_counter):
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.enabled = bool(enabled and isatty is not None and isatty())
+        self.clock = clock
+        self.t0 = clock()
         self.label = label
+        self.tol = float(tol)
+        self.max_iter = max(int(max_iter), 1)
+        self.first_step = None
         self.shown = False
+        self.width = 0
+
+    def fraction(self, iteration, step) -> float:
+        """Share of the run done, in [0, 1]."""
+        f = min(iteration / self.max_iter, 1.0)
+        if self.first_step is None and step > 0 and math.isfinite(step):
+            self.first_step = step
+        if self.first_step and step > 0 and math.isfinite(step) and self.first_step > self.tol:
+            f = max(f, math.log(self.first_step / step) / math.log(self.first_step / self.tol))
+        return min(max(f, 0.0), 1.0)
 
     def __call__(self, iteration, step):
-        if self.enabled and time.perf_counter() - self.t0 > PROGRESS_DELAY_S:
-            sys.stderr.write(f"\r{self.label}: iteration {iteration:4d}  step {step:.2e}  "
-                             f"{time.perf_counter() - self.t0:6.1f} s ")
-            sys.stderr.flush()
+        f = self.fraction(iteration, float(step))
+        elapsed = self.clock() - self.t0
+        if self.enabled and elapsed > PROGRESS_DELAY_S:
+            n = int(round(f * self.WIDTH))
+            line = (f"\r{self.label} [{'#' * n}{'-' * (self.WIDTH - n)}] {100 * f:3.0f} %  "
+                    f"iteration {iteration}  step {step:.1e}  {elapsed:.1f} s")
+            self.width = max(self.width, len(line) - 1)
+            self.stream.write(line)
+            self.stream.flush()
             self.shown = True
         return False
 
     def close(self):
+        """Erase the bar so that the next message starts on a clean line."""
         if self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+            self.stream.write("\r" + " " * self.width + "\r")
+            self.stream.flush()
+            self.shown = False
+
+
+class Staging:
+    """All-or-nothing output files.
+
+    :meth:`path` gives a hidden temporary file beside each target (same extension, so
+    writers that pick the format from the name still work); :meth:`commit` renames all of
+    them onto their targets (Ctrl-C is ignored during these few renames); :meth:`discard`
+    deletes them.  Used as a context manager, an exception discards everything.
+    """
+
+    def __init__(self):
+        self.items = []
+
+    def path(self, target) -> str:
+        target = os.fspath(target)
+        folder = os.path.dirname(os.path.abspath(target))
+        base = os.path.basename(target)
+        fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=".part" + os.path.splitext(base)[1], dir=folder)
+        os.close(fd)
+        self.items.append((tmp, target))
+        return tmp
+
+    def commit(self):
+        umask = os.umask(0)
+        os.umask(umask)
+        main_thread = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+        try:
+            for tmp, target in self.items:  # one per output file
+                os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files: give plain open()'s mode
+                os.replace(tmp, target)
+            self.items = []
+        finally:
+            if main_thread:
+                signal.signal(signal.SIGINT, old)
+
+    def discard(self):
+        for tmp, _ in self.items:  # one per output file
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self.items = []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.discard()
+        return False
 
 
 def _outputs(args):
@@ -208,7 +333,9 @@ def _jsonable(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
-        return obj.item()
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None  # JSON has no NaN / inf
     return obj
 
 
@@ -221,28 +348,42 @@ def _solver_options(args):
 
 
 def write_outputs(blank, args, extra):
-    """Write every requested output atomically; returns the metrics dict."""
-    from .atomic import write_text_atomic
+    """Write every requested output, all or none; returns the metrics dict.
 
+    A blank that failed its quality check gets only its ``--json`` and ``--report`` (they
+    say why) unless ``--force``.
+    """
     metrics = _jsonable(blank.metrics)
     metrics.update(_jsonable(extra))
     metrics["ok"] = bool(blank.ok)
-    write_dxf = args.output and (blank.ok or args.force)
-    if write_dxf:
-        metrics["dxf"] = _jsonable(blank.to_dxf(args.output, version=args.dxf_version, tolerance=args.tolerance,
-                                                labels=args.labels))
-    if (args.mesh_out or args.surface_out) and (blank.ok or args.force):
-        _write_meshes(blank, args.mesh_out, args.surface_out)
-    if args.report:
-        from .report import write_blank_report
+    metrics["forced"] = bool(args.force and not blank.ok)
+    everything = blank.ok or args.force
+    with Staging() as stage:
+        if args.output and everything:
+            info = _jsonable(blank.to_dxf(stage.path(args.output), version=args.dxf_version,
+                                          tolerance=args.tolerance, labels=args.labels))
+            info["path"] = args.output
+            metrics["dxf"] = info
+        if (args.mesh_out or args.surface_out) and everything:
+            _write_meshes(blank, args.mesh_out and stage.path(args.mesh_out),
+                          args.surface_out and stage.path(args.surface_out))
+        if args.report:
+            from .report import write_blank_report
 
-        write_blank_report(args.report, blank, title=os.path.basename(args.input))
-    if args.json:
-        write_text_atomic(args.json, json.dumps(metrics, indent=2, allow_nan=True) + "\n")
+            write_blank_report(stage.path(args.report), blank, title=os.path.basename(args.input))
+        if args.json:
+            text = json.dumps(metrics, indent=2, allow_nan=False) + "\n"
+            with open(stage.path(args.json), "w", encoding="utf-8") as fh:
+                fh.write(text)
+        stage.commit()
     return metrics
 
 
 def _write_meshes(blank, flat_path, surface_path):
+    """The flat (z = 0) and the 3D mesh of all parts, same vertices in the same order, same faces.
+
+    Vertices no element uses (they have no flat position) are left out of both files.
+    """
     import numpy as np
 
     from .meshfiles import write_obj
@@ -250,12 +391,16 @@ def _write_meshes(blank, flat_path, surface_path):
     V, T, Q, UV = [], [], [], []
     off = 0
     for p in blank.parts:  # one per part
-        V.append(p.mesh.vertices)
-        UV.append(p.uv)
-        T.append(p.mesh.triangles + off)
-        Q.append(p.mesh.quads + off)
-        off += p.mesh.n_vertices
-    V, T, Q, UV = np.vstack(V), np.vstack(T), np.vstack(Q), np.vstack(UV)
+        used = p.mesh.used_vertices
+        new_id = np.cumsum(used) - 1 + off
+        V.append(p.mesh.vertices[used])
+        UV.append(p.uv[used])
+        T.append(new_id[p.mesh.triangles])
+        Q.append(new_id[p.mesh.quads])
+        off += int(used.sum())
+    V, UV = np.vstack(V), np.vstack(UV)
+    T = np.vstack(T).reshape(-1, 3)
+    Q = np.vstack(Q).reshape(-1, 4)
     if surface_path:
         write_obj(surface_path, V, T, Q, comment="rreo: the 3D mesh that was flattened (mm)")
     if flat_path:
@@ -269,9 +414,10 @@ def cmd_flatten(args):
     meshes, labels, scale, extra = _load(args)
     from .blank import develop
 
-    prog = Progress(not args.quiet)
+    opts = _solver_options(args)
+    prog = Progress(not args.quiet, tol=opts["tol"], max_iter=opts["max_iter"])
     try:
-        blank = develop(meshes, units_scale=scale, force=True, progress=prog, sources=labels, **_solver_options(args))
+        blank = develop(meshes, units_scale=scale, force=True, progress=prog, sources=labels, **opts)
     finally:
         prog.close()
     blank.time_s = time.perf_counter() - t0
@@ -334,43 +480,80 @@ def cmd_demo(args):
     return code
 
 
+def _one_line(text) -> str:
+    """Collapse a message to one line (messages from libraries may hold newlines)."""
+    return re.sub(r"\s+", " ", str(text)).strip()
+
+
+def _os_error(exc: OSError) -> str:
+    where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+    return f"{where}{exc.strerror or exc}: check the path and its permissions"
+
+
 def main(argv=None) -> int:
+    """Run the command line; returns the exit status (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    with warnings.catch_warnings():
+        if debug:
+            logging.captureWarnings(True)
+        else:
+            # numerical RuntimeWarnings of a failing solve must not break the one-line rule;
+            # the failure itself is reported by the quality check
+            warnings.simplefilter("ignore")
+        try:
+            return _dispatch(argv, debug)
+        finally:
+            if debug:
+                logging.captureWarnings(False)
+
+
+def _say(text):
+    sys.stderr.write(_one_line(text) + "\n")
+    sys.stderr.flush()
+
+
+def _dispatch(argv, debug) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
-            build_parser().print_help(sys.stderr)
+            build_parser().print_usage(sys.stderr)
+            _say("rreo: error: give a command: flatten, faces or demo (see 'rreo --help')")
             return EXIT_INPUT
         return {"flatten": cmd_flatten, "faces": cmd_faces, "demo": cmd_demo}[args.command](args)
     except KeyboardInterrupt:
-        sys.stderr.write("rreo: interrupted: nothing was written\n")
+        _say("rreo: interrupted: no output file was written or changed")
         return EXIT_INTERRUPT
     except QualityError as exc:
         if debug:
             raise
-        sys.stderr.write(f"rreo: {exc}\n")
+        _say(f"rreo: {exc}")
         return EXIT_QUALITY
     except Cancelled as exc:
-        sys.stderr.write(f"rreo: {exc}\n")
+        _say(f"rreo: {exc}: no output file was written or changed")
         return EXIT_INTERRUPT
     except InputError as exc:
         if debug:
             raise
-        sys.stderr.write(f"rreo: error: {exc}\n")
+        _say(f"rreo: error: {exc}")
         return EXIT_INPUT
     except RreoError as exc:
         if debug:
             raise
-        sys.stderr.write(f"rreo: error: {exc}\n")
+        _say(f"rreo: error: {exc}")
         return EXIT_INTERNAL
     except SystemExit as exc:  # --help / --version
         return int(exc.code or 0)
+    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as exc:
+        if debug:
+            raise
+        _say(f"rreo: error: {_os_error(exc)}")
+        return EXIT_INPUT
     except Exception as exc:  # a bug: say so in one line, details with --debug
         if debug:
             raise
-        sys.stderr.write(f"rreo: internal error: {type(exc).__name__}: {exc} (rerun with --debug and report it)\n")
+        _say(f"rreo: internal error: {type(exc).__name__}: {exc} (rerun with --debug and report it)")
         return EXIT_INTERNAL
 
 
