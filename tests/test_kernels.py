@@ -1,0 +1,60 @@
+"""The structure-of-arrays hot loop equals the (m, k, 2) reference kernels, and assembly is exact."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from rreo_core import fem, kernels, local
+from surfaces import saddle
+
+
+@pytest.mark.parametrize("k,kind", [(3, "tri"), (4, "quad")])
+def test_soa_register_and_forces_equal_reference(k, kind):
+    rng = np.random.default_rng(7)
+    m = 400
+    if k == 3:
+        cur = rng.normal(size=(m, 3, 2))
+    else:
+        cur = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(-0.2, 0.2, size=(m, 4, 2))
+    rest = cur + rng.normal(scale=0.05, size=cur.shape)
+    rest -= rest.mean(axis=1, keepdims=True)
+    D = fem.plane_stress(0.3)
+    aligned, _ = local.register(rest, cur)
+    q_ref = aligned - cur
+    f_ref = fem.element_forces(kind, cur, q_ref, D)
+    X, Y = cur[..., 0].T.copy(), cur[..., 1].T.copy()
+    qx, qy, c, s = kernels.register(rest[..., 0].T.copy(), rest[..., 1].T.copy(), X, Y)
+    assert np.allclose(np.stack([qx.T, qy.T], -1), q_ref, atol=1e-12)
+    fx, fy = kernels.forces(kind, X, Y, qx, qy, D)
+    assert np.allclose(np.stack([fx.T, fy.T], -1), f_ref, atol=1e-11)
+    # and the forces equal k @ q with the explicit stiffness matrices
+    kmat = fem.element_stiffness(kind, cur, D)
+    f_mat = np.einsum("mij,mj->mi", kmat, q_ref.reshape(m, -1)).reshape(m, k, 2)
+    assert np.allclose(f_ref, f_mat, atol=1e-11)
+
+
+def test_node_level_assembler_equals_plain_coo_assembly():
+    mesh = saddle("mixed", n=9)
+    D = fem.plane_stress(0.3)
+    x = mesh.vertices[:, :2]
+    asm = fem.Assembler(mesh.n_vertices, [mesh.triangles, mesh.quads])
+    kt = fem.cst_stiffness(x[mesh.triangles], D)
+    kq = fem.q4_stiffness(x[mesh.quads], D)
+    K = asm.assemble([kt, kq])
+    rows, cols, vals = [], [], []
+    for el, k in ((mesh.triangles, kt), (mesh.quads, kq)):
+        d = fem.element_dofs(el)
+        rows.append(np.repeat(d, d.shape[1], 1).ravel())
+        cols.append(np.tile(d, (1, d.shape[1])).ravel())
+        vals.append(k.ravel())
+    ref = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=K.shape).tocsr()
+    assert abs(K - ref).max() < 1e-14
+    assert K.has_sorted_indices
+    # K has exactly three zero modes (the rigid motions) for a connected mesh
+    w = np.linalg.eigvalsh(K.toarray())
+    assert np.sum(np.abs(w) < 1e-10 * w.max()) == 3
+    # force scatter (eq. 7)
+    f = [np.ones((len(mesh.triangles), 3, 2)), np.ones((len(mesh.quads), 4, 2))]
+    F = asm.scatter_vector(f)
+    valence = np.bincount(np.concatenate([mesh.triangles.ravel(), mesh.quads.ravel()]), minlength=mesh.n_vertices)
+    assert np.allclose(F[0::2], valence) and np.allclose(F[1::2], valence)
