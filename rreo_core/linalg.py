@@ -64,10 +64,18 @@ def pin(A: sp.spmatrix, pinned: np.ndarray) -> sp.csr_matrix:
     Solving the result with a zero right-hand side on ``pinned`` fixes those DOFs to zero
     without a penalty: the free block is exactly ``A[free][:, free]``.
     """
-    mask = np.ones(A.shape[0])
-    mask[pinned] = 0.0
-    Dm = sp.diags(mask)
-    return (Dm @ A @ Dm + sp.diags(1.0 - mask)).tocsr()
+    A = sp.csr_matrix(A, copy=True)
+    A.sum_duplicates()
+    pinned = np.unique(np.asarray(pinned, dtype=np.int64))
+    n = A.shape[0]
+    is_p = np.zeros(n, dtype=bool)
+    is_p[pinned] = True
+    data = A.data
+    data[is_p[A.indices]] = 0.0  # pinned columns
+    for p in pinned:  # pinned rows (a handful)
+        data[A.indptr[p] : A.indptr[p + 1]] = 0.0
+    A.eliminate_zeros()
+    return (A + sp.csr_matrix((np.ones(len(pinned)), (pinned, pinned)), shape=(n, n))).tocsr()
 
 
 def solve_with(factor, b: np.ndarray) -> np.ndarray:

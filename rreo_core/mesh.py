@@ -185,12 +185,25 @@ class SurfaceMesh:
         count : (e,) int
             Number of half-edges on each edge (1 boundary, 2 interior, >2 non-manifold).
         """
+        return self._edge_sort[:3]
+
+    @functools.cached_property
+    def _edge_sort(self):
+        """Edge table plus the half-edge order sorted by edge (pairs interior half-edges)."""
         he, _, _ = self.halfedges
         n = np.int64(self.n_vertices)
         key = np.minimum(he[:, 0], he[:, 1]) * n + np.maximum(he[:, 0], he[:, 1])
-        ukey, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        first = np.empty(len(ks), dtype=bool)
+        first[:1] = True
+        first[1:] = ks[1:] != ks[:-1]
+        ukey = ks[first]
+        inv = np.empty(len(key), dtype=np.int64)
+        inv[order] = np.cumsum(first) - 1
+        count = np.diff(np.append(np.flatnonzero(first), len(ks)))
         edges = np.stack([ukey // n, ukey % n], axis=1)
-        return edges, inv.ravel(), count
+        return edges, inv, count, order
 
     @functools.cached_property
     def components(self):
@@ -324,8 +337,9 @@ class SurfaceMesh:
         h = len(he)
         # corner node id per half-edge: (elem, from-vertex) == half-edge index itself
         # pair the two half-edges of every interior edge
-        inner = np.flatnonzero(count[he_edge] == 2)
-        order = inner[np.argsort(he_edge[inner], kind="stable")]
+        order = self._edge_sort[3]
+        # half-edges sorted by edge: the two of an interior edge are neighbours
+        order = order[count[he_edge[order]] == 2]
         a, b = order[0::2], order[1::2]
         # half-edge a: u->v in element e; b: v->u in element f.  Corner (e,u) ~ corner (f,u).
         # corner (f,u) is the half-edge of f starting at u = successor of b in f.
@@ -333,10 +347,11 @@ class SurfaceMesh:
         rows = np.concatenate([a, b])
         cols = np.concatenate([nxt[b], nxt[a]])
         g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h, h))
-        _, lab = connected_components(g, directed=False)
-        v = he[:, 0]
-        pair = np.unique(v * np.int64(lab.max() + 1) + lab)
-        return np.bincount(pair // np.int64(lab.max() + 1), minlength=self.n_vertices)
+        ncomp, lab = connected_components(g, directed=False)
+        # corners only connect around their own vertex: each component is one fan of one vertex
+        comp_vertex = np.empty(ncomp, dtype=np.int64)
+        comp_vertex[lab] = he[:, 0]
+        return np.bincount(comp_vertex, minlength=self.n_vertices)
 
     def _next_halfedge(self) -> np.ndarray:
         """(h,) int: the next half-edge inside the same element."""

@@ -18,21 +18,57 @@ from .mesh import SurfaceMesh
 
 
 def _signed_area_2d(x):
-    """(m,) signed areas of (m, k, 2) polygons (shoelace)."""
+    """(m,) signed areas of (m, k, 2) polygons (diagonal cross product; exact for k = 3, 4)."""
+    if x.shape[1] == 3:
+        return 0.5 * ((x[:, 1, 0] - x[:, 0, 0]) * (x[:, 2, 1] - x[:, 0, 1]) - (x[:, 2, 0] - x[:, 0, 0]) * (x[:, 1, 1] - x[:, 0, 1]))
+    if x.shape[1] == 4:
+        return 0.5 * ((x[:, 2, 0] - x[:, 0, 0]) * (x[:, 3, 1] - x[:, 1, 1]) - (x[:, 3, 0] - x[:, 1, 0]) * (x[:, 2, 1] - x[:, 0, 1]))
     nxt = np.roll(x, -1, axis=1)
     return 0.5 * (x[..., 0] * nxt[..., 1] - x[..., 1] * nxt[..., 0]).sum(axis=1)
 
 
+def _coords(a, el):
+    """Per-coordinate (k, m) gathers of the element nodes: list of d arrays."""
+    elT = np.ascontiguousarray(el.T)
+    return [np.ascontiguousarray(a[:, d])[elT] for d in range(a.shape[1])]
+
+
+def _corner_angles_soa(C):
+    """(k, m) unsigned interior corner angles of polygons given as per-coordinate (k, m) arrays."""
+    k = C[0].shape[0]
+    prv = [np.roll(c, 1, axis=0) - c for c in C]
+    nxt = [np.roll(c, -1, axis=0) - c for c in C]
+    dot = sum(p * q for p, q in zip(prv, nxt))
+    if len(C) == 2:
+        cr = np.abs(prv[0] * nxt[1] - prv[1] * nxt[0])
+    else:
+        cx = prv[1] * nxt[2] - prv[2] * nxt[1]
+        cy = prv[2] * nxt[0] - prv[0] * nxt[2]
+        cz = prv[0] * nxt[1] - prv[1] * nxt[0]
+        cr = np.sqrt(cx * cx + cy * cy + cz * cz)
+    del k
+    return np.arctan2(cr, dot)
+
+
+def _area_3d_soa(C):
+    """(m,) area of triangles / Newell area of quads from per-coordinate (k, m) arrays."""
+    x, y, z = C
+    if x.shape[0] == 3:
+        ax, ay, az = x[1] - x[0], y[1] - y[0], z[1] - z[0]
+        bx, by, bz = x[2] - x[0], y[2] - y[0], z[2] - z[0]
+    else:
+        ax, ay, az = x[2] - x[0], y[2] - y[0], z[2] - z[0]
+        bx, by, bz = x[3] - x[1], y[3] - y[1], z[3] - z[1]
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    return 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
+
+
 def _corner_angles(x):
     """(m, k) interior corner angles of (m, k, d) polygons (unsigned)."""
-    a = np.roll(x, 1, axis=1) - x
-    b = np.roll(x, -1, axis=1) - x
-    if x.shape[2] == 2:
-        cr = np.abs(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
-    else:
-        cr = np.linalg.norm(np.cross(a, b), axis=2)
-    dt = np.einsum("mkd,mkd->mk", a, b)
-    return np.arctan2(cr, dt)
+    C = [np.ascontiguousarray(x[..., d].T) for d in range(x.shape[2])]
+    return _corner_angles_soa(C).T
 
 
 def _corner_cross_2d(x):
@@ -60,12 +96,22 @@ def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
     for name, el, _ in mesh.element_blocks():
         x2 = uv[el]
         if name == "tri":
-            out.append(_signed_area_2d(x2) <= 0)
+            out.append(~(_signed_area_2d(x2) > 0))
         else:
             c2 = _corner_cross_2d(x2)
             c3 = _corner_cross_3d(mesh.vertices[el])
-            out.append(np.any((c2 <= 0) & (c3 > 0), axis=1) | (_signed_area_2d(x2) <= 0))
+            out.append(np.any((c2 <= 0) & (c3 > 0), axis=1) | ~(_signed_area_2d(x2) > 0))
     return np.concatenate(out)
+
+
+def _principal_stretches(F00, F01, F10, F11):
+    """Closed-form singular values (s1 >= s2 >= 0) of batched 2x2 matrices."""
+    a = F00 * F00 + F01 * F01 + F10 * F10 + F11 * F11
+    det = F00 * F11 - F01 * F10
+    disc = np.sqrt(np.maximum(a * a - 4.0 * det * det, 0.0))
+    s1 = np.sqrt(np.maximum(0.5 * (a + disc), 0.0))
+    s2 = np.sqrt(np.maximum(0.5 * (a - disc), 0.0))
+    return s1, s2
 
 
 def element_strains(mesh: SurfaceMesh, uv, rest_blocks):
@@ -86,27 +132,33 @@ def element_strains(mesh: SurfaceMesh, uv, rest_blocks):
         Principal stretches minus one of the deformation gradient (at the quad centre).
     """
     area, major, minor = [], [], []
-    v = mesh.vertices
     for (name, el, _), rest in zip(mesh.element_blocks(), rest_blocks):
-        x2 = uv[el]
-        a2 = _signed_area_2d(x2)
-        a3 = 0.5 * np.linalg.norm(np.cross(v[el[:, 2]] - v[el[:, 0]], v[el[:, -1]] - v[el[:, 1]]), axis=1) if name == "quad" else 0.5 * np.linalg.norm(np.cross(v[el[:, 1]] - v[el[:, 0]], v[el[:, 2]] - v[el[:, 0]]), axis=1)
+        X, Y = _coords(uv, el)
+        a2 = _signed_area_2d(np.stack([X.T, Y.T], axis=-1))
+        a3 = _area_3d_soa(_coords(mesh.vertices, el))
         with np.errstate(divide="ignore", invalid="ignore"):
             area.append(np.where(a3 > 0, a2 / a3 - 1.0, 0.0))
+        RX, RY = rest[..., 0].T, rest[..., 1].T
         if name == "tri":
-            dX = np.stack([rest[:, 1] - rest[:, 0], rest[:, 2] - rest[:, 0]], axis=2)
-            dx = np.stack([x2[:, 1] - x2[:, 0], x2[:, 2] - x2[:, 0]], axis=2)
-        else:  # centre of the bilinear map: average of the two mid-line vectors
-            dX = np.stack([0.5 * (rest[:, 1] + rest[:, 2] - rest[:, 0] - rest[:, 3]), 0.5 * (rest[:, 2] + rest[:, 3] - rest[:, 0] - rest[:, 1])], axis=2)
-            dx = np.stack([0.5 * (x2[:, 1] + x2[:, 2] - x2[:, 0] - x2[:, 3]), 0.5 * (x2[:, 2] + x2[:, 3] - x2[:, 0] - x2[:, 1])], axis=2)
-        det = dX[:, 0, 0] * dX[:, 1, 1] - dX[:, 0, 1] * dX[:, 1, 0]
+            d = [(RX[1] - RX[0], RY[1] - RY[0]), (RX[2] - RX[0], RY[2] - RY[0])]
+            e = [(X[1] - X[0], Y[1] - Y[0]), (X[2] - X[0], Y[2] - Y[0])]
+        else:  # centre of the bilinear map: the two mid-line vectors
+            d = [(0.5 * (RX[1] + RX[2] - RX[0] - RX[3]), 0.5 * (RY[1] + RY[2] - RY[0] - RY[3])),
+                 (0.5 * (RX[2] + RX[3] - RX[0] - RX[1]), 0.5 * (RY[2] + RY[3] - RY[0] - RY[1]))]
+            e = [(0.5 * (X[1] + X[2] - X[0] - X[3]), 0.5 * (Y[1] + Y[2] - Y[0] - Y[3])),
+                 (0.5 * (X[2] + X[3] - X[0] - X[1]), 0.5 * (Y[2] + Y[3] - Y[0] - Y[1]))]
+        # F = [e1 e2] [d1 d2]^-1 (columns)
+        det = d[0][0] * d[1][1] - d[1][0] * d[0][1]
         ok = np.abs(det) > 0
-        inv = np.zeros_like(dX)
-        inv[ok] = np.linalg.inv(dX[ok])
-        F = dx @ inv
-        s = np.linalg.svd(F, compute_uv=False)
-        major.append(np.where(ok, s[:, 0] - 1.0, 0.0))
-        minor.append(np.where(ok, s[:, 1] - 1.0, 0.0))
+        inv = 1.0 / np.where(ok, det, 1.0)
+        i00, i01, i10, i11 = d[1][1] * inv, -d[1][0] * inv, -d[0][1] * inv, d[0][0] * inv
+        F00 = e[0][0] * i00 + e[1][0] * i10
+        F01 = e[0][0] * i01 + e[1][0] * i11
+        F10 = e[0][1] * i00 + e[1][1] * i10
+        F11 = e[0][1] * i01 + e[1][1] * i11
+        s1, s2 = _principal_stretches(F00, F01, F10, F11)
+        major.append(np.where(ok, s1 - 1.0, 0.0))
+        minor.append(np.where(ok, s2 - 1.0, 0.0))
     return np.concatenate(area), np.concatenate(major), np.concatenate(minor)
 
 
@@ -131,16 +183,12 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
     v = mesh.vertices
     a3s, a2s, da, dd = [], [], [], []
     for name, el, _ in mesh.element_blocks():
-        x3 = v[el]
-        x2 = uv[el]
-        if name == "tri":
-            a3 = 0.5 * np.linalg.norm(np.cross(x3[:, 1] - x3[:, 0], x3[:, 2] - x3[:, 0]), axis=1)
-        else:
-            a3 = 0.5 * np.linalg.norm(np.cross(x3[:, 2] - x3[:, 0], x3[:, 3] - x3[:, 1]), axis=1)
-        a3s.append(a3)
-        a2s.append(_signed_area_2d(x2))
-        beta = _corner_angles(x3)
-        alpha = _corner_angles(x2)
+        C3 = _coords(v, el)
+        C2 = _coords(uv, el)
+        a3s.append(_area_3d_soa(C3))
+        a2s.append(_signed_area_2d(np.stack([C2[0].T, C2[1].T], axis=-1)))
+        beta = _corner_angles_soa(C3)
+        alpha = _corner_angles_soa(C2)
         da.append((alpha - beta).ravel())
         with np.errstate(divide="ignore", invalid="ignore"):
             dd.append(np.where(beta > 0, (alpha - beta) / beta, 0.0).ravel())
