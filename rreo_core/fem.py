@@ -260,6 +260,8 @@ class Assembler:
             off += m * k * k
         self._idx = idx
         self.nnzb = len(ukey)
+        # the same positions in (i, j, m) order, for component blocks from rreo_core.kernels
+        self._posT = [np.ascontiguousarray(p.transpose(1, 2, 0)).ravel() for p in self._pos]
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
@@ -271,6 +273,17 @@ class Assembler:
                     m, kk, _ = p.shape
                     comp = k.reshape(m, kk, 2, kk, 2)[:, :, a, :, b]  # (m, i, j)
                     acc += np.bincount(p.ravel(), weights=comp.ravel(), minlength=self.nnzb)
+                vals[self._idx[:, a, b]] = acc
+        return sp.csr_matrix((vals, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def assemble_components(self, comp_blocks) -> sp.csr_matrix:
+        """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``)."""
+        vals = np.zeros(self.nnz)
+        for a in (0, 1):
+            for b in (0, 1):
+                acc = np.zeros(self.nnzb)
+                for p, comp in zip(self._posT, comp_blocks):
+                    acc += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
                 vals[self._idx[:, a, b]] = acc
         return sp.csr_matrix((vals, self.indices, self.indptr), shape=(self.n, self.n))
 

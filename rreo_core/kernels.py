@@ -124,3 +124,63 @@ def q4_forces(X, Y, qx, qy, D):
 def forces(kind, X, Y, qx, qy, D):
     """Dispatch to :func:`cst_forces` or :func:`q4_forces`."""
     return cst_forces(X, Y, qx, qy, D) if kind == "tri" else q4_forces(X, Y, qx, qy, D)
+
+
+def _stiffness_from_gradients(grads, D):
+    """Sum over integration points of w (B_i^T D B_j) as four (k, k, m) component blocks.
+
+    ``grads`` is a list of ``(dx, dy, w)`` with (k, m) shape-function gradients and (m,)
+    weights.  Returns ``{(a, b): (k, k, m)}`` for a, b in {0 (x), 1 (y)}.
+    """
+    out = None
+    for dx, dy, w in grads:
+        xx = dx[:, None] * dx[None, :]
+        yy = dy[:, None] * dy[None, :]
+        xy = dx[:, None] * dy[None, :]
+        yx = dy[:, None] * dx[None, :]
+        blk = {
+            (0, 0): (D[0, 0] * xx + D[2, 2] * yy) * w,
+            (0, 1): (D[0, 1] * xy + D[2, 2] * yx) * w,
+            (1, 0): (D[1, 0] * yx + D[2, 2] * xy) * w,
+            (1, 1): (D[1, 1] * yy + D[2, 2] * xx) * w,
+        }
+        if out is None:
+            out = blk
+        else:
+            for key in out:
+                out[key] += blk[key]
+    return out
+
+
+def cst_stiffness(X, Y, D):
+    """CST stiffness ``|A| B^T D B`` as four (3, 3, m) component blocks (see :func:`forces`)."""
+    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
+    c = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
+    a2 = np.abs((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = 1.0 / (2.0 * a2)  # |A| / (2A)^2 with gradients scaled by 2A
+    return _stiffness_from_gradients([(b, c, w)], D)
+
+
+def q4_stiffness(X, Y, D):
+    """Q4 stiffness (2x2 Gauss) as four (4, 4, m) component blocks."""
+    grads = []
+    for g in range(4):  # over the four Gauss points
+        dxi = _DN[g, 0][:, None]
+        deta = _DN[g, 1][:, None]
+        j00 = (dxi * X).sum(axis=0)
+        j01 = (dxi * Y).sum(axis=0)
+        j10 = (deta * X).sum(axis=0)
+        j11 = (deta * Y).sum(axis=0)
+        det = j00 * j11 - j01 * j10
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+        dx = (j11 * inv) * dxi - (j01 * inv) * deta
+        dy = (-j10 * inv) * dxi + (j00 * inv) * deta
+        grads.append((dx, dy, np.abs(det)))
+    return _stiffness_from_gradients(grads, D)
+
+
+def stiffness(kind, X, Y, D):
+    """Dispatch to :func:`cst_stiffness` or :func:`q4_stiffness`."""
+    return cst_stiffness(X, Y, D) if kind == "tri" else q4_stiffness(X, Y, D)

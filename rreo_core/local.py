@@ -43,15 +43,30 @@ def rest_shapes(vertices: np.ndarray, elements: np.ndarray) -> np.ndarray:
     -------
     (m, k, 2) float
         Planar coordinates, centred on the element centroid, counter-clockwise about the
-        element normal.
+        element normal; the first axis runs from node 0 to node 1.
     """
-    x = vertices[elements]  # (m, k, 3)
-    c = x.mean(axis=1, keepdims=True)
-    x = x - c
-    n = newell_normals(x)
-    # first axis along the longest edge from node 0 (robust for slivers)
-    e1, e2 = _frames(x[:, 1] - x[:, 0], n)
-    return np.stack([np.einsum("mkd,md->mk", x, e1), np.einsum("mkd,md->mk", x, e2)], axis=2)
+    elT = np.ascontiguousarray(np.asarray(elements).T)
+    k = elT.shape[0]
+    C = [np.ascontiguousarray(vertices[:, d])[elT] for d in range(3)]  # 3 x (k, m)
+    C = [c - c.sum(axis=0) / k for c in C]
+    # Newell normal: sum over edges of p_i x p_{i+1}
+    nx = sum(C[1][i] * C[2][(i + 1) % k] - C[2][i] * C[1][(i + 1) % k] for i in range(k))
+    ny = sum(C[2][i] * C[0][(i + 1) % k] - C[0][i] * C[2][(i + 1) % k] for i in range(k))
+    nz = sum(C[0][i] * C[1][(i + 1) % k] - C[1][i] * C[0][(i + 1) % k] for i in range(k))
+    ln = np.sqrt(nx * nx + ny * ny + nz * nz)
+    ln = np.where(ln > 0, ln, 1.0)
+    nx, ny, nz = nx / ln, ny / ln, nz / ln
+    # first in-plane axis: edge 0 -> 1 with its normal component removed
+    ex, ey, ez = C[0][1] - C[0][0], C[1][1] - C[1][0], C[2][1] - C[2][0]
+    dn = ex * nx + ey * ny + ez * nz
+    ex, ey, ez = ex - dn * nx, ey - dn * ny, ez - dn * nz
+    le = np.sqrt(ex * ex + ey * ey + ez * ez)
+    le = np.where(le > 0, le, 1.0)
+    ex, ey, ez = ex / le, ey / le, ez / le
+    fx, fy, fz = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex  # n x e1
+    u = C[0] * ex + C[1] * ey + C[2] * ez
+    v = C[0] * fx + C[1] * fy + C[2] * fz
+    return np.stack([u.T, v.T], axis=2)
 
 
 def register(rest: np.ndarray, cur: np.ndarray):

@@ -55,6 +55,18 @@ DIVERGE_GROWTH = 100.0
 #: combination of earlier RR/EO steps; convergence is still judged on the plain RR/EO
 #: step at the current positions, so the fixed point is unchanged.
 ANDERSON_MEMORY = 5
+#: fast mode: Anderson acceleration starts once the relative step is below this (the
+#: iteration is then in its linear regime; extrapolating the first large rotations hurts).
+ANDERSON_START = 0.05
+#: fast mode: a step that grows by more than this factor sends the iteration back to its
+#: best iterate with a fresh K from the current elements; growing again right after a
+#: fresh K switches to the paper's policy for the rest of the run.
+FAST_GROWTH = 1.2
+#: fast mode: below this Poisson's ratio K is factorised on the registered rest shapes E''
+#: (the shape the elements converge to: one factorisation usually suffices); at higher nu
+#: on the current elements, as the paper (measured: the registered K makes the first
+#: steps overshoot at nu = 0.9 from a projection start).
+FAST_REGISTERED_MAX_NU = 0.5
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -278,8 +290,8 @@ class _Solver:
 
         Returns
         -------
-        ks : list of (m, d, d) float
-            Element stiffness matrices for K (only when ``with_stiffness``): on the
+        ks : list of dict
+            Element stiffness component blocks ``{(a, b): (k, k, m)}`` for K (only when ``with_stiffness``): on the
             current elements (``stiffness_on="current"``, the paper) or on the registered
             rest shapes E'' (``"registered"``: the fast mode's preconditioner, which is
             what the current elements tend to at convergence).
@@ -312,7 +324,7 @@ class _Solver:
             if with_stiffness:
                 if stiffness_on == "registered":
                     X, Y = Px[elT] + qx, Py[elT] + qy
-                ks.append(fem.element_stiffness(b["name"], np.stack([X.T, Y.T], axis=-1), self.D))
+                ks.append(kernels.stiffness(b["name"], X, Y, self.D))
         self.n_guarded = guarded
         F = np.empty(2 * self.n)
         F[0::2] = Fx
@@ -322,7 +334,7 @@ class _Solver:
 
     def factor(self, ks, pinned):
         t = time.perf_counter()
-        K = self.asm.assemble(ks)
+        K = self.asm.assemble_components(ks)
         t1 = time.perf_counter()
         self.timings["assembly"] += t1 - t
         f = linalg.factorize_spd(linalg.pin(K, pinned))
@@ -389,18 +401,27 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     n_fact = 0
     grow = 0
     it = 0
-    accel = mode == "fast" and ANDERSON_MEMORY > 0
+    # fast mode runs the "fast" policy (rare factorisations of K built on the registered
+    # shapes, Anderson acceleration); if the step ever grows it returns to the best iterate
+    # and continues with the paper's policy (K from the current elements every iteration)
+    policy = mode
+    fallback_at = None
+    best_step, best_P = np.inf, P
     aa_dF, aa_dG, aa_prev = [], [], None
+    fresh = False  # the next K is built on the current elements (after a growth)
+    fast_on = "registered" if opts["nu"] < FAST_REGISTERED_MAX_NU else "current"
     if mesh.n_elements == 1:
         stop, converged, max_iter = "single_element", True, 0
     while it < max_iter:
-        need_k = factor is None or mode == "paper"
-        ks, F = S.forces(P, with_stiffness=need_k, stiffness_on="current" if mode == "paper" else "registered")
+        need_k = factor is None or policy == "paper"
+        on = fast_on if (policy == "fast" and not fresh) else "current"
+        ks, F = S.forces(P, with_stiffness=need_k, stiffness_on=on)
         if need_k:
             pins = _pins(P)
             factor = S.factor(ks, pins)
             factor_age = 0
             n_fact += 1
+            fresh = False
             aa_dF, aa_dG, aa_prev = [], [], None  # the map changed: restart acceleration
         rhs = theta * F
         rhs[pins] = 0.0
@@ -409,15 +430,39 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         S.timings["solve"] += time.perf_counter() - ts
         q = _remove_rigid(q, P)
         step = float(np.sqrt(np.mean(q**2)) / h)
-        if not np.isfinite(step):
+        prev = history[-1] if history else np.inf
+        it += 1
+        history.append(step)
+        if not np.isfinite(step) or (policy == "fast" and step > FAST_GROWTH * prev):
+            if policy == "fast":
+                # back to the best iterate with a fresh K; if K was already fresh, continue
+                # with paper-faithful steps from there
+                if factor_age <= 1:
+                    policy, fallback_at = "paper", it
+                factor, fresh = None, True
+                P = best_P
+                continue
             stop = "diverged"
             warnings.append("the iteration produced non-finite positions and was stopped")
             break
-        prev = history[-1] if history else np.inf
+        if step < best_step:
+            best_step, best_P = step, P
+        if progress is not None and progress(it, step):
+            stop = "cancelled"
+            P = P + q
+            break
+        if step <= tol:
+            P = P + q
+            stop, converged = "converged", True
+            break
+        grow = grow + 1 if step > prev else 0
+        if grow >= DIVERGE_PATIENCE or (step > 1.0 and step > DIVERGE_GROWTH * min(history)):
+            stop = "diverged"
+            warnings.append("the iteration diverged (the step grew for several iterations)")
+            P = P + q
+            break
         g = P + q
-        if accel:
-            if step > prev:  # the residual grew: drop the history, take the plain step
-                aa_dF, aa_dG, aa_prev = [], [], None
+        if policy == "fast" and ANDERSON_MEMORY > 0 and step < ANDERSON_START:
             f = q.ravel()
             if aa_prev is not None:
                 aa_dF.append(f - aa_prev[0])
@@ -425,29 +470,11 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
                 del aa_dF[:-ANDERSON_MEMORY], aa_dG[:-ANDERSON_MEMORY]
             aa_prev = (f, g.ravel())
             if aa_dF:
-                dF = np.stack(aa_dF, axis=1)
-                gamma = np.linalg.lstsq(dF, f, rcond=None)[0]
+                gamma = np.linalg.lstsq(np.stack(aa_dF, axis=1), f, rcond=None)[0]
                 g = g - (np.stack(aa_dG, axis=1) @ gamma).reshape(-1, 2)
         P = g
-        it += 1
         factor_age += 1
-        history.append(step)
-        grow = grow + 1 if step > prev else 0
-        if progress is not None and progress(it, step):
-            stop = "cancelled"
-            break
-        if step <= tol:
-            if mode == "fast" and factor_age > 1 and n_fact > 0 and step > 0 and prev < np.inf and step / prev > REFACTOR_RATIO:
-                # contraction is poor with a stale factor: confirm with a fresh one
-                factor = None
-                continue
-            stop, converged = "converged", True
-            break
-        if grow >= DIVERGE_PATIENCE or (step > 1.0 and step > DIVERGE_GROWTH * min(history)):
-            stop = "diverged"
-            warnings.append("the iteration diverged (the step grew for several iterations)")
-            break
-        if mode == "fast" and (
+        if policy == "fast" and (
             (factor_age >= 2 and step / prev > REFACTOR_RATIO) or factor_age >= REFACTOR_EVERY
         ):
             factor = None
@@ -456,6 +483,8 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     met = metrics.distortion(mesh, P, loops)
     strains = metrics.element_strains(mesh, P, S.rest)
     options = dict(opts, init=used_init)
+    if fallback_at is not None:
+        options["fast_fallback_at"] = fallback_at
     return FlatResult(
         uv=P,
         iterations=it,
