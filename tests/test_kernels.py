@@ -58,3 +58,16 @@ def test_node_level_assembler_equals_plain_coo_assembly():
     F = asm.scatter_vector(f)
     valence = np.bincount(np.concatenate([mesh.triangles.ravel(), mesh.quads.ravel()]), minlength=mesh.n_vertices)
     assert np.allclose(F[0::2], valence) and np.allclose(F[1::2], valence)
+
+
+def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatch):
+    from rreo_core import flatten, linalg
+    from surfaces import spherical_cap
+
+    mesh = spherical_cap(n=20)
+    a = flatten(mesh)
+    monkeypatch.setenv(linalg.BACKEND_ENV, "superlu")
+    assert linalg.backend_name() == "superlu"
+    b = flatten(mesh)
+    assert a.iterations == b.iterations
+    assert np.allclose(a.uv, b.uv, atol=1e-9 * 200)

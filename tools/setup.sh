@@ -28,12 +28,17 @@ fi
 if [ "$what" = "test" ]; then
     # FreeCAD (its own Python with Debian's numpy 1.24 and ezdxf), a virtual screen, two DXF consumers,
     # libGL for OCP/CadQuery, PDF rasteriser for the LibreCAD check
-    apt_install freecad python3-ezdxf xvfb xauth librecad poppler-utils libgl1 libglu1-mesa libxcursor1 libxinerama1 libxft2
+    apt_install freecad python3-ezdxf xvfb xauth librecad poppler-utils libgl1 libglu1-mesa libxcursor1 libxinerama1 libxft2 \
+        libsuitesparse-dev build-essential
 fi
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip >&2
 if [ "$what" = "test" ]; then
     .venv/bin/python -m pip install -q --disable-pip-version-check -e ".[all]" >&2
+    # optional CHOLMOD backend (builds against Debian's SuiteSparse); scipy's SuperLU otherwise
+    .venv/bin/python -c "import sksparse.cholmod" 2>/dev/null \
+        || .venv/bin/python -m pip install -q --disable-pip-version-check "scikit-sparse==0.4.16" >&2 \
+        || echo "setup: scikit-sparse did not build: the solver uses scipy's SuperLU" >&2
 else
     .venv/bin/python -m pip install -q --disable-pip-version-check -e . >&2
 fi
