@@ -23,10 +23,13 @@ NUS = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95]
 QUICK_NUS = [0.0, 0.3, 0.9]
 
 #: (label, loader, in quick subset)
+#: The camelhead (libigl's parameterisation test, a whole head: sum |K| = 104) was tried
+#: and left out: no method gives a usable blank of it (every one flips elements; see
+#: compare.py), so it shows no trade-off.  The real eighth-sphere STL takes its place.
 PARTS = [
     ("recliner bracket (LS-DYNA .k, quads)", lambda: B.read_real("dynaexamples__recliner_bracket.k"), True),
     ("Machina flange Face1 (STEP, tessellated)", B.machina_face1, False),
-    ("camelhead (.off)", lambda: B.read_real("libigl__camelhead.off"), False),
+    ("eighth of a sphere (STL, real)", lambda: B.read_real("flatten_surface__sphere_sur_8.STL"), False),
     ("spherical cap (generated, R 100, 40 deg)", lambda: __import__("surfaces").spherical_cap(), True),
 ]
 
@@ -83,7 +86,14 @@ def plot(parts, path):
         curve = [c for c in curve if "error" not in c]
         x = [c["angle"] for c in curve]
         y = [c["d_area"] for c in curve]
-        ax.plot(x, y, "o-", color="tab:blue", label="rreo, nu = 0 ... 0.95", zorder=3)
+        ax.plot(x, y, "-", color="tab:blue", zorder=2)
+        ok = [c for c in curve if c["conv"] and c["flipped"] == 0]
+        bad = [c for c in curve if not (c["conv"] and c["flipped"] == 0)]
+        ax.plot([c["angle"] for c in ok], [c["d_area"] for c in ok], "o", color="tab:blue",
+                label="rreo, nu = 0 ... 0.95", zorder=3)
+        if bad:
+            ax.plot([c["angle"] for c in bad], [c["d_area"] for c in bad], "o", mfc="none", color="tab:blue",
+                    label="rreo, not converged or flipped", zorder=3)
         for c in curve:
             if c["nu"] in (0.0, 0.3, 0.6, 0.9, 0.95):
                 ax.annotate(f"nu={c['nu']:g}", (c["angle"], c["d_area"]), textcoords="offset points",
