@@ -433,6 +433,11 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         prev = history[-1] if history else np.inf
         it += 1
         history.append(step)
+        if progress is not None and progress(it, step):
+            stop = "cancelled"
+            if np.isfinite(step):
+                P = P + q
+            break
         if not np.isfinite(step) or (policy == "fast" and step > FAST_GROWTH * prev):
             if policy == "fast":
                 # back to the best iterate with a fresh K; if K was already fresh, continue
@@ -447,10 +452,6 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
             break
         if step < best_step:
             best_step, best_P = step, P
-        if progress is not None and progress(it, step):
-            stop = "cancelled"
-            P = P + q
-            break
         if step <= tol:
             P = P + q
             stop, converged = "converged", True
