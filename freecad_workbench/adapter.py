@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from rreo_core.cad.seams import cut_along_edges  # shared with the headless CAD path
 from rreo_core.errors import CadError
 from rreo_core.mesh import SurfaceMesh
 
@@ -54,58 +55,6 @@ def default_deflection(diagonal: float) -> float:
     """Default chord deflection (mm) for faces whose bounding box has this diagonal (mm)."""
     d = DEFAULT_RELATIVE_DEFLECTION * float(diagonal)
     return float(np.clip(d, DEFAULT_MIN_DEFLECTION_MM, DEFAULT_MAX_DEFLECTION_MM))
-
-
-def cut_along_edges(triangles, cut_edges):
-    """Split the vertices of a triangle mesh so that the given edges become boundary.
-
-    Corners of the same vertex stay one vertex when they are connected through interior,
-    uncut edges around it; every other fan of corners gets its own copy of the vertex.
-    This opens a seam, and also splits bow-tie vertices.
-
-    Parameters
-    ----------
-    triangles : (t, 3) int
-        Consistently oriented triangles.
-    cut_edges : (c, 2) int
-        Vertex pairs (either order) of the edges to cut.
-
-    Returns
-    -------
-    triangles : (t, 3) int
-        The same triangles on the new vertex numbering.
-    source : (n', ) int
-        Old vertex id of each new vertex.
-
-    Examples
-    --------
-    >>> tris = np.array([[0, 1, 2], [0, 2, 3]])
-    >>> new, src = cut_along_edges(tris, [[0, 2]])
-    >>> len(src)   # two triangles that now share no edge: 0 and 2 are doubled
-    6
-    """
-    tris = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    he = tris[:, TRI_EDGES].reshape(-1, 2)
-    h = len(he)
-    n = int(tris.max()) + 1 if h else 0
-    key = np.sort(he, axis=1)
-    code = key[:, 0] * n + key[:, 1]
-    cut = np.sort(np.asarray(cut_edges, dtype=np.int64).reshape(-1, 2), axis=1)
-    is_cut = np.isin(code, cut[:, 0] * n + cut[:, 1])
-    uniq, inv, count = np.unique(code, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
-    inner = np.flatnonzero((count[inv] == 2) & ~is_cut)
-    order = inner[np.argsort(inv[inner], kind="stable")]
-    a, b = order[0::2], order[1::2]
-    nxt = 3 * (np.arange(h) // 3) + (np.arange(h) % 3 + 1) % 3
-    # half-edge a: u->v in triangle e, b: v->u in f.  Corner (e,u) is a, corner (f,u) is nxt[b].
-    rows = np.concatenate([a, nxt[a]])
-    cols = np.concatenate([nxt[b], b])
-    g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h, h))
-    _, lab = connected_components(g, directed=False)
-    pairs = np.stack([he[:, 0], lab], axis=1)
-    uniq_pairs, new_id = np.unique(pairs, axis=0, return_inverse=True)
-    return new_id.ravel().reshape(-1, 3), uniq_pairs[:, 0]
 
 
 def weld_by_position(vertices, triangles, groups, tolerance):

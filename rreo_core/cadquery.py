@@ -197,13 +197,15 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
         Tessellation: ``element`` ("tri" | "quad"), ``size`` (mm), ``linear_deflection``
         (mm), ``angular_deflection`` (rad) of :func:`rreo_core.cad.mesh_faces`; everything
         else (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``force``...) goes to
-        :func:`rreo_core.blank.develop`.
+        :func:`rreo_core.blank.develop`.  ``repair`` defaults to False: the meshes are
+        welded by topology and cut open along the seams of periodic faces (a full cylinder
+        face unrolls into its rectangle), and a position weld would close those cuts.
 
     Returns
     -------
     CadBlank
-        The blank: ``outline``, ``metrics`` (with ``deflection``), ``to_dxf(path)``,
-        ``to_cq()``.
+        The blank: ``outline``, ``metrics`` (with ``deflection``, ``repair`` (whether
+        the engine's mesh repair ran) and ``seam_edges_cut``), ``to_dxf(path)``, ``to_cq()``.
 
     Raises
     ------
@@ -220,6 +222,9 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
     topo, numbers = select_faces(shape, faces)
     meshes, info = mesh_faces(topo, numbers, **mesh_opts)
     sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
+    # the CAD meshes are welded by topology with their seams cut (info["exact"]): the
+    # engine's position weld would close the seams again
+    options.setdefault("repair", not info.get("exact", False))
     blank = develop(meshes, sources=sources, **options)
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
     out.info = dict(out.info)
@@ -227,6 +232,8 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
         {
             "deflection": info["linear_deflection"],
             "angular_deflection": info["angular_deflection"],
+            "repair": bool(options["repair"]),
+            "seam_edges_cut": int(sum(info.get("seam_edges_cut", []))),
             "tessellation": {k: v for k, v in info.items() if k not in ("linear_deflection", "angular_deflection")},
         }
     )

@@ -5,6 +5,19 @@ that ``import rreo_core`` stays numpy + scipy only.
 
 Face numbers are 1-based and follow ``TopExp.MapShapes(shape, TopAbs_FACE)`` order, which is
 FreeCAD's ``FaceN`` numbering and CadQuery's ``.Faces()`` order.
+
+Welding and seams.  The selected faces are meshed together and welded by topology (OCC's edge
+polygons, never by distance): the nodes of an edge shared by two selected faces become one,
+and so do the duplicates OCC makes at poles (degenerated edges).  A *seam* edge, which is
+closed on its face (``BRep_Tool.IsClosed_s(edge, face)``: it appears twice in the face's
+wires, e.g. the line u = 0 = 2 pi of a cylinder), is CUT instead: its nodes keep one copy
+per side (:func:`rreo_core.cad.seams.cut_mesh`).  So a full cylinder or cone face unrolls
+along its seam, as sheet metal is rolled and welded along a seam, into its exact
+development (the rectangle 2 pi R x H, an annular sector), and a spherical cap gets a slit
+from its rim to the (welded) pole.  A selection that is closed once welded (a whole solid, a
+whole sphere) is refused before any cut.  The meshes come out exact (``info["exact"]``):
+develop them with ``rreo_core.blank.develop(..., repair=False)``, since a position weld
+would close the seams again.
 """
 
 from __future__ import annotations
@@ -21,6 +34,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import CadError, ClosedSurfaceError
 from ..mesh import SurfaceMesh
+from .seams import cut_mesh, polyline_edges
 
 log = logging.getLogger(__name__)
 
@@ -298,7 +312,9 @@ def tessellate(faces, linear_deflection, angular_deflection):
     The faces are copied into a compound first (so the caller's shape keeps its own
     triangulation) with shared edges kept shared, then meshed together: the nodes of a
     shared edge are identical on both faces.  They, seam duplicates and pole nodes are
-    welded by the identity of OCC's edge polygons (``Poly_PolygonOnTriangulation``).
+    welded by the identity of OCC's edge polygons (``Poly_PolygonOnTriangulation``); the
+    mesh edges along seams are returned so that the caller can cut them open again
+    (:func:`rreo_core.cad.seams.cut_mesh`) once it has checked the welded surface.
 
     Parameters
     ----------
@@ -316,6 +332,8 @@ def tessellate(faces, linear_deflection, angular_deflection):
         Index into ``faces`` of each triangle.
     edge_faces : list of (int, int)
         Pairs of face indices that share an edge.
+    seam_edges : (s, 2) int
+        Welded vertex pairs of the mesh edges along seam edges (closed on their face).
     """
     _ocp()
     from OCP.BRep import BRep_Tool
@@ -350,6 +368,7 @@ def tessellate(faces, linear_deflection, angular_deflection):
     all_nodes, all_tris, tri_face = [], [], []
     first_seen = {}  # edge index -> global node ids of its first polygon
     pairs = []  # (a, b) global node ids to weld
+    seams = []  # (a, b) global node ids of mesh edges along seams
     edge_owner = {}
     edge_faces = set()
     fallback = False
@@ -376,6 +395,9 @@ def tessellate(faces, linear_deflection, angular_deflection):
             arr = poly.Nodes()
             ids = np.array([arr.Value(i) for i in range(arr.Lower(), arr.Upper() + 1)], dtype=np.int64)
             ids = ids - 1 + offset
+            if not BRep_Tool.Degenerated_s(edge) and BRep_Tool.IsClosed_s(edge, face):
+                # a seam: both of its polygons (one per side) are welded below, then cut
+                seams.append(polyline_edges(ids))
             if BRep_Tool.Degenerated_s(edge):
                 # a pole: every node of the degenerated edge is the same point
                 pairs.append(np.stack([np.full(len(ids) - 1, ids[0]), ids[1:]], axis=1))
@@ -403,8 +425,16 @@ def tessellate(faces, linear_deflection, angular_deflection):
     if fallback:
         log.warning("OCC edge polygons missing or unequal: welding coincident nodes by position")
         pairs = np.concatenate([pairs, _coincident_pairs(nodes)])
-    vertices, triangles, kept = weld(nodes, tris, pairs)
-    return vertices, triangles, tri_face[kept], sorted(edge_faces)
+    vertices, triangles, kept, new_id = weld(nodes, tris, pairs)
+    seam_edges = new_id[np.concatenate(seams)] if seams else np.zeros((0, 2), dtype=np.int64)
+    return vertices, triangles, tri_face[kept], sorted(edge_faces), _unique_edges(seam_edges)
+
+
+def _unique_edges(edges):
+    """(e', 2) int: the distinct undirected edges of (e, 2) int, without self-loops."""
+    e = np.sort(np.asarray(edges, dtype=np.int64).reshape(-1, 2), axis=1)
+    e = e[e[:, 0] != e[:, 1]]
+    return np.unique(e, axis=0) if len(e) else e
 
 
 def _coincident_pairs(nodes):
@@ -434,6 +464,8 @@ def weld(nodes, elements, pairs):
         Remapped elements without those that repeat a vertex (collapsed at poles).
     kept : (m,) bool
         Which input elements were kept.
+    new_id : (n,) int
+        Output vertex of each input node.
     """
     n = len(nodes)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
@@ -452,7 +484,7 @@ def weld(nodes, elements, pairs):
     el = new_id[np.asarray(elements, dtype=np.int64)]
     s = np.sort(el, axis=1)
     ok = np.all(s[:, 1:] != s[:, :-1], axis=1)
-    return vertices, el[ok], ok
+    return vertices, el[ok], ok, new_id
 
 
 def face_groups(n_faces, edge_faces):
@@ -554,7 +586,10 @@ def mesh_faces(
     info : dict
         ``faces`` (selected numbers), ``groups`` (face numbers per mesh), ``linear_deflection``,
         ``angular_deflection``, ``size``, ``element``, ``source`` (``"occ-brepmesh"`` or
-        ``"gmsh"``), ``elements_per_face`` ({number: count}), ``time_s``.
+        ``"gmsh"``), ``elements_per_face`` ({number: count}), ``time_s``,
+        ``seam_edges_cut`` (mesh edges cut along seams, per mesh), ``degenerate_removed``,
+        and ``exact`` (True: welded by topology with the seams cut; develop these meshes
+        with ``repair=False``).
 
     Raises
     ------
@@ -590,13 +625,13 @@ def mesh_faces(
     if element == "quad" or size is not None:
         from .quadmesh import gmsh_mesh
 
-        vertices, triangles, quads, tri_face, quad_face, edge_faces, ginfo = gmsh_mesh(
+        vertices, triangles, quads, tri_face, quad_face, edge_faces, seam_edges, ginfo = gmsh_mesh(
             fcs, size=size, diagonal=diag, recombine=(element == "quad")
         )
         info.update(ginfo)
         info["source"] = "gmsh"
     else:
-        vertices, triangles, tri_face, edge_faces = tessellate(fcs, lin, ang)
+        vertices, triangles, tri_face, edge_faces, seam_edges = tessellate(fcs, lin, ang)
         quads = np.zeros((0, 4), dtype=np.int64)
         quad_face = np.zeros(0, dtype=np.int64)
         info["source"] = "occ-brepmesh"
@@ -616,7 +651,7 @@ def mesh_faces(
     info["quads_per_face"] = {numbers[i]: int(nquad[i]) for i in range(nf)}
     lab = face_groups(nf, edge_faces)
     _, first = np.unique(lab, return_index=True)
-    meshes, groups = [], []
+    meshes, groups, seams_cut, degenerate = [], [], [], 0
     for g in lab[np.sort(first)]:  # one iteration per group of faces
         in_g = lab == g
         t = triangles[in_g[tri_face]]
@@ -632,14 +667,56 @@ def mesh_faces(
                 "flattened: choose the faces to develop (e.g. --faces 1,3; list them with "
                 "`rreo faces FILE`)"
             )
+        m, n_cut = _cut_seams(m, remap[seam_edges])
+        m, n_bad = _remove_degenerate(m)
         meshes.append(m)
         groups.append(members)
+        seams_cut.append(n_cut)
+        degenerate += n_bad
     info["groups"] = groups
+    info["seam_edges_cut"] = seams_cut
+    info["degenerate_removed"] = degenerate
+    # welded by topology, oriented, seams cut: develop with repair=False (a position weld
+    # would close the cut seams again)
+    info["exact"] = True
     info["n_vertices"] = int(sum(m.n_vertices for m in meshes))
     info["n_triangles"] = int(sum(len(m.triangles) for m in meshes))
     info["n_quads"] = int(sum(len(m.quads) for m in meshes))
     info["time_s"] = time.perf_counter() - t0
     return meshes, info
+
+
+def _cut_seams(mesh, seam_edges):
+    """Cut a welded group mesh open along its seam mesh edges.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+    seam_edges : (s, 2) int
+        Seam edges on the vertex numbering of ``mesh``, -1 where the edge belongs to
+        another group.
+
+    Returns
+    -------
+    mesh : SurfaceMesh
+    n_cut : int
+        Number of mesh edges cut.
+    """
+    e = seam_edges[np.all(seam_edges >= 0, axis=1)]
+    if len(e) == 0:
+        return mesh, 0
+    t, q, src = cut_mesh(mesh.triangles, mesh.quads, e, mesh.n_vertices)
+    return SurfaceMesh(mesh.vertices[src], t, q), int(len(e))
+
+
+def _remove_degenerate(mesh):
+    """Drop zero-area elements without welding (meshes from the CAD path skip ``repair``)."""
+    from ..repair import remove_degenerate
+
+    out, n = remove_degenerate(mesh)
+    if n:
+        log.info("removed %d degenerate elements of the tessellation", n)
+    return out, int(n)
 
 
 def _ranges(numbers):

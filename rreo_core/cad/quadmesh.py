@@ -9,6 +9,12 @@ only here and only when asked for, so the core stays permissively licensed.
 gmsh carries its own OpenCASCADE, so shapes cannot pass in memory: the selected faces are
 written as one BREP compound (shared edges stay shared) into a temporary folder and meshed
 together, so the mesh conforms across shared edges.
+
+Periodic faces: gmsh meshes a seam curve (one that bounds its surface twice, with both
+signs, e.g. u = 0 = 2 pi of a cylinder) once and uses its nodes on both sides, so a full
+cylinder face comes out as a tube, and it keeps a single node at a pole.  The line elements
+of every seam curve are returned so that :func:`rreo_core.cad.occ.mesh_faces` cuts the mesh
+open along them, exactly as on the OpenCASCADE path.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ import tempfile
 import numpy as np
 
 from ..errors import CadError
-from .occ import _coincident_pairs, make_compound, weld
+from .occ import _coincident_pairs, _unique_edges, make_compound, weld
 
 #: Default element size as a fraction of the selection's bounding-box diagonal.
 DEFAULT_RELATIVE_SIZE = 0.02
@@ -35,6 +41,7 @@ ELEMENTS_PER_TURN = 48
 ALGORITHM_QUAD = 6
 ALGORITHM_TRI = 6
 #: gmsh element type codes.
+GMSH_LINE = 1
 GMSH_TRIANGLE = 2
 GMSH_QUAD = 3
 
@@ -73,6 +80,8 @@ def gmsh_mesh(faces, *, size=None, diagonal=None, recombine=True):
         Index into ``faces`` of each element.
     edge_faces : list of (int, int)
         Pairs of face indices that share mesh edges.
+    seam_edges : (s, 2) int
+        Vertex pairs of the mesh edges along seam curves (to be cut open).
     info : dict
         ``size``, ``mesher`` (gmsh version), ``algorithm``.
 
@@ -116,6 +125,7 @@ def gmsh_mesh(faces, *, size=None, diagonal=None, recombine=True):
             for tag in surfaces:  # one iteration per face
                 types, _, enodes = gmsh.model.mesh.getElements(2, tag)
                 blocks.append({int(t): np.asarray(n, dtype=np.int64) for t, n in zip(types, enodes)})
+            seam_lines = _seam_lines(gmsh, surfaces)
             version = gmsh.__version__
         finally:
             gmsh.model.remove()
@@ -148,12 +158,30 @@ def gmsh_mesh(faces, *, size=None, diagonal=None, recombine=True):
     tri_face, quad_face = np.concatenate(tri_face), np.concatenate(quad_face)
     # gmsh shares nodes on shared curves already; weld coincident nodes left on seams/poles
     pairs = _coincident_pairs(coords)
-    vertices, tri_w, tkeep = weld(coords, tris, pairs)
-    _, quad_w, qkeep = weld(coords, quads, pairs)
+    vertices, tri_w, tkeep, new_id = weld(coords, tris, pairs)
+    _, quad_w, qkeep, _ = weld(coords, quads, pairs)
     tri_face, quad_face = tri_face[tkeep], quad_face[qkeep]
     edge_faces = _edge_face_pairs(tri_w, quad_w, tri_face, quad_face)
+    seam_edges = _unique_edges(new_id[lookup[seam_lines]])
     info = {"size": float(size), "mesher": f"gmsh {version}", "algorithm": ALGORITHM_QUAD if recombine else ALGORITHM_TRI}
-    return vertices, tri_w, quad_w, tri_face, quad_face, edge_faces, info
+    return vertices, tri_w, quad_w, tri_face, quad_face, edge_faces, seam_edges, info
+
+
+def _seam_lines(gmsh, surfaces):
+    """(s, 2) int gmsh node tags of the line elements on seam curves of the surfaces.
+
+    A seam curve appears twice (with opposite signs) in the boundary of its surface.
+    """
+    out = [np.zeros((0, 2), dtype=np.int64)]
+    for tag in surfaces:  # one iteration per face
+        bnd = gmsh.model.getBoundary([(2, tag)], combined=False, oriented=True)
+        curves, count = np.unique(np.abs([c for _, c in bnd]).astype(np.int64), return_counts=True)
+        for c in curves[count >= 2].tolist():  # one iteration per seam curve (usually one)
+            types, _, enodes = gmsh.model.mesh.getElements(1, c)
+            for t, nodes in zip(types, enodes):  # one iteration per element type
+                if int(t) == GMSH_LINE:
+                    out.append(np.asarray(nodes, dtype=np.int64).reshape(-1, 2))
+    return np.concatenate(out)
 
 
 def _face_points(face, points):
