@@ -423,12 +423,21 @@ def cmd_flatten(args):
     blank.time_s = time.perf_counter() - t0
     metrics = write_outputs(blank, args, extra)
     if not blank.ok:
-        what = "written anyway (--force)" if args.force else "no DXF written (use --force to write it)"
-        raise QualityError(f"the blank failed its quality check: {'; '.join(blank.certificate.failures)}; {what}",
-                           blank.certificate, blank)
+        raise QualityError(_quality_message(blank.certificate.failures, args), blank.certificate, blank)
     if not args.quiet:
         _summary(metrics, args)
     return EXIT_OK
+
+
+def _quality_message(failures, args) -> str:
+    """One line for a failed certificate: the first failure in full, the others counted."""
+    first = failures[0] if failures else "unknown failure"
+    more = ""
+    if len(failures) > 1:
+        where = f"listed in {args.json}" if args.json else "give --json to list them"
+        more = f" (and {len(failures) - 1} more failed check{'s' if len(failures) > 2 else ''}: {where})"
+    what = "DXF written anyway (--force)" if args.force else "no DXF written (use --force to write it)"
+    return f"the blank failed its quality check: {first}{more}; {what}"
 
 
 def _summary(m, args):

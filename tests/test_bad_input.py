@@ -526,7 +526,7 @@ def test_force_writes_the_failing_blank_and_exits_3(capsys, tmp_path):
     code, err = run(capsys, "flatten", p, "-o", tmp_path / "b.dxf", "--json", tmp_path / "m.json", "--force",
                     "--quiet")
     line = one_line(err)
-    assert code == 3 and "written anyway" in line
+    assert code == 3 and "DXF written anyway" in line
     m = json.loads((tmp_path / "m.json").read_text())
     assert m["ok"] is False and m["certificate"]["ok"] is False
     assert m["certificate"]["failures"] and any("cut" in f for f in m["certificate"]["failures"])
@@ -573,13 +573,20 @@ def test_unknown_option_in_a_subprocess(tmp_path):
     assert "--frobnicate" in one_line(r.stderr)
 
 
+RUN_SLOW = os.environ.get("CI", "").lower() == "true" or os.environ.get("RREO_SLOW_TESTS") == "1"
+
+
 @needs_real
+@pytest.mark.slow
+@pytest.mark.skipif(not RUN_SLOW, reason="slow (16 s to 5 min: 69k triangles that diverge): runs under CI=true "
+                    "or RREO_SLOW_TESTS=1")
 def test_scanned_bunny_is_not_a_blank(tmp_path):
     r = subprocess_cli("flatten", REAL / "common3d__stanford-bunny.obj", "-o", tmp_path / "b.dxf", "--json",
-                       tmp_path / "m.json", "--units", "m", "--quiet", timeout=600)
+                       tmp_path / "m.json", "--units", "m", "--quiet", timeout=900)
     assert r.returncode == 3, r.stderr
     line = one_line(r.stderr)
-    assert "quality" in line
+    assert "quality" in line and "non-developable" in line and "cut" in line
     assert not (tmp_path / "b.dxf").exists()
     m = json.loads((tmp_path / "m.json").read_text())
-    assert m["ok"] is False and m["certificate"]["failures"]
+    assert m["ok"] is False and len(m["certificate"]["failures"]) >= 2
+    assert f"and {len(m['certificate']['failures']) - 1} more failed checks: listed in" in line
