@@ -32,6 +32,10 @@ from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
 #: Input length units and their factor to millimetres.
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
+#: Default chord deviation of the DXF loops (mm) ...
+DXF_TOLERANCE_MM = 0.01
+#: ... capped at this fraction of the blank's bounding-box diagonal, so that tiny parts keep their shape.
+DXF_TOLERANCE_REL = 1e-3
 #: Show the progress line only for runs longer than this (seconds).
 PROGRESS_DELAY_S = 1.0
 
@@ -128,8 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     o = f.add_argument_group("units and output")
     o.add_argument("--units", choices=sorted(UNITS), default=None,
                    help="length unit of a mesh file (default mm); CAD files carry their own units")
-    o.add_argument("--tolerance", type=_nonneg_float, default=0.01, metavar="MM",
-                   help="chord deviation allowed when simplifying DXF loops (default 0.01 mm)")
+    o.add_argument("--tolerance", type=_nonneg_float, default=None, metavar="MM",
+                   help=f"chord deviation allowed when simplifying DXF loops (default {DXF_TOLERANCE_MM} mm, "
+                   f"or {DXF_TOLERANCE_REL:g} x the blank's size for parts smaller than that allows)")
     o.add_argument("--dxf-version", choices=("R2000", "R12"), default="R2000", help="DXF version (default R2000)")
     o.add_argument("--labels", action="store_true", help="write part labels on layer MARK")
     o.add_argument("--force", action="store_true",
@@ -361,7 +366,7 @@ def write_outputs(blank, args, extra):
     with Staging() as stage:
         if args.output and everything:
             info = _jsonable(blank.to_dxf(stage.path(args.output), version=args.dxf_version,
-                                          tolerance=args.tolerance, labels=args.labels))
+                                          tolerance=_dxf_tolerance(blank, args), labels=args.labels))
             info["path"] = args.output
             metrics["dxf"] = info
         if (args.mesh_out or args.surface_out) and everything:
@@ -377,6 +382,14 @@ def write_outputs(blank, args, extra):
                 fh.write(text)
         stage.commit()
     return metrics
+
+
+def _dxf_tolerance(blank, args) -> float:
+    """``--tolerance``, or the default capped relative to the blank's size (mm)."""
+    if args.tolerance is not None:
+        return args.tolerance
+    x0, y0, x1, y1 = blank.outline.bounds()
+    return min(DXF_TOLERANCE_MM, DXF_TOLERANCE_REL * math.hypot(x1 - x0, y1 - y0))
 
 
 def _write_meshes(blank, flat_path, surface_path):

@@ -389,14 +389,19 @@ def test_huge_offset_is_still_exact(capsys, tmp_path):
     assert m["area_2d"] == pytest.approx(m["area_3d"], rel=EXACT_REL)
 
 
-def test_micro_scale_part_is_still_exact(capsys, tmp_path):
+@pytest.mark.parametrize("tolerance", [[], ["--tolerance", "0"]])
+def test_micro_scale_part_is_still_exact(capsys, tmp_path, tolerance):
     v, q = cylinder_grid()
-    v = v * (1e-4 / 60.0)  # a 1e-4 mm part
+    v = v * (1e-4 / 60.0)  # a 1e-4 mm part: the default 0.01 mm DXF tolerance is capped to its size
     err, m, flat, surf, loops = flatten_ok(capsys, tmp_path, put(tmp_path / "tiny.obj", obj_text(v, quads=q)),
-                                           "--tolerance", "0")
+                                           *tolerance)
     assert_exact(flat, surf)
     assert m["area_2d"] == pytest.approx(m["area_3d"], rel=EXACT_REL)
+    # every boundary vertex lies on a straight chord: nothing is lost even when simplified
     assert abs(polygon_area(loops[0][1])) == pytest.approx(m["area_3d"], rel=EXACT_REL)
+    diag = np.hypot(*np.ptp(flat.vertices[:, :2], axis=0))
+    expected = 0.0 if tolerance else 1e-3 * diag
+    assert m["dxf"]["tolerance"] == pytest.approx(expected, rel=1e-6)
 
 
 def test_single_triangle_is_exact(capsys, tmp_path):
