@@ -20,7 +20,7 @@ from .blank import Blank, develop
 from .errors import CadError
 
 #: Keyword options that belong to the tessellation (the rest goes to ``develop``/``flatten``).
-MESH_OPTIONS = ("element", "size", "linear_deflection", "angular_deflection")
+MESH_OPTIONS = ("element", "size", "linear_deflection", "angular_deflection", "seams")
 #: Default chord tolerance (mm) when turning outline polylines into CadQuery wires.
 DEFAULT_WIRE_TOLERANCE_MM = 0.01
 
@@ -195,7 +195,8 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
         See :func:`select_faces`: 1-based numbers (FreeCAD's ``FaceN``), selector strings.
     **options
         Tessellation: ``element`` ("tri" | "quad"), ``size`` (mm), ``linear_deflection``
-        (mm), ``angular_deflection`` (rad) of :func:`rreo_core.cad.mesh_faces`; everything
+        (mm), ``angular_deflection`` (rad), ``seams`` ("cut" | "weld") of
+        :func:`rreo_core.cad.mesh_faces`; everything
         else (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``force``...) goes to
         :func:`rreo_core.blank.develop`.  ``repair`` defaults to False: the meshes are
         welded by topology and cut open along the seams of periodic faces (a full cylinder

@@ -139,16 +139,25 @@ def test_top_fillet_front_of_a_box_flatten_into_one_exact_rectangle():
 def test_spherical_cap_area_and_no_flips():
     cap = spherical_cap()
     k = faces_of_type(cap, "SPHERE")
-    (m,), _ = mesh_faces(cap.wrapped, k)
+    # seams="weld" keeps the cap an uncut disc (the default cuts a slit along the seam,
+    # tested in test_seams.py)
+    (m,), info = mesh_faces(cap.wrapped, k, seams="weld")
     exact = 2 * np.pi * 40.0 * 20.0
     assert m.area() == pytest.approx(exact, rel=1e-3)
-    assert len(m.boundary_loops()) == 1  # the pole is welded, no seam slit
+    (loop,) = m.boundary_loops()  # the pole is welded, no seam slit: the loop is the rim
+    rim = m.vertices[loop]
+    assert np.linalg.norm(np.roll(rim, -1, axis=0) - rim, axis=1).sum() == pytest.approx(
+        2 * np.pi * np.sqrt(40.0**2 - 20.0**2), rel=1e-4
+    )
+    assert info["seam_edges_cut"] == [0] and info["seams"] == "weld"
+    with pytest.raises(CadError, match="seams must be 'cut' or 'weld'"):
+        mesh_faces(cap.wrapped, k, seams="open")
     r = flatten(m)
     assert r.converged and r.metrics["flipped"] == 0
     assert outline(m, r.uv).area == pytest.approx(exact, rel=0.02)  # doubly curved: some stretch
 
 
-def test_full_sphere_seam_and_poles_weld_to_a_closed_surface():
+def test_full_sphere_is_closed_once_welded_and_refused_before_its_seam_is_cut():
     with pytest.raises(ClosedSurfaceError, match="choose the faces"):
         mesh_faces(cq.Solid.makeSphere(30).wrapped, None, linear_deflection=0.05)
 

@@ -558,6 +558,7 @@ def mesh_faces(
     size=None,
     linear_deflection=None,
     angular_deflection=None,
+    seams="cut",
 ):
     """Tessellate selected faces into one conforming SurfaceMesh per connected group.
 
@@ -577,6 +578,11 @@ def mesh_faces(
         Chord deflection in mm; default :func:`default_deflection` of the selection's diagonal.
     angular_deflection : float, optional
         Angular deflection in rad; default :data:`DEFAULT_ANGULAR_DEFLECTION`.
+    seams : {"cut", "weld"}
+        ``"cut"`` (default): open the mesh along seam edges, so full cylinder and cone faces
+        unroll into their exact developments (a spherical cap gets a slit from rim to
+        pole).  ``"weld"``: keep seams closed (a cap stays an uncut disc; a full cylinder
+        face stays a tube, which no blank can represent).
 
     Returns
     -------
@@ -601,6 +607,8 @@ def mesh_faces(
     t0 = time.perf_counter()
     if element not in ("tri", "quad"):
         raise CadError(f"element must be 'tri' or 'quad', got {element!r}")
+    if seams not in ("cut", "weld"):
+        raise CadError(f"seams must be 'cut' or 'weld', got {seams!r}")
     numbers, fcs = get_faces(shape, faces)
     comp = make_compound(fcs)
     diag = _bbox_diagonal(comp)
@@ -621,6 +629,7 @@ def mesh_faces(
         "angular_deflection": ang,
         "size": size,
         "diagonal": diag,
+        "seams": seams,
     }
     if element == "quad" or size is not None:
         from .quadmesh import gmsh_mesh
@@ -667,7 +676,7 @@ def mesh_faces(
                 "flattened: choose the faces to develop (e.g. --faces 1,3; list them with "
                 "`rreo faces FILE`)"
             )
-        m, n_cut = _cut_seams(m, remap[seam_edges])
+        m, n_cut = _cut_seams(m, remap[seam_edges]) if seams == "cut" else (m, 0)
         m, n_bad = _remove_degenerate(m)
         meshes.append(m)
         groups.append(members)
@@ -745,13 +754,16 @@ def load_meshes(path, faces=None, **mesh_options):
     faces : None, iterable of int, or str
         1-based face numbers, or a comma list such as ``"1,3,5-7"``.
     **mesh_options
-        ``element``, ``size``, ``linear_deflection``, ``angular_deflection`` of :func:`mesh_faces`.
+        ``element``, ``size``, ``linear_deflection``, ``angular_deflection``, ``seams`` of
+        :func:`mesh_faces`.
 
     Returns
     -------
     meshes : list of SurfaceMesh
     info : dict
-        As :func:`mesh_faces`, plus ``path`` and ``n_faces_in_file``.
+        As :func:`mesh_faces`, plus ``path`` and ``n_faces_in_file``.  ``info["exact"]`` is
+        True: develop the meshes with ``develop(meshes, repair=False)``, so the cut seams
+        stay open.
     """
     shape = load_shape(path)
     if isinstance(faces, str):

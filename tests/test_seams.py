@@ -1,0 +1,285 @@
+"""Full periodic faces unroll along their seam, alike in every front end.
+
+Seams (edges closed on their face) are cut after the topological weld; poles and edges
+shared between selected faces stay welded.  Expected values are the exact developments:
+a full cylinder face R x H is the rectangle 2 pi R x H, a full cone frustum face is the
+annular sector of angle 2 pi R / s between the slant radii s1 and s2.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import textwrap
+
+import numpy as np
+import pytest
+
+from rreo_core.cad.seams import cut_along_edges, cut_mesh
+from rreo_core.mesh import SurfaceMesh
+
+CI = os.environ.get("CI", "").lower() == "true"
+if CI:
+    import cadquery as cq  # mandatory in CI: fail, do not skip
+else:
+    cq = pytest.importorskip("cadquery", reason="CadQuery is not installed (pip install rreo[cad])")
+
+from rreo_core.cad import mesh_faces  # noqa: E402
+from rreo_core.cadquery import flatten_faces  # noqa: E402
+from rreo_core.errors import ClosedSurfaceError  # noqa: E402
+from test_cad import fit_residual  # noqa: E402  (best rigid fit, mirror allowed)
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: Accuracy target of issue 4: exact development within 0.02 mm at default settings.
+DEVELOPMENT_TOL_MM = 0.02
+#: The cylinder of the brief.
+R_CYL, H_CYL = 40.0, 120.0
+#: Coarser chord deflection (mm) for the hemisphere's solve: at the default (3 um) the
+#: doubly curved face has ~10x the elements and takes ~20 s to flatten.
+SPHERE_DEFLECTION_MM = 0.02
+
+
+# ---------------------------------------------------------------------------------- helpers
+def min_area_rectangle(points):
+    """Sorted side lengths (2,) of the smallest-area rectangle around (k, 2) points.
+
+    One side of the optimal rectangle is collinear with a convex-hull edge, so every hull
+    edge direction is tried: the dimensions do not depend on how the blank is turned.
+    """
+    from scipy.spatial import ConvexHull
+
+    h = points[ConvexHull(points).vertices]
+    e = np.roll(h, -1, axis=0) - h
+    ang = np.arctan2(e[:, 1], e[:, 0])
+    c, s = np.cos(ang), np.sin(ang)
+    w = np.ptp(h @ np.stack([c, s]), axis=0)
+    d = np.ptp(h @ np.stack([-s, c]), axis=0)
+    k = int(np.argmin(w * d))
+    return np.sort([w[k], d[k]])
+
+
+def unrolled_angle(mesh):
+    """(n,) angle about z in [0, 2 pi] of each vertex, the seam copies told apart.
+
+    A vertex on the seam (angle 0) is put at 2 pi when its elements lie on the 2 pi side,
+    which is only possible when the two sides of the seam have separate vertices.
+    """
+    v = mesh.vertices
+    th = np.mod(np.arctan2(v[:, 1], v[:, 0]), 2 * np.pi)
+    th = np.where(th > 2 * np.pi - 1e-6, 0.0, th)  # -0.0 and rounding just below the seam
+    t = mesh.triangles
+    c = v[t].mean(axis=1)
+    tc = np.mod(np.arctan2(c[:, 1], c[:, 0]), 2 * np.pi)
+    side = np.zeros(len(v))
+    np.maximum.at(side, t.ravel(), np.repeat(tc, 3))
+    return np.where((th < 1e-6) & (side > np.pi), 2 * np.pi, th)
+
+
+def n_edges(mesh):
+    e = np.concatenate([mesh.triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), mesh.quads[:, [0, 1, 1, 2, 2, 3, 3, 0]].reshape(-1, 2)])
+    return len(np.unique(np.sort(e, axis=1), axis=0))
+
+
+def euler_characteristic(mesh):
+    """V - E + F: 1 for a disc, 0 for a tube."""
+    return mesh.n_vertices - n_edges(mesh) + mesh.n_elements
+
+
+# ---------------------------------------------------------------------------------- the cut itself
+def test_cut_mesh_opens_a_tube_of_triangles_and_quads_into_a_strip():
+    # a ring of 6 quads and 6 triangle pairs around z, welded: a tube (Euler 0)
+    k = 6
+    ang = 2 * np.pi * np.arange(k) / k
+    ring = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    v = np.concatenate([np.c_[ring, np.zeros(k)], np.c_[ring, np.ones(k)], np.c_[ring, 2 * np.ones(k)]])
+    i = np.arange(k)
+    j = (i + 1) % k
+    quads = np.stack([i, j, j + k, i + k], axis=1)
+    tris = np.concatenate([np.stack([i + k, j + k, j + 2 * k], axis=1), np.stack([i + k, j + 2 * k, i + 2 * k], axis=1)])
+    tube = SurfaceMesh(v, tris, quads)
+    assert euler_characteristic(tube) == 0 and len(tube.boundary_loops()) == 2
+    seam = [[0, k], [k, 2 * k]]  # the generator at angle 0, both rows
+    t, q, src = cut_mesh(tris, quads, seam)
+    strip = SurfaceMesh(v[src], t, q)
+    assert euler_characteristic(strip) == 1 and len(strip.boundary_loops()) == 1
+    # exactly the 3 nodes on the seam are doubled, elements keep their order and positions
+    assert len(src) == 3 * k + 3 and sorted(np.flatnonzero(np.bincount(src) == 2)) == [0, k, 2 * k]
+    np.testing.assert_array_equal(v[src][t], v[tris])
+    np.testing.assert_array_equal(v[src][q], v[quads])
+    strip.check_topology()  # still consistently oriented, manifold
+    # a cut that ends inside the mesh (only the lower row) opens a slit, not a strip
+    t1, q1, src1 = cut_mesh(tris, quads, [[k, 0]])
+    assert len(src1) == 3 * k + 1  # only node 0 (on the open boundary) is doubled
+    # non-edges are ignored; the triangles-only form used by the FreeCAD adapter agrees
+    t2, _, src2 = cut_mesh(tris, None, [[0, 2 * k + 3]])
+    t3, src3 = cut_along_edges(tris, [[0, 2 * k + 3]])
+    np.testing.assert_array_equal(t2, t3)
+    np.testing.assert_array_equal(src2, src3)
+
+
+# ---------------------------------------------------------------------------------- full faces
+def test_full_cylinder_face_unrolls_into_the_exact_rectangle():
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    blank = flatten_faces(solid, [1])  # default settings
+    assert blank.metrics["n_parts"] == 1 and blank.metrics["n_holes"] == 0
+    assert blank.info["repair"] is False and blank.info["seam_edges_cut"] > 0
+    assert blank.metrics["tessellation"]["exact"] is True
+    width, length = min_area_rectangle(blank.outline.outer[0].points)
+    assert width == pytest.approx(H_CYL, abs=DEVELOPMENT_TOL_MM)
+    assert length == pytest.approx(2 * np.pi * R_CYL, abs=DEVELOPMENT_TOL_MM)
+    perimeter = 2 * (H_CYL + 2 * np.pi * R_CYL)
+    assert blank.outline.area == pytest.approx(2 * np.pi * R_CYL * H_CYL, abs=DEVELOPMENT_TOL_MM * perimeter)
+    # every node where the exact development puts it (the seam copies on opposite ends)
+    (part,) = blank.parts
+    m = part.mesh
+    ref = np.stack([R_CYL * unrolled_angle(m), m.vertices[:, 2]], axis=1)
+    assert fit_residual(part.uv, ref) < DEVELOPMENT_TOL_MM
+    assert euler_characteristic(m) == 1 and blank.metrics["flipped"] == 0
+
+
+def test_full_cone_face_unrolls_into_the_exact_annular_sector():
+    r1, r2, h = 60.0, 30.0, 100.0
+    solid = cq.Solid.makeCone(r1, r2, h)
+    assert solid.Faces()[0].geomType() == "CONE"
+    blank = flatten_faces(solid, [1])
+    slant = np.hypot(r1 - r2, h)
+    s1, s2 = r1 / (r1 - r2) * slant, r2 / (r1 - r2) * slant  # slant radii from the apex
+    phi = 2 * np.pi * r1 / s1  # sector angle
+    (part,) = blank.parts
+    m = part.mesh
+    z_apex = r1 * h / (r1 - r2)
+    rho = np.hypot(np.hypot(m.vertices[:, 0], m.vertices[:, 1]), m.vertices[:, 2] - z_apex)
+    a = unrolled_angle(m) * r1 / s1
+    ref = np.stack([rho * np.cos(a), rho * np.sin(a)], axis=1)
+    assert fit_residual(part.uv, ref) < DEVELOPMENT_TOL_MM
+    assert np.ptp(a) == pytest.approx(phi, rel=1e-9)
+    (loop,) = blank.metrics["loops"]
+    exact_perimeter = 2 * (s1 - s2) + phi * (s1 + s2)
+    assert loop["length_2d"] == pytest.approx(exact_perimeter, abs=4 * DEVELOPMENT_TOL_MM)
+    sector = 0.5 * phi * (s1**2 - s2**2)
+    assert blank.outline.area == pytest.approx(sector, abs=DEVELOPMENT_TOL_MM * exact_perimeter)
+
+
+def test_half_sphere_pole_is_welded_and_the_seam_slit_ends_there():
+    r = 40.0
+    half = cq.Workplane().sphere(r).cut(cq.Workplane().box(4 * r, 4 * r, 4 * r).translate((0, 0, -2 * r))).val()
+    k = [f.geomType() for f in half.Faces()].index("SPHERE") + 1
+    exact = 2 * np.pi * r**2
+    (m,), info = mesh_faces(half.wrapped, [k])  # default settings
+    assert m.area() == pytest.approx(exact, rel=1e-3)  # nothing missing at the pole
+    assert info["seam_edges_cut"][0] > 0 and euler_characteristic(m) == 1
+    (loop,) = m.boundary_loops()
+    pole = np.flatnonzero(np.linalg.norm(m.vertices - [0.0, 0.0, r], axis=1) < 1e-9)
+    assert len(pole) == 1 and pole[0] in loop  # one pole node: the tip of the slit, no hole
+    # the slit runs along the seam: equator + both seam sides (quarter meridians)
+    v = m.vertices[loop]
+    length = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1).sum()
+    assert length == pytest.approx(2 * np.pi * r + np.pi * r, rel=1e-4)
+    blank = flatten_faces(half, [k], linear_deflection=SPHERE_DEFLECTION_MM)
+    assert blank.ok and blank.metrics["flipped"] == 0 and len(blank.outline.loops) == 1
+    # doubly curved: the blank stretches a little (measured +0.2 %)
+    assert blank.outline.area == pytest.approx(blank.metrics["area_3d"], rel=1e-2)
+
+
+def test_cylinder_and_its_end_disk_weld_on_the_circle_and_cut_at_the_seam():
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    kinds = [f.geomType() for f in solid.Faces()]
+    disk = [i + 1 for i, f in enumerate(solid.Faces()) if kinds[i] == "PLANE" and f.Center().z < 1e-9]
+    meshes, info = mesh_faces(solid.wrapped, [1] + disk)
+    assert len(meshes) == 1 and sorted(info["groups"][0]) == sorted([1] + disk)
+    (m,) = meshes
+    m.check_topology()
+    # a disc: the circle is welded (the disk and the tube share its nodes), the seam cut
+    assert euler_characteristic(m) == 1
+    (loop,) = m.boundary_loops()
+    v = m.vertices[loop]
+    length = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1).sum()
+    assert length == pytest.approx(2 * np.pi * R_CYL + 2 * H_CYL, rel=1e-4)  # top circle + two seam sides
+    # the slit ends on the welded circle: one boundary node at z = 0, the seam's end
+    assert np.count_nonzero(np.abs(v[:, 2]) < 1e-9) == 1
+    # one blank; a flat disk attached to a rolled rectangle is not developable, so its
+    # certificate fails, which force=True accepts
+    blank = flatten_faces(solid, [1] + disk, force=True)
+    assert blank.metrics["n_parts"] == 1 and blank.metrics["tessellation"]["groups"] == [sorted([1] + disk)]
+
+
+def test_closed_selections_are_refused_before_the_seams_are_cut():
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    with pytest.raises(ClosedSurfaceError, match="choose the faces"):
+        mesh_faces(solid.wrapped, None)  # the whole solid would be open only through the cut seam
+
+
+@pytest.mark.skipif(
+    not CI and __import__("importlib").util.find_spec("gmsh") is None, reason="gmsh not installed"
+)
+def test_gmsh_quad_mesh_of_a_full_cylinder_is_cut_at_the_seam():
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    (m,), info = mesh_faces(solid.wrapped, [1], element="quad")
+    assert info["source"] == "gmsh" and info["seam_edges_cut"][0] > 0 and info["exact"]
+    assert euler_characteristic(m) == 1 and len(m.boundary_loops()) == 1
+    assert len(m.quads) / m.n_elements >= 0.8
+    blank = flatten_faces(solid, [1], element="quad")
+    width, length = min_area_rectangle(blank.outline.outer[0].points)
+    # gmsh puts boundary nodes on the circle but its chords shorten it (48 per turn: 0.07 %)
+    assert width == pytest.approx(H_CYL, abs=DEVELOPMENT_TOL_MM)
+    assert length == pytest.approx(2 * np.pi * R_CYL, rel=1e-3)
+
+
+# ---------------------------------------------------------------------------------- FreeCAD agrees
+FREECAD_SCRIPT = textwrap.dedent(
+    """
+    import json, os, traceback
+    out = os.environ["RREO_SEAM_RESULT"]
+    try:
+        import FreeCAD as App
+        import freecad_workbench as rw
+        doc = App.newDocument("seams")
+        c = doc.addObject("Part::Cylinder", "Cylinder")
+        c.Radius, c.Height = float(os.environ["RREO_SEAM_R"]), float(os.environ["RREO_SEAM_H"])
+        doc.recompute()
+        b = rw.flatten_faces(c, ["Face1"], with_sketch=False)
+        eng = b.Proxy.blank(b)
+        res = {"ok": True, "outer": eng.outline.outer[0].points.tolist(), "area": b.Shape.Area,
+               "n_loops": len(eng.outline.loops), "converged": bool(b.Converged)}
+    except BaseException:
+        res = {"ok": False, "error": traceback.format_exc()}
+    with open(out, "w") as fh:
+        json.dump(res, fh)
+    os._exit(0)
+    """
+)
+
+
+def test_freecad_workbench_gives_the_same_blank_as_the_cadquery_path(tmp_path):
+    freecadcmd = shutil.which("freecadcmd")
+    if freecadcmd is None or not os.path.exists("/usr/bin/python3"):
+        msg = "freecadcmd not found: install FreeCAD (apt-get install freecad) to compare the front ends"
+        if CI:
+            pytest.fail(msg + " (CI=true: this test is mandatory)")
+        pytest.skip(msg)
+    script = tmp_path / "seams_fc.py"
+    script.write_text(FREECAD_SCRIPT)
+    result = tmp_path / "result.json"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    env.update(
+        PYTHONPATH=REPO,
+        HOME=str(tmp_path),
+        RREO_SEAM_RESULT=str(result),
+        RREO_SEAM_R=repr(R_CYL),
+        RREO_SEAM_H=repr(H_CYL),
+    )
+    proc = subprocess.run([freecadcmd, str(script)], env=env, capture_output=True, text=True, timeout=300)
+    assert result.exists(), "FreeCAD wrote no result:\n" + proc.stdout[-2000:] + proc.stderr[-2000:]
+    fc = json.loads(result.read_text())
+    assert fc["ok"], fc.get("error")
+    ref = flatten_faces(cq.Solid.makeCylinder(R_CYL, H_CYL), [1])
+    assert fc["n_loops"] == 1 and fc["converged"]
+    np.testing.assert_allclose(
+        min_area_rectangle(np.asarray(fc["outer"])),
+        min_area_rectangle(ref.outline.outer[0].points),
+        atol=DEVELOPMENT_TOL_MM,
+    )
+    perimeter = 2 * (H_CYL + 2 * np.pi * R_CYL)
+    assert fc["area"] == pytest.approx(ref.outline.area, abs=DEVELOPMENT_TOL_MM * perimeter)
