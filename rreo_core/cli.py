@@ -430,7 +430,10 @@ def cmd_flatten(args):
     opts = _solver_options(args)
     prog = Progress(not args.quiet, tol=opts["tol"], max_iter=opts["max_iter"])
     try:
-        blank = develop(meshes, units_scale=scale, force=True, progress=prog, sources=labels, **opts)
+        # CAD meshes are welded by topology and cut at seams on purpose (info["exact"]): the
+        # mesh repair's positional weld would close those cuts again
+        exact = bool(extra["input"].get("exact", False))
+        blank = develop(meshes, units_scale=scale, force=True, progress=prog, sources=labels, repair=not exact, **opts)
     finally:
         prog.close()
     blank.time_s = time.perf_counter() - t0
