@@ -274,7 +274,7 @@ def develop(
             raise Cancelled("flattening was cancelled")
         ol = outline(sub, r.uv)
         cert = _certify(sub, r.uv, ol, r)
-        if not cert.ok:
+        if not cert.ok and _recovery_is_sound(sub, r):
             for alt in _recoveries(flatten_options, r):
                 r2 = _attempt(sub, alt, progress)
                 ol2 = outline(sub, r2.uv)
@@ -308,6 +308,21 @@ def develop(
     return blank
 
 
+#: Total absolute angle defect (rad) above which a folded blank is not retried: the
+#: surface holds more curvature than a hemisphere (2 pi) and needs cuts, not another start.
+HOPELESS_ANGLE_DEFECT = 2.0 * np.pi
+#: ... together with this fraction of flipped elements.
+HOPELESS_FLIPPED_FRACTION = 0.01
+
+
+def _recovery_is_sound(mesh, result) -> bool:
+    """Another start or damping can help a blank that failed, unless it is hopeless."""
+    from .metrics import total_angle_defect
+
+    folded = result.metrics["flipped"] > HOPELESS_FLIPPED_FRACTION * mesh.n_elements
+    return not (folded and total_angle_defect(mesh) > HOPELESS_ANGLE_DEFECT)
+
+
 def _recoveries(options, result):
     """Sound alternatives to try when a blank fails its certificate."""
     init = result.options.get("init")
@@ -316,7 +331,7 @@ def _recoveries(options, result):
         alts.append(dict(options, init="floater"))
     else:
         alts.append(dict(options, init="lscm"))
-    alts.append(dict(options, theta=0.4, max_iter=int(options.get("max_iter", 300)) * 2, init="floater"))
+    alts.append(dict(options, theta=0.4, init="floater"))
     return alts
 
 

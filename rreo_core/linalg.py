@@ -43,13 +43,21 @@ def factorize_spd(A: sp.spmatrix):
     if chol is not None:
         # AMD: measured 3x faster to factorise than METIS/nested dissection on these
         # 2D-mesh systems (METIS's ordering time dominates), similar solve times
-        return chol(A, ordering_method="amd")
-    lu = spla.splu(
-        A,
-        permc_spec="MMD_AT_PLUS_A",
-        diag_pivot_thresh=0.0,
-        options={"SymmetricMode": True},
-    )
+        try:
+            return chol(A, ordering_method="amd")
+        except Exception as exc:  # CholmodNotPositiveDefiniteError on degenerate input
+            log.info("CHOLMOD failed (%s): falling back to LU with pivoting", exc)
+            return factorize_general(A)
+    try:
+        lu = spla.splu(
+            A,
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
+    except RuntimeError as exc:  # a zero pivot without pivoting: use the pivoting LU
+        log.info("symmetric-mode SuperLU failed (%s): falling back to LU with pivoting", exc)
+        return factorize_general(A)
     return lu.solve
 
 

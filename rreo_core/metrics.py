@@ -226,3 +226,18 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
         "area_ratio": float(a2.sum() / a3.sum()),
         "loops": loop_info,
     }
+
+
+def total_angle_defect(mesh: SurfaceMesh) -> float:
+    """Sum over interior vertices of |2 pi - sum of corner angles| (radians).
+
+    The discrete total absolute Gaussian curvature: 0 for a developable mesh, 2 pi for a
+    hemisphere's worth of curvature.
+    """
+    s = np.zeros(mesh.n_vertices)
+    for _, el, _ in mesh.element_blocks():
+        ang = _corner_angles_soa(_coords(mesh.vertices, el))  # (k, m)
+        s += np.bincount(np.ascontiguousarray(el.T).ravel(), weights=ang.ravel(), minlength=mesh.n_vertices)
+    interior = mesh.used_vertices.copy()
+    interior[mesh.boundary_halfedges()[:, 0]] = False
+    return float(np.abs(2.0 * np.pi - s[interior]).sum())

@@ -67,6 +67,9 @@ FAST_GROWTH = 1.2
 #: on the current elements, as the paper (measured: the registered K makes the first
 #: steps overshoot at nu = 0.9 from a projection start).
 FAST_REGISTERED_MAX_NU = 0.5
+#: Stop as stalled when the step has not halved for this many iterations (a converging
+#: run shrinks it by 0.3-0.7 per iteration; strongly non-developable input wanders).
+STALL_WINDOW = 40
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -85,7 +88,8 @@ class FlatResult:
     iterations : int
     converged : bool
     stop_reason : str
-        ``"converged"``, ``"max_iter"``, ``"cancelled"``, ``"diverged"`` or ``"single_element"``.
+        ``"converged"``, ``"max_iter"``, ``"cancelled"``, ``"diverged"``, ``"stalled"`` or
+        ``"single_element"``.
     metrics : dict
         See :func:`rreo_core.metrics.distortion`, plus ``self_intersection`` when computed.
     area_strain, major_strain, minor_strain : (m,) float
@@ -409,6 +413,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     best_step, best_P = np.inf, P
     aa_dF, aa_dG, aa_prev = [], [], None
     fresh = False  # the next K is built on the current elements (after a growth)
+    mark_step, mark_it = np.inf, 0  # last time the step halved
     fast_on = "registered" if opts["nu"] < FAST_REGISTERED_MAX_NU else "current"
     if mesh.n_elements == 1:
         stop, converged, max_iter = "single_element", True, 0
@@ -455,6 +460,13 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         if step <= tol:
             P = P + q
             stop, converged = "converged", True
+            break
+        if step < 0.5 * mark_step:
+            mark_step, mark_it = step, it
+        if it - mark_it > STALL_WINDOW:
+            stop = "stalled"
+            warnings.append(f"the iteration stalled: the step has not halved in {STALL_WINDOW} iterations")
+            P = P + q
             break
         grow = grow + 1 if step > prev else 0
         if grow >= DIVERGE_PATIENCE or (step > 1.0 and step > DIVERGE_GROWTH * min(history)):
