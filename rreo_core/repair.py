@@ -401,6 +401,10 @@ def _fix_caps(mesh: SurfaceMesh, rel_area: float):
         bverts = np.zeros(mesh.n_vertices, dtype=bool)
         bverts[mesh.boundary_halfedges().ravel()] = True
         ok_drop = boundary_cap & ~bverts[c]
+        # an "ear": both short edges on the boundary, the apex used by this cap only;
+        # dropping it makes the long edge the boundary and changes no other element
+        ear = (count[he_edge[3 * caps + (j + 1) % 3]] == 1) & (count[he_edge[3 * caps + (j + 2) % 3]] == 1)
+        ok_drop |= ear & ~ok_flip
         if not (ok_flip.any() or ok_drop.any()):
             break
         remove = np.zeros(len(t), dtype=bool)

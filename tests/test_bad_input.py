@@ -331,9 +331,7 @@ def test_zero_area_cap_inside_is_removed_with_warning(capsys, tmp_path):
     assert m["area_2d"] == pytest.approx(m["area_3d"], rel=EXACT_REL)
 
 
-@pytest.mark.xfail(strict=True, reason="known bug (reported): a zero-area 'ear' triangle on the boundary is "
-                   "'tolerated' by repair instead of dropped, and the solver then diverges at iteration 0")
-def test_zero_area_ear_on_the_boundary_is_tolerated(capsys, tmp_path):
+def test_zero_area_ear_on_the_boundary_is_dropped(capsys, tmp_path):
     v, q = cylinder_grid()
     v, t = _attach_on_boundary(v, q, lambda a, b: 0.5 * (a + b))
     err, m, flat, surf, _ = flatten_ok(capsys, tmp_path, put(tmp_path / "ear.obj", obj_text(v, t, q)))
