@@ -98,6 +98,7 @@ class Blank:
             "edge_rms": float(np.sqrt(np.average([m["edge_rms"] ** 2 for m in ps], weights=nel))),
             "max_area_strain": float(max(m["max_area_strain"] for m in ps)),
             "flipped": int(sum(m["flipped"] for m in ps)),
+            "self_intersections": int(sum(m.get("self_intersections", 0) for m in ps)),
             "iterations": int(max(p.result.iterations for p in self.parts)),
             "converged": bool(all(p.result.converged for p in self.parts)),
             "stop_reason": _join_reasons(p.result.stop_reason for p in self.parts),

@@ -223,6 +223,7 @@ def _flatten_patches(mesh, parts, opts, progress):
     rest = [local.rest_shapes(mesh.vertices, el) for _, el, _ in mesh.element_blocks()]
     strains = metrics.element_strains(mesh, uv, rest)
     met = metrics.distortion(mesh, uv)
+    met["self_intersections"] = int(sum(r.metrics.get("self_intersections", 0) for r, _ in results))
     warnings = [f"the surface has {len(parts)} separate patches: flattened separately, laid side by side"]
     for r, _ in results:
         warnings += [w for w in r.warnings if w not in warnings]
@@ -344,6 +345,15 @@ class _Solver:
         f = linalg.factorize_spd(linalg.pin(K, pinned))
         self.timings["factorization"] += time.perf_counter() - t1
         return f
+
+
+def _boundary_crossings(P, loops) -> int:
+    """Number of crossing segment pairs among the flat boundary loops (0 for a valid blank)."""
+    from .geometry2d import segments_intersect_any
+
+    if not np.isfinite(P).all():
+        return -1
+    return len(segments_intersect_any([P[lp] for lp in loops]))
 
 
 def _pins(P):
@@ -494,6 +504,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     if stop == "max_iter":
         warnings.append(f"not converged after {max_iter} iterations (last relative step {history[-1]:.2e})" if history else "no iterations were run")
     met = metrics.distortion(mesh, P, loops)
+    met["self_intersections"] = _boundary_crossings(P, loops)
     strains = metrics.element_strains(mesh, P, S.rest)
     options = dict(opts, init=used_init)
     if fallback_at is not None:

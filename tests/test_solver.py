@@ -300,8 +300,9 @@ def test_metrics_keys_and_strain_arrays():
     mesh = spherical_cap()
     r = flatten(mesh)
     for k in ("d_area", "angle_distortion", "angle_error_deg", "edge_rms", "max_area_strain", "flipped",
-              "area_3d", "area_2d", "area_ratio", "loops"):
+              "area_3d", "area_2d", "area_ratio", "loops", "self_intersections"):
         assert k in r.metrics
+    assert r.metrics["self_intersections"] == 0
     assert r.area_strain.shape == (mesh.n_elements,)
     assert r.major_strain.shape == r.minor_strain.shape == (mesh.n_elements,)
     assert np.all(r.major_strain >= r.minor_strain)
