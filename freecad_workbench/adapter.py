@@ -7,11 +7,13 @@ identical nodes and earlier display meshes do not leak in.  Each face is then re
 seam), oriented along the face's outward normal, cut open along its seam edges, and the
 faces are welded together by position.
 
-Seam decision: the lateral face of a full cylinder is, in OpenCASCADE, a disc whose
-boundary runs along the seam edge twice.  We keep it a disc (the seam is cut), so a full
-tube face flattens to its rolled blank, the rectangle 2 pi R x H, instead of becoming an
-annulus that no flat blank can represent.  A seam shared with another selected face
-(impossible in valid B-rep) would not be cut.
+Seam decision (``seams="auto"``, the default): the same rule as the headless CAD path,
+:func:`rreo_core.cad.seams.cut_seams_of_face`, fed with FreeCAD's ``face.Surface`` type and
+sampled curvature (:func:`seam_cut_face`): the ``isSeam`` edges of a developable face are
+cut, so a full tube face flattens to its rolled blank, the rectangle 2 pi R x H, instead of
+an annulus that no flat blank can represent; seams of doubly curved faces stay welded, so a
+spherical cap keeps its rim as its only boundary (no slit).  ``"cut"`` / ``"weld"`` cut every
+seam / none.
 
 Quadrilaterals come from the headless CAD path (:func:`rreo_core.cad.mesh_faces`, gmsh),
 fed with the shape as a BREP file, when that path can be imported in FreeCAD's Python.
@@ -30,7 +32,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from rreo_core.cad.seams import cut_along_edges  # shared with the headless CAD path
+# shared with the headless CAD path: the same cut and the same seam rule
+from rreo_core.cad.seams import SEAM_MODES, cut_along_edges, cut_seams_of_face, needs_curvature
 from rreo_core.errors import CadError
 from rreo_core.mesh import SurfaceMesh
 
@@ -44,6 +47,22 @@ DEFAULT_MAX_DEFLECTION_MM = 0.01
 WELD_RELATIVE_TOLERANCE = 1.0e-9
 #: A node lies on a seam edge when closer than this fraction of the chord deflection.
 SEAM_DISTANCE_FRACTION = 0.1
+#: UV sample grid per direction for the Gaussian curvature of non-analytic faces (the same
+#: grid as ``rreo_core.cad.faces.CURVATURE_SAMPLES``, half a cell inside the UV box).
+CURVATURE_SAMPLES = 7
+#: FreeCAD surface TypeId -> the surface kind names of the CAD path.
+SURFACE_KINDS = {
+    "Part::GeomPlane": "plane",
+    "Part::GeomCylinder": "cylinder",
+    "Part::GeomCone": "cone",
+    "Part::GeomSphere": "sphere",
+    "Part::GeomToroid": "torus",
+    "Part::GeomSurfaceOfExtrusion": "extrusion",
+    "Part::GeomSurfaceOfRevolution": "revolution",
+    "Part::GeomBSplineSurface": "bspline",
+    "Part::GeomBezierSurface": "bezier",
+    "Part::GeomOffsetSurface": "offset",
+}
 #: Upper bound on the elements produced by :func:`subdivide` (memory guard).
 MAX_ELEMENTS = 400_000
 
@@ -249,7 +268,26 @@ def _arrays(points, facets):
     return v, np.asarray(facets, dtype=np.int64).reshape(-1, 3)
 
 
-def tessellate_faces(shape, face_names, deflection=None):
+def seam_cut_face(face) -> bool:
+    """The ``seams="auto"`` decision for one FreeCAD face (cut its seams iff developable)."""
+    kind = SURFACE_KINDS.get(getattr(face.Surface, "TypeId", ""), "other")
+    ka = None
+    if needs_curvature(kind):
+        u0, u1, v0, v1 = face.ParameterRange
+        s = (np.arange(CURVATURE_SAMPLES) + 0.5) / CURVATURE_SAMPLES
+        kmax = 0.0
+        for u in u0 + (u1 - u0) * s:  # 7 x 7 evaluations per face
+            for v in v0 + (v1 - v0) * s:
+                try:
+                    k1, k2 = face.curvatureAt(float(u), float(v))
+                except Exception:  # curvature undefined at this point (umbilic, pole)
+                    continue
+                kmax = max(kmax, abs(k1 * k2))
+        ka = kmax * face.Area
+    return cut_seams_of_face(kind, ka)
+
+
+def tessellate_faces(shape, face_names, deflection=None, seams="auto"):
     """Tessellate named faces of one shape into one welded, oriented, seam-cut triangle mesh.
 
     Parameters
@@ -260,6 +298,9 @@ def tessellate_faces(shape, face_names, deflection=None):
         ``["Face1", ...]``.
     deflection : float, optional
         Chord deflection in mm; default :func:`default_deflection` of the faces' diagonal.
+    seams : {"auto", "cut", "weld"}
+        Which ``isSeam`` edges are cut: those of developable faces (:func:`seam_cut_face`),
+        all, or none.
 
     Returns
     -------
@@ -273,6 +314,8 @@ def tessellate_faces(shape, face_names, deflection=None):
 
     if not face_names:
         raise CadError("no faces were selected: select one or more faces of the part")
+    if seams not in SEAM_MODES:
+        raise CadError(f"seams must be one of {', '.join(repr(m) for m in SEAM_MODES)}, got {seams!r}")
     # a deep copy without triangulation: display meshes must not change the result
     shape = shape.copy(True, False)
     n_faces = len(shape.Faces)
@@ -295,13 +338,15 @@ def tessellate_faces(shape, face_names, deflection=None):
         if len(t) == 0:
             raise CadError(f"{face_names[fi]} could not be meshed by FreeCAD (no triangles)")
         t = _orient_like_face(face, v, t)
-        seams = [
+        seam_edges = [e for e in face.Edges if e.isSeam(face) and not e.Degenerated]
+        if seams == "weld" or (seams == "auto" and seam_edges and not seam_cut_face(face)):
+            seam_edges = []
+        polylines = [
             np.array([(p.x, p.y, p.z) for p in e.discretize(Deflection=defl * SEAM_DISTANCE_FRACTION / 2)])
-            for e in face.Edges
-            if e.isSeam(face)
+            for e in seam_edges
         ]
-        if seams:
-            cut = seam_cut_edges(v, t, seams, defl * SEAM_DISTANCE_FRACTION)
+        if polylines:
+            cut = seam_cut_edges(v, t, polylines, defl * SEAM_DISTANCE_FRACTION)
             if len(cut):
                 t, src = cut_along_edges(t, cut)
                 v = v[src]
@@ -333,7 +378,7 @@ def _orient_like_face(face, v, t):
     return t
 
 
-def _quad_meshes(shape, face_names, size, deflection):
+def _quad_meshes(shape, face_names, size, deflection, seams="auto"):
     """Quad-dominant meshes from the headless CAD path, through a BREP file."""
     try:
         from rreo_core.cad import load_shape, mesh_faces
@@ -351,12 +396,12 @@ def _quad_meshes(shape, face_names, size, deflection):
         occ_shape = load_shape(path)
     numbers = [_face_index(n) + 1 for n in face_names]
     meshes, _ = mesh_faces(
-        occ_shape, numbers, element="quad", size=size or None, linear_deflection=deflection or None
+        occ_shape, numbers, element="quad", size=size or None, linear_deflection=deflection or None, seams=seams
     )
     return meshes
 
 
-def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0):
+def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seams="auto"):
     """One SurfaceMesh per linked object from a ``PropertyLinkSubList`` value.
 
     Parameters
@@ -368,6 +413,8 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0):
         Target element size in mm, 0 for the tessellation as it is.
     deflection : float
         Chord deflection in mm, 0 for the default.
+    seams : {"auto", "cut", "weld"}
+        Seam cutting, as :func:`tessellate_faces` (and ``rreo_core.cad.mesh_faces``).
 
     Returns
     -------
@@ -390,13 +437,13 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0):
         if shape is None or shape.isNull():
             raise CadError(f"{obj.Label} has no shape to flatten")
         if element == "Quads":
-            quad = _quad_meshes(shape, subs, size, deflection)
+            quad = _quad_meshes(shape, subs, size, deflection, seams)
             meshes.extend(quad)
             sources.extend([label] * len(quad))
             continue
         if element != "Triangles":
             raise CadError(f"ElementType must be 'Triangles' or 'Quads', got {element!r}")
-        v, t, _ = tessellate_faces(shape, subs, deflection or None)
+        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams)
         v, t = subdivide(v, t, size)
         meshes.append(SurfaceMesh(v, t))
         sources.append(label)

@@ -195,12 +195,13 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
         See :func:`select_faces`: 1-based numbers (FreeCAD's ``FaceN``), selector strings.
     **options
         Tessellation: ``element`` ("tri" | "quad"), ``size`` (mm), ``linear_deflection``
-        (mm), ``angular_deflection`` (rad), ``seams`` ("cut" | "weld") of
-        :func:`rreo_core.cad.mesh_faces`; everything
+        (mm), ``angular_deflection`` (rad), ``seams`` ("auto" (default) | "cut" | "weld")
+        of :func:`rreo_core.cad.mesh_faces`; everything
         else (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``force``...) goes to
         :func:`rreo_core.blank.develop`.  ``repair`` defaults to False: the meshes are
-        welded by topology and cut open along the seams of periodic faces (a full cylinder
-        face unrolls into its rectangle), and a position weld would close those cuts.
+        welded by topology and cut open along the seams of developable faces (a full
+        cylinder face unrolls into its rectangle, a spherical cap stays uncut), and a
+        position weld would close those cuts.
 
     Returns
     -------

@@ -139,9 +139,9 @@ def test_top_fillet_front_of_a_box_flatten_into_one_exact_rectangle():
 def test_spherical_cap_area_and_no_flips():
     cap = spherical_cap()
     k = faces_of_type(cap, "SPHERE")
-    # seams="weld" keeps the cap an uncut disc (the default cuts a slit along the seam,
-    # tested in test_seams.py)
-    (m,), info = mesh_faces(cap.wrapped, k, seams="weld")
+    # the default (seams="auto") keeps the doubly curved cap an uncut disc (seams="cut"
+    # would slit it along the seam, tested in test_seams.py)
+    (m,), info = mesh_faces(cap.wrapped, k)
     exact = 2 * np.pi * 40.0 * 20.0
     assert m.area() == pytest.approx(exact, rel=1e-3)
     (loop,) = m.boundary_loops()  # the pole is welded, no seam slit: the loop is the rim
@@ -149,8 +149,8 @@ def test_spherical_cap_area_and_no_flips():
     assert np.linalg.norm(np.roll(rim, -1, axis=0) - rim, axis=1).sum() == pytest.approx(
         2 * np.pi * np.sqrt(40.0**2 - 20.0**2), rel=1e-4
     )
-    assert info["seam_edges_cut"] == [0] and info["seams"] == "weld"
-    with pytest.raises(CadError, match="seams must be 'cut' or 'weld'"):
+    assert info["seam_edges_cut"] == [0] and info["seams"] == "auto"
+    with pytest.raises(CadError, match="seams must be one of 'auto', 'cut', 'weld'"):
         mesh_faces(cap.wrapped, k, seams="open")
     r = flatten(m)
     assert r.converged and r.metrics["flipped"] == 0

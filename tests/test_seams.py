@@ -1,7 +1,8 @@
-"""Full periodic faces unroll along their seam, alike in every front end.
+"""Full periodic faces unroll along their seam, caps stay uncut, alike in every front end.
 
-Seams (edges closed on their face) are cut after the topological weld; poles and edges
-shared between selected faces stay welded.  Expected values are the exact developments:
+Seams (edges closed on their face) of developable faces are cut after the topological weld
+(``seams="auto"``, the default); seams of doubly curved faces, poles and edges shared between
+selected faces stay welded.  Expected values are the exact developments:
 a full cylinder face R x H is the rectangle 2 pi R x H, a full cone frustum face is the
 annular sector of angle 2 pi R / s between the slant radii s1 and s2.
 """
@@ -36,6 +37,10 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEVELOPMENT_TOL_MM = 0.02
 #: The cylinder of the brief.
 R_CYL, H_CYL = 40.0, 120.0
+#: The spherical cap of the brief: makeSphere(100, angleDegrees1=50, angleDegrees2=90).
+R_CAP, LAT_CAP = 100.0, 50.0
+#: Chord deflection (mm) for the R 100 cap: the default (3 um) makes ~100x the elements.
+CAP_DEFLECTION_MM = 0.05
 #: Coarser chord deflection (mm) for the hemisphere's solve: at the default (3 um) the
 #: doubly curved face has ~10x the elements and takes ~20 s to flatten.
 SPHERE_DEFLECTION_MM = 0.02
@@ -122,7 +127,9 @@ def test_cut_mesh_opens_a_tube_of_triangles_and_quads_into_a_strip():
 # ---------------------------------------------------------------------------------- full faces
 def test_full_cylinder_face_unrolls_into_the_exact_rectangle():
     solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
-    blank = flatten_faces(solid, [1])  # default settings
+    blank = flatten_faces(solid, [1])  # default settings: seams="auto" cuts the cylinder's seam
+    assert blank.metrics["tessellation"]["seams"] == "auto"
+    assert blank.metrics["tessellation"]["seam_faces_cut"] == [1]
     assert blank.metrics["n_parts"] == 1 and blank.metrics["n_holes"] == 0
     assert blank.info["repair"] is False and blank.info["seam_edges_cut"] > 0
     assert blank.metrics["tessellation"]["exact"] is True
@@ -167,7 +174,7 @@ def test_half_sphere_pole_is_welded_and_the_seam_slit_ends_there():
     half = cq.Workplane().sphere(r).cut(cq.Workplane().box(4 * r, 4 * r, 4 * r).translate((0, 0, -2 * r))).val()
     k = [f.geomType() for f in half.Faces()].index("SPHERE") + 1
     exact = 2 * np.pi * r**2
-    (m,), info = mesh_faces(half.wrapped, [k])  # default settings
+    (m,), info = mesh_faces(half.wrapped, [k], seams="cut")  # every seam cut
     assert m.area() == pytest.approx(exact, rel=1e-3)  # nothing missing at the pole
     assert info["seam_edges_cut"][0] > 0 and euler_characteristic(m) == 1
     (loop,) = m.boundary_loops()
@@ -177,10 +184,90 @@ def test_half_sphere_pole_is_welded_and_the_seam_slit_ends_there():
     v = m.vertices[loop]
     length = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1).sum()
     assert length == pytest.approx(2 * np.pi * r + np.pi * r, rel=1e-4)
-    blank = flatten_faces(half, [k], linear_deflection=SPHERE_DEFLECTION_MM)
+    blank = flatten_faces(half, [k], linear_deflection=SPHERE_DEFLECTION_MM, seams="cut")
     assert blank.ok and blank.metrics["flipped"] == 0 and len(blank.outline.loops) == 1
     # doubly curved: the blank stretches a little (measured +0.2 %)
     assert blank.outline.area == pytest.approx(blank.metrics["area_3d"], rel=1e-2)
+
+
+def cap_solid():
+    return cq.Solid.makeSphere(R_CAP, angleDegrees1=LAT_CAP, angleDegrees2=90)
+
+
+def test_spherical_cap_gets_no_seam_cut_under_auto():
+    solid = cap_solid()
+    assert [f.geomType() for f in solid.Faces()][0] == "SPHERE"
+    (m,), info = mesh_faces(solid.wrapped, [1], linear_deflection=CAP_DEFLECTION_MM)  # default: auto
+    (w,), winfo = mesh_faces(solid.wrapped, [1], linear_deflection=CAP_DEFLECTION_MM, seams="weld")
+    assert info["seams"] == "auto" and info["seam_edges_cut"] == [0] and info["seam_faces_cut"] == []
+    # exactly the welded mesh: no node doubled along the seam, one loop = the rim
+    np.testing.assert_array_equal(m.vertices, w.vertices)
+    np.testing.assert_array_equal(m.triangles, w.triangles)
+    assert len(np.unique(np.round(m.vertices, 9), axis=0)) == m.n_vertices
+    assert euler_characteristic(m) == 1
+    (loop,) = m.boundary_loops()
+    rim = m.vertices[loop]
+    assert np.allclose(rim[:, 2], R_CAP * np.sin(np.radians(LAT_CAP)), atol=1e-9)  # no seam nodes in it
+    r_rim = R_CAP * np.cos(np.radians(LAT_CAP))
+    chord = CAP_DEFLECTION_MM / (3 * r_rim)  # relative shortening of chords with this sagitta
+    length = np.linalg.norm(np.roll(rim, -1, axis=0) - rim, axis=1).sum()
+    assert 0 < 2 * np.pi * r_rim - length <= 2 * np.pi * r_rim * chord
+    # seams="cut" would slit it from rim to pole: both sides of the 40 degree meridian join the loop
+    (c,), cinfo = mesh_faces(solid.wrapped, [1], linear_deflection=CAP_DEFLECTION_MM, seams="cut")
+    (cloop,) = c.boundary_loops()
+    cv = c.vertices[cloop]
+    slit = 2 * R_CAP * np.radians(90 - LAT_CAP)
+    assert np.linalg.norm(np.roll(cv, -1, axis=0) - cv, axis=1).sum() == pytest.approx(2 * np.pi * r_rim + slit, rel=chord)
+    # the blank: the same as with seams="weld", one loop, area of the cap up to the stretch
+    auto = flatten_faces(solid, [1], linear_deflection=CAP_DEFLECTION_MM)
+    weld = flatten_faces(solid, [1], linear_deflection=CAP_DEFLECTION_MM, seams="weld")
+    assert auto.info["seam_edges_cut"] == 0 and len(auto.outline.loops) == 1
+    assert auto.metrics["d_area"] == weld.metrics["d_area"]
+    assert auto.outline.area == weld.outline.area
+    exact = 2 * np.pi * R_CAP**2 * (1 - np.sin(np.radians(LAT_CAP)))
+    # inscribed facets with sagitta <= the interior deflection (2x the edge one) lose < 2 delta / R
+    interior = 2 * CAP_DEFLECTION_MM
+    assert 0 < exact - auto.metrics["area_3d"] < exact * 2 * interior / R_CAP
+    assert auto.outline.area == pytest.approx(auto.metrics["area_3d"], rel=2e-3)  # doubly curved: measured +0.04 %
+
+
+def test_pointed_cone_is_cut_to_its_apex_and_unrolls_exactly():
+    # developable, so auto cuts its seam although the seam ends at the apex (welded there
+    # it measured D_area 0.048, max area strain 0.75)
+    r, h = 60.0, 100.0
+    solid = cq.Solid.makeCone(r, 0.0, h)
+    blank = flatten_faces(solid, [1])
+    assert blank.info["seam_edges_cut"] > 0 and len(blank.outline.loops) == 1
+    s = np.hypot(r, h)
+    assert blank.metrics["d_area"] < 1e-6
+    (loop,) = blank.metrics["loops"]
+    phi = 2 * np.pi * r / s  # sector of radius s
+    assert loop["length_2d"] == pytest.approx(2 * s + phi * s, abs=4 * DEVELOPMENT_TOL_MM)
+    assert blank.outline.area == pytest.approx(np.pi * r * s, abs=DEVELOPMENT_TOL_MM * (2 + phi) * s)
+
+
+def test_cylinder_with_a_hole_in_its_wall_is_cut_and_a_torus_fillet_band_stays_a_ring():
+    # a hole through the wall (on +y, away from the seam at +x): still a rolled rectangle, one hole
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    drill = cq.Solid.makeCylinder(10.0, 2 * R_CYL, cq.Vector(0, 0, H_CYL / 2), cq.Vector(0, 1, 0))
+    holed = solid.cut(drill)
+    k = [f.geomType() for f in holed.Faces()]
+    side = [i + 1 for i, f in enumerate(holed.Faces()) if k[i] == "CYLINDER" and f.Area() > 1e4]
+    blank = flatten_faces(holed, side)
+    assert blank.metrics["tessellation"]["seam_faces_cut"] == side
+    assert blank.metrics["n_parts"] == 1 and blank.metrics["n_holes"] == 1
+    width, length = min_area_rectangle(blank.outline.outer[0].points)
+    assert width == pytest.approx(H_CYL, abs=DEVELOPMENT_TOL_MM)
+    assert length == pytest.approx(2 * np.pi * R_CYL, abs=DEVELOPMENT_TOL_MM)
+    assert blank.metrics["d_area"] < 1e-6
+    # a toroidal fillet ring (doubly curved band): welded, an annulus that develops into a ring
+    top = cq.Workplane().add(solid).edges(">Z").fillet(8.0).val()
+    kt = [i + 1 for i, f in enumerate(top.Faces()) if f.geomType() == "TORUS"]
+    (m,), info = mesh_faces(top.wrapped, kt)
+    assert info["seam_edges_cut"] == [0] and info["seam_faces_cut"] == []
+    assert euler_characteristic(m) == 0 and len(m.boundary_loops()) == 2
+    ring = flatten_faces(top, kt, linear_deflection=SPHERE_DEFLECTION_MM, force=True)
+    assert ring.metrics["n_parts"] == 1 and ring.metrics["n_holes"] == 1 and ring.metrics["flipped"] == 0
 
 
 def test_cylinder_and_its_end_disk_weld_on_the_circle_and_cut_at_the_seam():
@@ -243,6 +330,18 @@ FREECAD_SCRIPT = textwrap.dedent(
         eng = b.Proxy.blank(b)
         res = {"ok": True, "outer": eng.outline.outer[0].points.tolist(), "area": b.Shape.Area,
                "n_loops": len(eng.outline.loops), "converged": bool(b.Converged)}
+        s = doc.addObject("Part::Sphere", "Cap")
+        s.Radius, s.Angle1, s.Angle2 = float(os.environ["RREO_CAP_R"]), float(os.environ["RREO_CAP_LAT"]), 90.0
+        doc.recompute()
+        names = [f"Face{i + 1}" for i, f in enumerate(s.Shape.Faces) if f.Surface.TypeId == "Part::GeomSphere"]
+        cb = rw.flatten_faces(s, names, with_sketch=False, Deflection=float(os.environ["RREO_CAP_DEFL"]))
+        ce = cb.Proxy.blank(cb)
+        (part,) = ce.parts
+        v = part.mesh.vertices
+        res["cap"] = {"faces": names, "area": cb.Shape.Area, "n_loops": len(ce.outline.loops),
+                      "mesh_loops": len(part.mesh.boundary_loops()), "n_vertices": len(v),
+                      "distinct_positions": len({tuple(p) for p in v.round(9).tolist()}),
+                      "area_3d": ce.metrics["area_3d"]}
     except BaseException:
         res = {"ok": False, "error": traceback.format_exc()}
     with open(out, "w") as fh:
@@ -269,6 +368,9 @@ def test_freecad_workbench_gives_the_same_blank_as_the_cadquery_path(tmp_path):
         RREO_SEAM_RESULT=str(result),
         RREO_SEAM_R=repr(R_CYL),
         RREO_SEAM_H=repr(H_CYL),
+        RREO_CAP_R=repr(R_CAP),
+        RREO_CAP_LAT=repr(LAT_CAP),
+        RREO_CAP_DEFL=repr(CAP_DEFLECTION_MM),
     )
     proc = subprocess.run([freecadcmd, str(script)], env=env, capture_output=True, text=True, timeout=300)
     assert result.exists(), "FreeCAD wrote no result:\n" + proc.stdout[-2000:] + proc.stderr[-2000:]
@@ -283,3 +385,10 @@ def test_freecad_workbench_gives_the_same_blank_as_the_cadquery_path(tmp_path):
     )
     perimeter = 2 * (H_CYL + 2 * np.pi * R_CYL)
     assert fc["area"] == pytest.approx(ref.outline.area, abs=DEVELOPMENT_TOL_MM * perimeter)
+    # the spherical cap: no slit in FreeCAD either (one rim loop, no node doubled), same area
+    cap = fc["cap"]
+    assert cap["faces"] == ["Face1"] and cap["n_loops"] == 1 and cap["mesh_loops"] == 1
+    assert cap["distinct_positions"] == cap["n_vertices"]
+    ref_cap = flatten_faces(cap_solid(), [1], linear_deflection=CAP_DEFLECTION_MM)
+    # both inscribed meshes lose < 2 delta_interior / R of the exact area (FreeCAD: delta)
+    assert cap["area"] == pytest.approx(ref_cap.outline.area, rel=2 * 2 * CAP_DEFLECTION_MM / R_CAP)

@@ -6,10 +6,7 @@ import numpy as np
 
 from .occ import _ocp, face_map
 
-#: A face is "doubly curved" when max |K| * area exceeds this (dimensionless).  K * A is the
-#: order of the membrane strain needed to flatten the face; 1e-4 is far below any forming
-#: tolerance but far above the K of a developable face sampled numerically (~1e-12).
-DOUBLY_CURVED_KA = 1.0e-4
+from .seams import DOUBLY_CURVED_KA, cut_seams_of_face, needs_curvature  # noqa: F401  (one tolerance)
 #: Face areas use BRepGProp's default Gauss integration.  Its adaptive mode (with an epsilon)
 #: was measured unstable on trimmed faces (race-car nose face 12: 74 628 / 76 558 / 75 945 mm^2
 #: for eps 1e-2 / 1e-4 / 1e-6, the mesh converges to 76 057, the default gives 76 061); the
@@ -83,7 +80,6 @@ def list_faces(shape, faces=None):
     ['plane', 'plane']
     """
     _ocp()
-    from OCP.BRepAdaptor import BRepAdaptor_Surface
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_WIRE
@@ -100,8 +96,7 @@ def list_faces(shape, faces=None):
     rows = []
     for k in numbers:  # one iteration per face
         face = TopoDS.Face_s(fmap.FindKey(k))
-        gtype = BRepAdaptor_Surface(face).GetType()
-        name = _SURFACE_NAMES.get(getattr(gtype, "name", str(gtype)).split(".")[-1], "other")
+        name = surface_kind(face)
         props = GProp_GProps()
         BRepGProp.SurfaceProperties_s(face, props)
         area = float(props.Mass())
@@ -160,3 +155,39 @@ def format_face_table(rows) -> str:
             f"{'yes' if r['doubly_curved'] else 'no':<13}  {r['holes']:>5}  {adj}"
         )
     return "\n".join(lines)
+
+
+def surface_kind(face) -> str:
+    """Surface kind of a TopoDS_Face: plane, cylinder, cone, sphere, torus, bspline, ..."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+
+    gtype = BRepAdaptor_Surface(face).GetType()
+    return _SURFACE_NAMES.get(getattr(gtype, "name", str(gtype)).split(".")[-1], "other")
+
+
+def seam_cut_faces(faces):
+    """The ``seams="auto"`` decision for each face (:func:`rreo_core.cad.seams.cut_seams_of_face`).
+
+    Parameters
+    ----------
+    faces : list of TopoDS_Face
+
+    Returns
+    -------
+    (f,) bool
+        True where the face's seams are to be cut.
+    """
+    _ocp()
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    out = np.zeros(len(faces), dtype=bool)
+    for i, face in enumerate(faces):  # one iteration per face
+        kind = surface_kind(face)
+        ka = None
+        if needs_curvature(kind):
+            props = GProp_GProps()
+            BRepGProp.SurfaceProperties_s(face, props)
+            ka = max_gaussian_curvature(face) * float(props.Mass())
+        out[i] = cut_seams_of_face(kind, ka)
+    return out

@@ -10,11 +10,12 @@ Welding and seams.  The selected faces are meshed together and welded by topolog
 polygons, never by distance): the nodes of an edge shared by two selected faces become one,
 and so do the duplicates OCC makes at poles (degenerated edges).  A *seam* edge, which is
 closed on its face (``BRep_Tool.IsClosed_s(edge, face)``: it appears twice in the face's
-wires, e.g. the line u = 0 = 2 pi of a cylinder), is CUT instead: its nodes keep one copy
-per side (:func:`rreo_core.cad.seams.cut_mesh`).  So a full cylinder or cone face unrolls
-along its seam, as sheet metal is rolled and welded along a seam, into its exact
-development (the rectangle 2 pi R x H, an annular sector), and a spherical cap gets a slit
-from its rim to the (welded) pole.  A selection that is closed once welded (a whole solid, a
+wires, e.g. the line u = 0 = 2 pi of a cylinder), is CUT when the face needs it
+(``seams="auto"``, the rule of :mod:`rreo_core.cad.seams`: developable face, seam running
+rim to rim): its nodes keep one copy per side (:func:`rreo_core.cad.seams.cut_mesh`).  So a
+full cylinder or cone face unrolls along its seam, as sheet metal is rolled and welded along
+a seam, into its exact development (the rectangle 2 pi R x H, an annular sector), while a
+spherical cap stays an uncut disc.  A selection that is closed once welded (a whole solid, a
 whole sphere) is refused before any cut.  The meshes come out exact (``info["exact"]``):
 develop them with ``rreo_core.blank.develop(..., repair=False)``, since a position weld
 would close the seams again.
@@ -34,7 +35,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import CadError, ClosedSurfaceError
 from ..mesh import SurfaceMesh
-from .seams import cut_mesh, polyline_edges
+from .seams import SEAM_MODES, cut_mesh, edges_of_faces, polyline_edges
 
 log = logging.getLogger(__name__)
 
@@ -558,7 +559,7 @@ def mesh_faces(
     size=None,
     linear_deflection=None,
     angular_deflection=None,
-    seams="cut",
+    seams="auto",
 ):
     """Tessellate selected faces into one conforming SurfaceMesh per connected group.
 
@@ -578,10 +579,12 @@ def mesh_faces(
         Chord deflection in mm; default :func:`default_deflection` of the selection's diagonal.
     angular_deflection : float, optional
         Angular deflection in rad; default :data:`DEFAULT_ANGULAR_DEFLECTION`.
-    seams : {"cut", "weld"}
-        ``"cut"`` (default): open the mesh along seam edges, so full cylinder and cone faces
-        unroll into their exact developments (a spherical cap gets a slit from rim to
-        pole).  ``"weld"``: keep seams closed (a cap stays an uncut disc; a full cylinder
+    seams : {"auto", "cut", "weld"}
+        ``"auto"`` (default): cut the seams of developable faces whose seams run rim to rim
+        (a full cylinder or cone frustum unrolls into its exact development), weld all
+        others (a spherical cap stays an uncut disc); the rule is
+        :func:`rreo_core.cad.seams.cut_seams_of_face`.  ``"cut"``: open every seam (a cap
+        gets a slit from rim to pole).  ``"weld"``: keep every seam closed (a full cylinder
         face stays a tube, which no blank can represent).
 
     Returns
@@ -593,7 +596,8 @@ def mesh_faces(
         ``faces`` (selected numbers), ``groups`` (face numbers per mesh), ``linear_deflection``,
         ``angular_deflection``, ``size``, ``element``, ``source`` (``"occ-brepmesh"`` or
         ``"gmsh"``), ``elements_per_face`` ({number: count}), ``time_s``,
-        ``seam_edges_cut`` (mesh edges cut along seams, per mesh), ``degenerate_removed``,
+        ``seam_edges_cut`` (mesh edges cut along seams, per mesh), ``seam_faces_cut``
+        (numbers of the faces whose seams were cut), ``degenerate_removed``,
         and ``exact`` (True: welded by topology with the seams cut; develop these meshes
         with ``repair=False``).
 
@@ -607,8 +611,8 @@ def mesh_faces(
     t0 = time.perf_counter()
     if element not in ("tri", "quad"):
         raise CadError(f"element must be 'tri' or 'quad', got {element!r}")
-    if seams not in ("cut", "weld"):
-        raise CadError(f"seams must be 'cut' or 'weld', got {seams!r}")
+    if seams not in SEAM_MODES:
+        raise CadError(f"seams must be one of {', '.join(repr(m) for m in SEAM_MODES)}, got {seams!r}")
     numbers, fcs = get_faces(shape, faces)
     comp = make_compound(fcs)
     diag = _bbox_diagonal(comp)
@@ -653,6 +657,16 @@ def mesh_faces(
         triangles = np.where(flip[tri_face][:, None], triangles[:, ::-1], triangles)
         quads = np.where(flip[quad_face][:, None], quads[:, ::-1], quads)
     info["flipped_faces"] = [numbers[i] for i in np.flatnonzero(flip)]
+    if seams == "weld" or len(seam_edges) == 0:
+        cut_face = np.zeros(nf, dtype=bool)
+    elif seams == "cut":
+        cut_face = np.ones(nf, dtype=bool)
+    else:
+        from .faces import seam_cut_faces
+
+        cut_face = seam_cut_faces(fcs)
+    seam_edges = edges_of_faces(seam_edges, [triangles, quads], [tri_face, quad_face], cut_face)
+    info["seam_faces_cut"] = [numbers[i] for i in np.flatnonzero(cut_face)]
     ntri = np.bincount(tri_face, minlength=nf)
     nquad = np.bincount(quad_face, minlength=nf)
     info["elements_per_face"] = {numbers[i]: int(ntri[i] + nquad[i]) for i in range(nf)}
@@ -676,7 +690,7 @@ def mesh_faces(
                 "flattened: choose the faces to develop (e.g. --faces 1,3; list them with "
                 "`rreo faces FILE`)"
             )
-        m, n_cut = _cut_seams(m, remap[seam_edges]) if seams == "cut" else (m, 0)
+        m, n_cut = _cut_seams(m, remap[seam_edges])
         m, n_bad = _remove_degenerate(m)
         meshes.append(m)
         groups.append(members)

@@ -7,6 +7,27 @@ exact development, as sheet metal is rolled and welded along a seam.  :func:`cut
 makes that cut topologically: the nodes on the cut edges get one copy per side, all other
 connectivity is kept.
 
+Which seams are cut (``seams="auto"``, the default of every front end): the seams of a face
+are cut iff the face is developable, i.e. its surface is a plane, cylinder, cone or linear
+extrusion (:data:`DEVELOPABLE_SURFACES`), or any other surface except sphere and torus whose
+Gaussian curvature, sampled on the face, gives ``max |K| * area <= DOUBLY_CURVED_KA`` (the
+tolerance of the "doubly curved" column of ``rreo faces``).  Seams of doubly curved faces
+stay welded.
+
+Why: a developable face cut along its seam has an exact development, and welded it has
+none.  A full cylinder or cone frustum side (also with holes in its wall) would be a tube; a
+pointed cone welded at its apex measured D_area 0.048 and max area strain 0.75, against
+2e-11 cut (the slit ends at the apex, which stays one node).  A doubly curved face has no
+exact development either way, and a cut only adds a notch: a spherical cap keeps its one rim
+loop without a slit (measured with every seam cut: 5x the area distortion, strain 0.89 at
+the slit tip), and a doubly curved band (sphere zone, torus fillet ring) stays a ring blank.
+This is simpler than, and gives the same outcomes as, "cut a seam only when it runs from rim
+to rim of a developable face", except for the pointed cone, where the cut is exact.  The
+surface kind and curvature are read by each front end (OCP in :mod:`rreo_core.cad.faces`,
+FreeCAD's ``face.Surface`` in ``freecad_workbench.adapter``); the decision is
+:func:`cut_seams_of_face`, shared, so both front ends agree.  ``seams="cut"`` cuts every
+seam, ``seams="weld"`` none.
+
 numpy + scipy only: this module is shared by the headless CAD path
 (:mod:`rreo_core.cad.occ`, gmsh in :mod:`rreo_core.cad.quadmesh`) and the FreeCAD workbench
 (``freecad_workbench.adapter``), so that every front end cuts the same way.
@@ -17,6 +38,84 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+
+
+#: Seam handling choices of ``mesh_faces``, ``flatten_faces`` and the FreeCAD adapter.
+SEAM_MODES = ("auto", "cut", "weld")
+#: A face is "doubly curved" when max |K| * area exceeds this (dimensionless).  K * A is the
+#: order of the membrane strain needed to flatten the face; 1e-4 is far below any forming
+#: tolerance but far above the K of a developable face sampled numerically (~1e-12).
+DOUBLY_CURVED_KA = 1.0e-4
+#: Surface kinds with zero Gaussian curvature by construction.
+DEVELOPABLE_SURFACES = frozenset({"plane", "cylinder", "cone", "extrusion"})
+#: Surface kinds with nonzero Gaussian curvature by construction.
+DOUBLY_CURVED_SURFACES = frozenset({"sphere", "torus"})
+
+
+def needs_curvature(surface: str) -> bool:
+    """True when :func:`cut_seams_of_face` needs the sampled ``max |K| * area`` of the face."""
+    return surface not in DEVELOPABLE_SURFACES and surface not in DOUBLY_CURVED_SURFACES
+
+
+def cut_seams_of_face(surface: str, ka=None) -> bool:
+    """The ``seams="auto"`` rule: are the seams of this face cut?  (iff it is developable)
+
+    Parameters
+    ----------
+    surface : str
+        Surface kind: plane, cylinder, cone, extrusion, sphere, torus, bspline, revolution...
+    ka : float, optional
+        ``max |K| * area`` sampled on the face; needed when :func:`needs_curvature`
+        (without it such a face counts as doubly curved).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> cut_seams_of_face("cylinder"), cut_seams_of_face("sphere"), cut_seams_of_face("bspline")
+    (True, False, False)
+    >>> cut_seams_of_face("revolution", ka=1e-12), cut_seams_of_face("bspline", ka=0.3)
+    (True, False)
+    """
+    if surface in DOUBLY_CURVED_SURFACES:
+        return False
+    if surface in DEVELOPABLE_SURFACES:
+        return True
+    return ka is not None and float(ka) <= DOUBLY_CURVED_KA
+
+
+def edges_of_faces(edges, elements, element_face, keep_face):
+    """The edges that are element edges of the kept faces.
+
+    Parameters
+    ----------
+    edges : (e, 2) int
+        Vertex pairs (either order).
+    elements : list of (m_k, k) int
+        Element blocks (triangles, quads), corners in cyclic order.
+    element_face : list of (m_k,) int
+        Face index of each element of each block.
+    keep_face : (f,) bool
+
+    Returns
+    -------
+    (e', 2) int
+        The rows of ``edges`` bounding at least one element of a kept face.
+    """
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    origin, dest, _ = _half_edges([np.asarray(el, dtype=np.int64) for el in elements])
+    if len(edges) == 0 or len(origin) == 0:
+        return edges[:0]
+    he_face = np.concatenate(
+        [np.repeat(np.asarray(f, dtype=np.int64), np.asarray(el).shape[1]) for f, el in zip(element_face, elements)]
+    )
+    n = int(max(origin.max(), edges.max()) + 1)
+    kept = np.asarray(keep_face, dtype=bool)[he_face]
+    codes = np.minimum(origin, dest)[kept] * n + np.maximum(origin, dest)[kept]
+    e = np.sort(edges, axis=1)
+    return edges[np.isin(e[:, 0] * n + e[:, 1], codes)]
 
 
 def _half_edges(blocks):
