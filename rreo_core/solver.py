@@ -28,6 +28,7 @@ import logging
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from . import fem, initial, kernels, linalg, local, metrics
 from .errors import InputError
@@ -342,7 +343,7 @@ class _Solver:
         K = self.asm.assemble_components(ks)
         t1 = time.perf_counter()
         self.timings["assembly"] += t1 - t
-        f = linalg.factorize_spd(linalg.pin(K, pinned))
+        f = linalg.factorize_spd(linalg.pin(pinned.transform_matrix(K), pinned.dofs))
         self.timings["factorization"] += time.perf_counter() - t1
         return f
 
@@ -356,11 +357,56 @@ def _boundary_crossings(P, loops) -> int:
     return len(segments_intersect_any([P[lp] for lp in loops]))
 
 
-def _pins(P):
-    """Three DOFs that remove the rigid modes: x, y of the leftmost node, y of the rightmost."""
-    a = int(np.argmin(P[:, 0]))
-    b = int(np.argmax(P[:, 0]))
-    return np.array([2 * a, 2 * a + 1, 2 * b + 1])
+class _Pins:
+    """Three constraints that remove the rigid modes, chosen independently of orientation.
+
+    Node ``a`` (nearest the centroid) is held in x and y; node ``b`` (farthest from ``a``)
+    is held in the direction perpendicular to ``b - a``: its two DOFs are expressed in the
+    (along, across) frame ``R = [d, t]`` and the "across" DOF is pinned.  Rotating the
+    part rotates the frame with it, so the pinned system (and the step) is exactly
+    covariant, also in the fast mode whose K is only a preconditioner.
+    """
+
+    def __init__(self, P):
+        c = P.mean(axis=0)
+        self.a = int(np.argmin(np.einsum("ij,ij->i", P - c, P - c)))
+        r = P - P[self.a]
+        self.b = int(np.argmax(np.einsum("ij,ij->i", r, r)))
+        d = r[self.b] / np.linalg.norm(r[self.b])
+        self.R = np.array([[d[0], -d[1]], [d[1], d[0]]])  # columns: along, across
+        self.dofs = np.array([2 * self.a, 2 * self.a + 1, 2 * self.b + 1])
+
+    def transform_matrix(self, K):
+        """``T^T K T`` with T the identity but R on node b (CSR with both DOFs of a node)."""
+        K = sp.csr_matrix(K, copy=True)
+        K.sort_indices()
+        b0, b1 = 2 * self.b, 2 * self.b + 1
+        data, ind, ptr = K.data, K.indices, K.indptr
+        R = self.R
+        # columns of node b, in every row: the 2b+1 entry follows the 2b entry
+        p0 = np.flatnonzero(ind == b0)
+        p1 = p0 + 1
+        c0, c1 = data[p0].copy(), data[p1].copy()
+        data[p0] = c0 * R[0, 0] + c1 * R[1, 0]
+        data[p1] = c0 * R[0, 1] + c1 * R[1, 1]
+        # rows of node b (same column pattern)
+        r0 = data[ptr[b0] : ptr[b0 + 1]].copy()
+        r1 = data[ptr[b1] : ptr[b1 + 1]].copy()
+        data[ptr[b0] : ptr[b0 + 1]] = R[0, 0] * r0 + R[1, 0] * r1
+        data[ptr[b1] : ptr[b1 + 1]] = R[0, 1] * r0 + R[1, 1] * r1
+        return K
+
+    def to_frame(self, F):
+        """``T^T F`` (forces of node b in its along/across frame)."""
+        F = F.copy()
+        F[2 * self.b : 2 * self.b + 2] = self.R.T @ F[2 * self.b : 2 * self.b + 2]
+        return F
+
+    def from_frame(self, z):
+        """``T z`` (back to x, y)."""
+        z = z.copy()
+        z[2 * self.b : 2 * self.b + 2] = self.R @ z[2 * self.b : 2 * self.b + 2]
+        return z
 
 
 def _remove_rigid(q, P):
@@ -432,16 +478,16 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         on = fast_on if (policy == "fast" and not fresh) else "current"
         ks, F = S.forces(P, with_stiffness=need_k, stiffness_on=on)
         if need_k:
-            pins = _pins(P)
+            pins = _Pins(P)
             factor = S.factor(ks, pins)
             factor_age = 0
             n_fact += 1
             fresh = False
             aa_dF, aa_dG, aa_prev = [], [], None  # the map changed: restart acceleration
-        rhs = theta * F
-        rhs[pins] = 0.0
+        rhs = pins.to_frame(theta * F)
+        rhs[pins.dofs] = 0.0
         ts = time.perf_counter()
-        q = linalg.solve_with(factor, rhs).reshape(-1, 2)
+        q = pins.from_frame(linalg.solve_with(factor, rhs)).reshape(-1, 2)
         S.timings["solve"] += time.perf_counter() - ts
         q = _remove_rigid(q, P)
         step = float(np.sqrt(np.mean(q**2)) / h)

@@ -91,14 +91,15 @@ def test_rigid_motion_and_scaling_only_move_the_blank(mesh, q, shift, scale, mod
         assert r1.metrics[key] == pytest.approx(r0.metrics[key], rel=1e-3, abs=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect (reported): mode='fast' assembles K from the separately "
-                   "registered elements, whose assembly lacks the exact global rotation mode, so the 3 pinned DOFs "
-                   "make the first step depend on the part's orientation (3e-4 relative for a 90 degree turn)")
-def test_fast_mode_first_step_is_orientation_free():
+@pytest.mark.parametrize("quat", [[1, 0, 0, 1], [0.3, -0.5, 0.2, 0.9], [0, 0, 1, 0.2]])
+def test_fast_mode_steps_are_orientation_free(quat):
+    """The fast mode's K is only a preconditioner without the exact rotation mode; the pins
+    are chosen and oriented with the part, so even its steps are rotation covariant."""
     mesh = curved_grid("quad", 0.004, 1)
-    r0 = flatten(mesh, mode="fast", max_iter=1)
-    r1 = flatten(moved(mesh, [1, 0, 0, 1], [0, 0, 0], 1.0), mode="fast", max_iter=1)
-    assert r1.history[0] == pytest.approx(r0.history[0], rel=1e-9)
+    r0 = flatten(mesh, mode="fast")
+    r1 = flatten(moved(mesh, quat, [3, -2, 7], 1.0), mode="fast")
+    assert r1.iterations == r0.iterations
+    assert np.allclose(r1.history, r0.history, rtol=1e-7, atol=1e-12)
 
 
 @SETTINGS
