@@ -265,16 +265,12 @@ class Assembler:
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
-        vals = np.zeros(self.nnz)
-        for a in (0, 1):
-            for b in (0, 1):
-                acc = np.zeros(self.nnzb)
-                for p, k in zip(self._pos, k_blocks):
-                    m, kk, _ = p.shape
-                    comp = k.reshape(m, kk, 2, kk, 2)[:, :, a, :, b]  # (m, i, j)
-                    acc += np.bincount(p.ravel(), weights=comp.ravel(), minlength=self.nnzb)
-                vals[self._idx[:, a, b]] = acc
-        return sp.csr_matrix((vals, self.indices, self.indptr), shape=(self.n, self.n))
+        comps = []
+        for el, k in zip(self.blocks, k_blocks):
+            m, kk = el.shape
+            k5 = k.reshape(m, kk, 2, kk, 2)
+            comps.append({(a, b): k5[:, :, a, :, b].transpose(1, 2, 0) for a in (0, 1) for b in (0, 1)})
+        return self.assemble_components(comps)
 
     def assemble_components(self, comp_blocks) -> sp.csr_matrix:
         """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``)."""

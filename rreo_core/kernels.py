@@ -87,15 +87,9 @@ def cst_forces(X, Y, qx, qy, D):
     return b * sxx + c * sxy, c * syy + b * sxy
 
 
-def q4_forces(X, Y, qx, qy, D):
-    """``k(E_t) q`` of Q4 quadrilaterals with 2x2 Gauss points, (4, m) layout.
-
-    Returns
-    -------
-    fx, fy : (4, m) float
-    """
-    fx = np.zeros_like(X)
-    fy = np.zeros_like(Y)
+def _q4_gradients(X, Y):
+    """Per Gauss point of the 2x2 rule: shape-function gradients (4, m) and |det J| (m,)."""
+    out = []
     for g in range(4):  # over the four Gauss points
         dxi = _DN[g, 0][:, None]
         deta = _DN[g, 1][:, None]
@@ -106,13 +100,25 @@ def q4_forces(X, Y, qx, qy, D):
         det = j00 * j11 - j01 * j10
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / det
-        # physical derivatives of the 4 shape functions: (4, m)
         dx = (j11 * inv) * dxi - (j01 * inv) * deta
         dy = (-j10 * inv) * dxi + (j00 * inv) * deta
+        out.append((dx, dy, np.abs(det)))
+    return out
+
+
+def q4_forces(X, Y, qx, qy, D):
+    """``k(E_t) q`` of Q4 quadrilaterals with 2x2 Gauss points, (4, m) layout.
+
+    Returns
+    -------
+    fx, fy : (4, m) float
+    """
+    fx = np.zeros_like(X)
+    fy = np.zeros_like(Y)
+    for dx, dy, w in _q4_gradients(X, Y):
         exx = (dx * qx).sum(axis=0)
         eyy = (dy * qy).sum(axis=0)
         gxy = (dy * qx).sum(axis=0) + (dx * qy).sum(axis=0)
-        w = np.abs(det)
         sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
         syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
         sxy = D[2, 2] * gxy * w
@@ -164,21 +170,7 @@ def cst_stiffness(X, Y, D):
 
 def q4_stiffness(X, Y, D):
     """Q4 stiffness (2x2 Gauss) as four (4, 4, m) component blocks."""
-    grads = []
-    for g in range(4):  # over the four Gauss points
-        dxi = _DN[g, 0][:, None]
-        deta = _DN[g, 1][:, None]
-        j00 = (dxi * X).sum(axis=0)
-        j01 = (dxi * Y).sum(axis=0)
-        j10 = (deta * X).sum(axis=0)
-        j11 = (deta * Y).sum(axis=0)
-        det = j00 * j11 - j01 * j10
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / det
-        dx = (j11 * inv) * dxi - (j01 * inv) * deta
-        dy = (-j10 * inv) * dxi + (j00 * inv) * deta
-        grads.append((dx, dy, np.abs(det)))
-    return _stiffness_from_gradients(grads, D)
+    return _stiffness_from_gradients(_q4_gradients(X, Y), D)
 
 
 def stiffness(kind, X, Y, D):
