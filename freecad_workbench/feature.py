@@ -25,6 +25,10 @@ MODE_CHOICES = ["fast", "paper"]
 OUTLINE_MODES = ["lines", "bsplines"]
 #: Default chord deviation when simplifying the outline for Shape, Sketch and DXF (mm).
 DEFAULT_OUTLINE_TOLERANCE_MM = 0.01
+#: Progress of a solve is shown after this many seconds ...
+PROGRESS_DELAY_S = 1.0
+#: ... and then at most this often.
+PROGRESS_EVERY_S = 0.25
 #: B-spline mode: a turn sharper than this (degrees) between chords is kept as a corner.
 CORNER_ANGLE_DEG = 30.0
 
@@ -65,6 +69,37 @@ def _solver_defaults():
     from rreo_core import solver
 
     return {"Tolerance": solver.DEFAULT_TOL, "MaxIterations": solver.DEFAULT_MAX_ITER}
+
+
+class SolverProgress:
+    """Progress of a long solve: status bar (GUI, events processed so it repaints) or log.
+
+    Silent for the first :data:`PROGRESS_DELAY_S` seconds, then at most every
+    :data:`PROGRESS_EVERY_S`; never asks the solver to stop.
+    """
+
+    def __init__(self, label):
+        import time
+
+        self.label = label
+        self.clock = time.perf_counter
+        self.t0 = self.last = self.clock()
+
+    def __call__(self, iteration, step):
+        now = self.clock()
+        if now - self.t0 < PROGRESS_DELAY_S or now - self.last < PROGRESS_EVERY_S:
+            return False
+        self.last = now
+        text = f"RREO {self.label}: iteration {iteration}, step {step:.1e}, {now - self.t0:.1f} s"
+        if App.GuiUp:
+            import FreeCADGui as Gui
+            from PySide2 import QtWidgets  # FreeCAD 0.20-1.x ship PySide2 (or its shim)
+
+            Gui.getMainWindow().statusBar().showMessage(text)
+            QtWidgets.QApplication.processEvents()
+        else:
+            App.Console.PrintLog(text + "\n")
+        return False
 
 
 class FlatBlank:
@@ -143,7 +178,8 @@ class FlatBlank:
         meshes, sources = self.meshes(obj)
         # repair=False: the adapter's mesh is already welded and oriented, and the engine's
         # repair would weld the intentionally cut seams shut again
-        blank = develop(meshes, repair=False, force=bool(obj.Force), sources=sources, **self.solver_options(obj))
+        blank = develop(meshes, repair=False, force=bool(obj.Force), sources=sources,
+                        progress=SolverProgress(obj.Label), **self.solver_options(obj))
         self._meshes, self._blank = meshes, blank
         tol = float(obj.OutlineTolerance)
         loops = simplified_loops(blank.outline, tol)
