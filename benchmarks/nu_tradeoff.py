@@ -133,6 +133,31 @@ def table(parts) -> str:
     return "\n".join(out)
 
 
+def reading(parts) -> str:
+    """Ratios that say what the plot shows, computed from the same runs (so they stay true)."""
+    rows = []
+    for label, _, curve, peers in parts:
+        by_nu = {c["nu"]: c for c in curve if "error" not in c}
+        peer = {p["label"].split(" (")[0]: p for p in peers}
+        arap, fm = peer.get("libigl ARAP"), peer.get("FreeCAD flatmesh")
+
+        def ratio(nu, ref):
+            c = by_nu.get(nu)
+            return "-" if c is None or ref is None or ref["d_area"] <= 0 else f"{c['d_area'] / ref['d_area']:.3f}"
+
+        def dangle(nu, ref):
+            c = by_nu.get(nu)
+            return "-" if c is None or ref is None else f"{c['angle'] - ref['angle']:+.3f}"
+
+        rows.append([label, ratio(0.0, arap), dangle(0.0, arap), ratio(0.3, arap), ratio(0.9, fm), dangle(0.9, fm)])
+    return ("\n### Reading\n\nnu = 0 should reproduce ARAP's blank, nu = 0.9 FreeCAD's flatmesh (which hard-codes it); "
+            "0.3 is the default.\n\n" + B.md_table(
+                ["part", "D_area nu=0 / ARAP", "angle nu=0 - ARAP (deg)", "D_area nu=0.3 / ARAP",
+                 "D_area nu=0.9 / flatmesh", "angle nu=0.9 - flatmesh (deg)"], rows)
+            + "\n\nOn a quad mesh this solver flattens the quads while flatmesh and ARAP get the triangulated mesh, "
+              "so their points need not lie on its curve.\n")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="two small parts, three nu values")
@@ -165,11 +190,13 @@ def main(argv=None):
           "(theta 0.7, fast mode, init auto). ARAP: libigl, 50 iterations from LSCM. FreeCAD flatmesh: "
           "`FaceUnwrapper.findFlatNodes(5, 0.95)` (nu = 0.9 hard-coded), time measured inside FreeCAD.\n",
           "![D_area against angle error over nu](nu_tradeoff.png)\n",
+          reading(parts),
           table(parts)]
     md += [f"\n- {n}" for n in notes]
     with open(os.path.join(a.out_dir, "nu_tradeoff.md") + ".tmp", "w") as fh:
         fh.write("\n".join(md) + "\n")
     os.replace(os.path.join(a.out_dir, "nu_tradeoff.md") + ".tmp", os.path.join(a.out_dir, "nu_tradeoff.md"))
+    print(reading(parts))
     print(table(parts))
     for n in notes:
         print(f"\n- {n}")
