@@ -220,11 +220,11 @@ class Assembler:
         self.n = 2 * n
         self.blocks = [np.asarray(el, dtype=np.int64) for el in element_blocks]
         self.dofs = [element_dofs(el) for el in self.blocks]
-        rows = np.concatenate([np.repeat(el, el.shape[1], axis=1).ravel() for el in self.blocks])
-        cols = np.concatenate([np.tile(el, (1, el.shape[1])).ravel() for el in self.blocks])
-        # node-level pattern: sort unique keys (row-major), position of every element pair
-        key = rows * n + cols
-        order = np.argsort(key, kind="stable")
+        # node-level pattern: every element node pair (i, j) as a key row * n + col, laid out
+        # (i, j, m) per block like the component blocks of rreo_core.kernels
+        elTs = [np.ascontiguousarray(el.T) for el in self.blocks]
+        key = np.concatenate([(eT[:, None, :] * np.int64(n) + eT[None, :, :]).ravel() for eT in elTs])
+        order = np.argsort(key)  # ties need no order: equal keys get the same position
         ks = key[order]
         first = np.empty(len(ks), dtype=bool)
         first[:1] = True
@@ -250,18 +250,16 @@ class Assembler:
         indices[idx[:, :, 0].ravel()] = np.repeat(2 * nc, 2)
         indices[idx[:, :, 1].ravel()] = np.repeat(2 * nc + 1, 2)
         self.indices = indices
-        # per element block: the node-pair position of every (i, j) entry; the four DOF
+        # per element block: the node-pair position of every (i, j, m) entry; the four DOF
         # components (a, b) of a pair are summed with one bincount each
-        self._pos = []
+        self._posT = []
         off = 0
         for el in self.blocks:
             m, k = el.shape
-            self._pos.append(pos[off : off + m * k * k].reshape(m, k, k))
+            self._posT.append(pos[off : off + m * k * k])
             off += m * k * k
         self._idx = idx
         self.nnzb = len(ukey)
-        # the same positions in (i, j, m) order, for component blocks from rreo_core.kernels
-        self._posT = [np.ascontiguousarray(p.transpose(1, 2, 0)).ravel() for p in self._pos]
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""

@@ -94,13 +94,25 @@ def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
     """
     out = []
     for name, el, _ in mesh.element_blocks():
-        x2 = uv[el]
-        if name == "tri":
-            out.append(~(_signed_area_2d(x2) > 0))
-        else:
-            c2 = _corner_cross_2d(x2)
-            c3 = _corner_cross_3d(mesh.vertices[el])
-            out.append(np.any((c2 <= 0) & (c3 > 0), axis=1) | ~(_signed_area_2d(x2) > 0))
+        X, Y = _coords(uv, el)
+        k = X.shape[0]
+        if k == 3:
+            a2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+            out.append(~(a2 > 0))
+            continue
+        C = _coords(mesh.vertices, el)
+        # Newell normal of the 3D quads
+        nrm = [sum(C[(d + 1) % 3][i] * C[(d + 2) % 3][(i + 1) % k] - C[(d + 2) % 3][i] * C[(d + 1) % 3][(i + 1) % k]
+                   for i in range(k)) for d in range(3)]
+        bad = ~(0.5 * ((X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0])) > 0)
+        for i in range(k):  # over the four corners
+            nx_, pv = (i + 1) % k, (i - 1) % k
+            c2 = (X[nx_] - X[i]) * (Y[pv] - Y[i]) - (Y[nx_] - Y[i]) * (X[pv] - X[i])
+            a = [C[d][nx_] - C[d][i] for d in range(3)]
+            b = [C[d][pv] - C[d][i] for d in range(3)]
+            c3 = sum((a[(d + 1) % 3] * b[(d + 2) % 3] - a[(d + 2) % 3] * b[(d + 1) % 3]) * nrm[d] for d in range(3))
+            bad |= (c2 <= 0) & (c3 > 0)
+        out.append(bad)
     return np.concatenate(out)
 
 
