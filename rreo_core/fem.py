@@ -235,21 +235,20 @@ class Assembler:
         ukey = ks[first]
         nr = ukey // n
         nc = ukey % n
+        npair = len(ukey)
         rowlen = np.bincount(nr, minlength=n)
         nip = np.concatenate([[0], np.cumsum(rowlen)])
-        self.nnz = 4 * len(ukey)
-        # DOF-level CSR: dof row 2r+a holds, for every node column c of node row r, dofs 2c, 2c+1
-        self.indptr = np.concatenate([[0], np.cumsum(np.repeat(2 * rowlen, 2))])
-        within = np.arange(len(ukey)) - nip[nr]
-        idx = np.empty((len(ukey), 2, 2), dtype=np.int64)  # [pair, a, b] -> position
-        base = 4 * nip[nr] + 2 * within
-        for a in (0, 1):
-            for b in (0, 1):
-                idx[:, a, b] = base + a * 2 * rowlen[nr] + b
-        indices = np.empty(self.nnz, dtype=np.int64)
-        indices[idx[:, :, 0].ravel()] = np.repeat(2 * nc, 2)
-        indices[idx[:, :, 1].ravel()] = np.repeat(2 * nc + 1, 2)
-        self.indices = indices
+        self.nnz = 4 * npair
+        # DOF-level CSR: dof row 2r+a holds, for every node column c of node row r (sorted),
+        # dofs 2c, 2c+1.  Values are built per component a in node-pair order
+        # S = [(a=0: b=0, b=1 per pair), (a=1: ...)] and gathered into CSR order once.
+        dof_len = np.repeat(2 * rowlen, 2)
+        self.indptr = np.concatenate([[0], np.cumsum(dof_len)])
+        a = np.tile([0, 1], n)
+        src = a * 2 * npair + 2 * np.repeat(nip[:-1], 2)
+        self._gather = np.repeat(src - self.indptr[:-1], dof_len) + np.arange(self.nnz)
+        cols = np.stack([2 * nc, 2 * nc + 1], axis=1).ravel()
+        self.indices = np.concatenate([cols, cols])[self._gather]
         # per element block: the node-pair position of every (i, j, m) entry; the four DOF
         # components (a, b) of a pair are summed with one bincount each
         self._posT = []
@@ -258,8 +257,7 @@ class Assembler:
             m, k = el.shape
             self._posT.append(pos[off : off + m * k * k])
             off += m * k * k
-        self._idx = idx
-        self.nnzb = len(ukey)
+        self.nnzb = npair
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
@@ -272,14 +270,14 @@ class Assembler:
 
     def assemble_components(self, comp_blocks) -> sp.csr_matrix:
         """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``)."""
-        vals = np.zeros(self.nnz)
-        for a in (0, 1):
-            for b in (0, 1):
-                acc = np.zeros(self.nnzb)
-                for p, comp in zip(self._posT, comp_blocks):
-                    acc += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
-                vals[self._idx[:, a, b]] = acc
-        return sp.csr_matrix((vals, self.indices, self.indptr), shape=(self.n, self.n))
+        acc = {}
+        for key in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            acc[key] = np.zeros(self.nnzb)
+            for p, comp in zip(self._posT, comp_blocks):
+                acc[key] += np.bincount(p, weights=comp[key].ravel(), minlength=self.nnzb)
+        S = np.concatenate([np.stack([acc[(0, 0)], acc[(0, 1)]], axis=1).ravel(),
+                            np.stack([acc[(1, 0)], acc[(1, 1)]], axis=1).ravel()])
+        return sp.csr_matrix((S[self._gather], self.indices, self.indptr), shape=(self.n, self.n))
 
     def scatter_vector(self, f_blocks) -> np.ndarray:
         """Sum element vectors (list of (m, d) or (m, k, 2)) into a global (2n,) vector (eq. 7)."""
