@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--theta", type=_theta, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
     g.add_argument("--nu", type=_poisson, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
                    "towards 1 keeps areas (default 0.3, sheet steel)")
-    g.add_argument("--tol", type=_positive(float), default=None, help="relative step tolerance (default 1e-7)")
+    g.add_argument("--tol", type=_positive(float), default=None, help="step tolerance relative to the part size (default 1e-9)")
     g.add_argument("--max-iter", type=_count, default=None, help="iteration cap (default 300)")
     g.add_argument("--init", choices=("auto", "lscm", "floater"), default="auto", help="initial map (default auto)")
     g.add_argument("--mode", choices=("fast", "paper"), default="fast",
@@ -184,7 +184,7 @@ class Progress:
 
     WIDTH = 24
 
-    def __init__(self, enabled: bool, stream=None, *, label: str = "flattening", tol: float = 1e-7,
+    def __init__(self, enabled: bool, stream=None, *, label: str = "flattening", tol: float = 1e-9,
                  max_iter: int = 300, clock=time.perf_counter):
         self.stream = sys.stderr if stream is None else stream
         isatty = getattr(self.stream, "isatty", None)

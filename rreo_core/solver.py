@@ -8,7 +8,7 @@ One iteration (paper Algorithm 1, eq. 1-11), for all elements of both blocks at 
    flat element (CST / Q4), assembled into ``F_in`` (eq. 7);
 3. solve ``K q = theta F_in`` (eq. 11) with the three rigid-body modes removed exactly
    (three DOFs pinned, then the rigid part of ``q`` projected out: no penalty);
-4. ``P <- P + q``; stop when the step is small relative to the mean edge length.
+4. ``P <- P + q``; stop when the step is small relative to the part size.
 
 Modes
 -----
@@ -36,8 +36,11 @@ from .mesh import SurfaceMesh
 
 log = logging.getLogger(__name__)
 
-#: Default relative step tolerance: RMS nodal step / mean 3D edge length (scale-free).
-DEFAULT_TOL = 1e-7
+#: Default step tolerance: RMS nodal step / the part size sqrt(surface area) (scale-free and
+#: intrinsic, so invariant under rigid motions; relative to the part size as ALGORITHM.md asks,
+#: so a fine mesh is not held to a tighter absolute accuracy than a coarse one; 1e-9 of a
+#: 1 m part is 1 nm).
+DEFAULT_TOL = 1e-9
 #: Default iteration cap.
 DEFAULT_MAX_ITER = 300
 #: An element whose current flat area is below this fraction of its rest area (or is
@@ -56,7 +59,7 @@ DIVERGE_GROWTH = 100.0
 #: combination of earlier RR/EO steps; convergence is still judged on the plain RR/EO
 #: step at the current positions, so the fixed point is unchanged.
 ANDERSON_MEMORY = 5
-#: fast mode: Anderson acceleration starts once the relative step is below this (the
+#: fast mode: Anderson acceleration starts once the step is below this many mean edge lengths (the
 #: iteration is then in its linear regime; extrapolating the first large rotations hurts).
 ANDERSON_START = 0.05
 #: fast mode: a step that grows by more than this factor sends the iteration back to its
@@ -160,7 +163,7 @@ def flatten(
         Poisson's ratio, ``0 <= nu < 1``: the dial between angle preservation (0, equal to
         ARAP) and area preservation (towards 1).  0.3 is sheet steel.
     tol : float
-        Stop when the RMS nodal step divided by the mean 3D edge length is below ``tol``
+        Stop when the RMS nodal step divided by the part size (square root of its area) is below ``tol``
         (scale-free: the same part in metres or millimetres takes the same iterations).
     max_iter : int
         Iteration cap.
@@ -426,6 +429,8 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
     S = _Solver(mesh, opts["nu"])
     edges, _, _ = mesh.edge_table
     h = float(np.mean(np.linalg.norm(mesh.vertices[edges[:, 0]] - mesh.vertices[edges[:, 1]], axis=1)))
+    size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size
+    h_rel = h / size  # the mean edge length in those units (for the heuristics below)
     t = time.perf_counter()
     loops = mesh.boundary_loops()
     init = opts["init"]
@@ -490,7 +495,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         q = pins.from_frame(linalg.solve_with(factor, rhs)).reshape(-1, 2)
         S.timings["solve"] += time.perf_counter() - ts
         q = _remove_rigid(q, P)
-        step = float(np.sqrt(np.mean(q**2)) / h)
+        step = float(np.sqrt(np.mean(q**2)) / size)
         prev = history[-1] if history else np.inf
         it += 1
         history.append(step)
@@ -525,13 +530,13 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
             P = P + q
             break
         grow = grow + 1 if step > prev else 0
-        if grow >= DIVERGE_PATIENCE or (step > 1.0 and step > DIVERGE_GROWTH * min(history)):
+        if grow >= DIVERGE_PATIENCE or (step > h_rel and step > DIVERGE_GROWTH * min(history)):
             stop = "diverged"
             warnings.append("the iteration diverged (the step grew for several iterations)")
             P = P + q
             break
         g = P + q
-        if policy == "fast" and ANDERSON_MEMORY > 0 and step < ANDERSON_START:
+        if policy == "fast" and ANDERSON_MEMORY > 0 and step < ANDERSON_START * h_rel:
             f = q.ravel()
             if aa_prev is not None:
                 aa_dF.append(f - aa_prev[0])

@@ -25,7 +25,7 @@ from rreo_core import SurfaceMesh, flatten  # noqa: E402
 from surfaces import as_kind, grid_quads  # noqa: E402
 
 #: Relative agreement of flat positions after the best 2D similarity (size = blank diagonal):
-#: the solver stops at a relative step of 1e-7, so two runs from rotated inputs agree to ~1e-7.
+#: the solver stops at a step of 1e-9 of the part size, so two runs from rotated inputs agree closely.
 POSITION_REL = 1e-6
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, database=None)
 
@@ -84,7 +84,7 @@ def test_rigid_motion_and_scaling_only_move_the_blank(mesh, q, shift, scale, mod
     assert r1.converged and r0.converged
     if mode == "paper":  # the same iteration, step for step
         assert r1.iterations == r0.iterations
-        # steps are relative to the mean edge length: round-off makes them differ by ~1e-15
+        # steps are relative to the part size: round-off makes them differ by ~1e-15
         np.testing.assert_allclose(r1.history, r0.history, rtol=1e-9, atol=1e-12)
     assert r1.metrics["area_3d"] == pytest.approx(scale**2 * r0.metrics["area_3d"], rel=1e-12)
     for key in ("d_area", "edge_rms", "max_area_strain"):  # dimensionless: unchanged
