@@ -87,10 +87,8 @@ class Blank:
         nel = np.array([p.mesh.n_elements for p in self.parts], dtype=float)
         loops = []
         for i, p in enumerate(self.parts):
-            m = p.result.metrics
             for lp, li in zip(p.outline.loops, _loop_lengths(p)):
                 loops.append(dict(li, part=i, is_outer=bool(lp.is_outer), n_points=int(len(lp.points))))
-            del m
         out = {
             "d_area": float(np.sum(w * [m["d_area"] for m in ps])),
             "angle_distortion": float(np.average([m["angle_distortion"] for m in ps], weights=nel)),
@@ -118,7 +116,7 @@ class Blank:
             "time_s": float(self.time_s),
             "warnings": list(self.warnings),
             "options": dict(self.options),
-            "certificate": None if self.certificate is None else _cert_dict(self.certificate),
+            "certificate": None if self.certificate is None else self.certificate.to_dict(),
             "parts": [
                 {k: v for k, v in p.result.metrics.items() if k != "loops"}
                 | {"iterations": p.result.iterations, "converged": p.result.converged, "stop_reason": p.result.stop_reason, "source": p.source, "init": p.result.options.get("init")}
@@ -144,10 +142,6 @@ def _size(o: Outline):
 def _join_reasons(reasons):
     rs = list(dict.fromkeys(reasons))
     return rs[0] if len(rs) == 1 else ",".join(rs)
-
-
-def _cert_dict(c):
-    return {"ok": bool(c.ok), "failures": list(c.failures), "checks": {k: {"passed": bool(v[0]), "detail": v[1]} for k, v in c.checks.items()}}
 
 
 def _loop_lengths(p: BlankPart):
@@ -191,8 +185,7 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
 
 
 def _attempt(mesh, options, progress):
-    r = flatten(mesh, progress=progress, **options)
-    return r
+    return flatten(mesh, progress=progress, **options)
 
 
 def _certify(mesh, uv, ol, result):
