@@ -37,8 +37,15 @@ def backend_name() -> str:
 
 
 def factorize_spd(A: sp.spmatrix):
-    """Factorise a sparse symmetric positive definite matrix; return ``solve(b)``."""
-    A = sp.csc_matrix(A)
+    """Factorise a sparse symmetric positive definite matrix; return ``solve(b)``.
+
+    A CSR matrix is passed on as the CSC matrix of the same arrays (its transpose, which
+    for a symmetric matrix is itself): no conversion copy.
+    """
+    if sp.isspmatrix_csr(A):
+        A = sp.csc_matrix((A.data, A.indices, A.indptr), shape=A.shape)
+    else:
+        A = sp.csc_matrix(A)
     chol = _cholmod()
     if chol is not None:
         # AMD: measured 3x faster to factorise than METIS/nested dissection on these
@@ -66,12 +73,26 @@ def factorize_general(A: sp.spmatrix):
     return spla.splu(sp.csc_matrix(A)).solve
 
 
-def pin(A: sp.spmatrix, pinned: np.ndarray) -> sp.csr_matrix:
+def pin(A: sp.spmatrix, pinned: np.ndarray, inplace: bool = False) -> sp.csr_matrix:
     """``A`` with the rows and columns of ``pinned`` DOFs replaced by the identity.
 
     Solving the result with a zero right-hand side on ``pinned`` fixes those DOFs to zero
-    without a penalty: the free block is exactly ``A[free][:, free]``.
+    without a penalty: the free block is exactly ``A[free][:, free]``.  With ``inplace``
+    (a CSR matrix with sorted indices and its diagonal in the pattern, as the stiffness
+    assembler makes) the values are changed where they are, without copies.
     """
+    if inplace and sp.isspmatrix_csr(A) and A.has_sorted_indices:
+        pinned = np.unique(np.asarray(pinned, dtype=np.int64))
+        is_p = np.zeros(A.shape[0], dtype=bool)
+        is_p[pinned] = True
+        data, ind, ptr = A.data, A.indices, A.indptr
+        diag = [ptr[p] + np.searchsorted(ind[ptr[p] : ptr[p + 1]], p) for p in pinned]  # a handful
+        if all(d < ptr[p + 1] and ind[d] == p for d, p in zip(diag, pinned)):
+            data[is_p[ind]] = 0.0  # pinned columns
+            for p, d in zip(pinned, diag):  # pinned rows
+                data[ptr[p] : ptr[p + 1]] = 0.0
+                data[d] = 1.0
+            return A
     A = sp.csr_matrix(A, copy=True)
     A.sum_duplicates()
     pinned = np.unique(np.asarray(pinned, dtype=np.int64))

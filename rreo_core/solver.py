@@ -346,7 +346,9 @@ class _Solver:
         K = self.asm.assemble_components(ks)
         t1 = time.perf_counter()
         self.timings["assembly"] += t1 - t
-        f = linalg.factorize_spd(linalg.pin(pinned.transform_matrix(K), pinned.dofs))
+        # K is ours (freshly assembled): rotate node b's frame and pin in place, no copies
+        K = linalg.pin(pinned.transform_matrix(K, inplace=True), pinned.dofs, inplace=True)
+        f = linalg.factorize_spd(K)
         self.timings["factorization"] += time.perf_counter() - t1
         return f
 
@@ -379,9 +381,9 @@ class _Pins:
         self.R = np.array([[d[0], -d[1]], [d[1], d[0]]])  # columns: along, across
         self.dofs = np.array([2 * self.a, 2 * self.a + 1, 2 * self.b + 1])
 
-    def transform_matrix(self, K):
+    def transform_matrix(self, K, inplace=False):
         """``T^T K T`` with T the identity but R on node b (CSR with both DOFs of a node)."""
-        K = sp.csr_matrix(K, copy=True)
+        K = K if (inplace and sp.isspmatrix_csr(K)) else sp.csr_matrix(K, copy=True)
         K.sort_indices()
         b0, b1 = 2 * self.b, 2 * self.b + 1
         data, ind, ptr = K.data, K.indices, K.indptr
