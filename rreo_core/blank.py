@@ -317,15 +317,22 @@ def _recovery_is_sound(mesh, result) -> bool:
     return not (folded and total_angle_defect(mesh) > HOPELESS_ANGLE_DEFECT)
 
 
+#: Iteration cap of a recovery attempt: converged runs in benchmarks/RESULTS.md take 8-29
+#: iterations, so a start or damping that helps fits well within it; libigl's head-mask
+#: mesh (face.obj) spent 40 s of its 109 s in two hopeless retries without the cap.
+RECOVERY_MAX_ITER = 60
+
+
 def _recoveries(options, result):
     """Sound alternatives to try when a blank fails its certificate."""
     init = result.options.get("init")
+    cap = min(int(options.get("max_iter", RECOVERY_MAX_ITER)), RECOVERY_MAX_ITER)
     alts = []
     if init != "floater":
-        alts.append(dict(options, init="floater"))
+        alts.append(dict(options, init="floater", max_iter=cap))
     else:
-        alts.append(dict(options, init="lscm"))
-    alts.append(dict(options, theta=0.4, init="floater"))
+        alts.append(dict(options, init="lscm", max_iter=cap))
+    alts.append(dict(options, theta=0.4, init="floater", max_iter=cap))
     return alts
 
 
