@@ -167,20 +167,16 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
     mirrored) to best match that view (2D Procrustes), so the blank on screen and in the
     DXF looks like the part seen from above.
     """
-    from .initial import average_normal
+    from .initial import _plane_basis, average_normal
+    from .local import register
 
-    n = average_normal(mesh)
-    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = a - np.dot(a, n) * n
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
+    e1, e2 = _plane_basis(average_normal(mesh))
     ok = np.isfinite(uv).all(axis=1)
     p = np.stack([mesh.vertices[ok] @ e1, mesh.vertices[ok] @ e2], axis=1)
     q = uv[ok]
     pc, qc = p.mean(axis=0), q.mean(axis=0)
-    h = (q - qc).T @ (p - pc)
-    ang = np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
-    R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+    _, R = register((q - qc)[None], p[None])  # the same rigid registration as eq. (1)-(4)
+    R = R[0]
     return np.hstack([R, (pc - R @ qc)[:, None]])
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
-from . import linalg
+from . import kernels, linalg
 from .mesh import QUAD_EDGES, TRI_EDGES, SurfaceMesh
 from .outline import polygon_area, simplify_closed
 
@@ -286,19 +286,11 @@ def projection(mesh: SurfaceMesh):
     v = mesh.vertices - mesh.vertices[mesh.used_vertices].mean(axis=0)
     uv = np.stack([v @ e1, v @ e2], axis=1)
     ok = True
+    areas = dict(zip(("tri", "quad"), mesh.element_areas()))
     for name, el, _ in mesh.element_blocks():
+        a3 = areas[name]
         X, Y = uv[el, 0].T, uv[el, 1].T
-        x3 = mesh.vertices[el]
-        if name == "tri":
-            a2 = 0.5 * ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
-            a3 = 0.5 * np.linalg.norm(np.cross(x3[:, 1] - x3[:, 0], x3[:, 2] - x3[:, 0]), axis=1)
-        else:
-            a2 = 0.5 * ((X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0]))
-            a3 = 0.5 * np.linalg.norm(np.cross(x3[:, 2] - x3[:, 0], x3[:, 3] - x3[:, 1]), axis=1)
-            # every corner must stay convex-compatible (no bow-tie in projection)
-            for i in range(4):  # over the four corners
-                j, k = (i + 1) % 4, (i - 1) % 4
-                c = (X[j] - X[i]) * (Y[k] - Y[i]) - (Y[j] - Y[i]) * (X[k] - X[i])
-                ok = ok and bool(np.all(c > 0))
-        ok = ok and bool(np.all(a2 >= PROJECTION_MIN_AREA_RATIO * a3))
+        if name == "quad":  # every corner must stay convex (no bow-tie in projection)
+            ok = ok and bool(np.all(kernels.min_corner_cross(X, Y) > 0))
+        ok = ok and bool(np.all(kernels.signed_area(X, Y) >= PROJECTION_MIN_AREA_RATIO * a3))
     return uv, ok

@@ -12,23 +12,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def _frames(e1, n):
-    """Orthonormal in-plane bases (e1, e2 = n x e1) for unit normals ``n``."""
-    e1 = e1 - np.sum(e1 * n, axis=1, keepdims=True) * n
-    ln = np.linalg.norm(e1, axis=1, keepdims=True)
-    e1 = np.divide(e1, ln, out=np.zeros_like(e1), where=ln > 0)
-    e2 = np.cross(n, e1)
-    return e1, e2
-
-
-def newell_normals(x: np.ndarray) -> np.ndarray:
-    """(m, 3) unit Newell normals of (m, k, 3) polygons (zero where degenerate)."""
-    nxt = np.roll(x, -1, axis=1)
-    n = 0.5 * np.cross(x, nxt).sum(axis=1)
-    ln = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
-
-
 def rest_shapes(vertices: np.ndarray, elements: np.ndarray) -> np.ndarray:
     """Map each element into its own plane.
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .local import newell_normals
 from .mesh import SurfaceMesh
 
 
@@ -63,27 +62,6 @@ def _area_3d_soa(C):
     cy = az * bx - ax * bz
     cz = ax * by - ay * bx
     return 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
-
-
-def _corner_angles(x):
-    """(m, k) interior corner angles of (m, k, d) polygons (unsigned)."""
-    C = [np.ascontiguousarray(x[..., d].T) for d in range(x.shape[2])]
-    return _corner_angles_soa(C).T
-
-
-def _corner_cross_2d(x):
-    """(m, k) z of (next - p) x (prev - p) at each corner: > 0 for a CCW convex corner."""
-    a = np.roll(x, -1, axis=1) - x
-    b = np.roll(x, 1, axis=1) - x
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _corner_cross_3d(x):
-    """(m, k) corner cross products of 3D polygons projected on their Newell normal."""
-    n = newell_normals(x)
-    a = np.roll(x, -1, axis=1) - x
-    b = np.roll(x, 1, axis=1) - x
-    return np.einsum("mkd,md->mk", np.cross(a, b), n)
 
 
 def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
