@@ -33,6 +33,7 @@ import scipy.sparse as sp
 from . import fem, initial, kernels, linalg, local, metrics
 from .errors import InputError
 from .mesh import SurfaceMesh
+from .heap import heap_reuse
 
 log = logging.getLogger(__name__)
 
@@ -59,9 +60,12 @@ DIVERGE_GROWTH = 100.0
 #: combination of earlier RR/EO steps; convergence is still judged on the plain RR/EO
 #: step at the current positions, so the fixed point is unchanged.
 ANDERSON_MEMORY = 5
-#: fast mode: Anderson acceleration starts once the step is below this many mean edge lengths (the
-#: iteration is then in its linear regime; extrapolating the first large rotations hurts).
-ANDERSON_START = 0.05
+#: fast mode: Anderson acceleration starts once the step is below this many mean edge lengths
+#: (extrapolating the first, large rotations hurts).  Measured (this session's compare set):
+#: 1.0 instead of 0.05 saves one of 9 iterations on the 1e5 caps and saddles and takes the
+#: recliner bracket from 24 iterations / 15 factorisations to 15 / 2, same blanks; always-on
+#: (no threshold) added flips to a diverging cylinder run.
+ANDERSON_START = 1.0
 #: fast mode: a step that grows by more than this factor sends the iteration back to its
 #: best iterate with a fresh K from the current elements; growing again right after a
 #: fresh K switches to the paper's policy for the rest of the run.
@@ -200,13 +204,14 @@ def flatten(
     """
     t0 = time.perf_counter()
     _check_options(theta, nu, tol, max_iter, init, mode)
-    mesh.check_topology()
-    opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
-    parts = mesh.split_components()
-    if len(parts) == 1:
-        res = _flatten_used(mesh, opts, progress)
-    else:
-        res = _flatten_patches(mesh, parts, opts, progress)
+    with heap_reuse():  # large temporaries: reuse freed memory instead of faulting in new
+        mesh.check_topology()
+        opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
+        parts = mesh.split_components()
+        if len(parts) == 1:
+            res = _flatten_used(mesh, opts, progress)
+        else:
+            res = _flatten_patches(mesh, parts, opts, progress)
     res.time_s = time.perf_counter() - t0
     return res
 
