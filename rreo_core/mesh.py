@@ -22,6 +22,15 @@ from .errors import (
     OrientationError,
 )
 
+#: Elements per chunk of the element-wise geometry: the temporaries stay in cache.
+CHUNK = 8192
+
+
+def chunks(m):
+    """Slices of at most :data:`CHUNK` items covering ``range(m)``."""
+    return [slice(i, min(i + CHUNK, m)) for i in range(0, m, CHUNK)]
+
+
 #: Local edges of each element type, as (from, to) pairs of local corner indices.
 TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
@@ -366,13 +375,32 @@ class SurfaceMesh:
 
     # ------------------------------------------------------------------ geometry
     def element_areas(self):
-        """(t,) and (q,) float: triangle areas and quad areas (Newell vector area)."""
-        v = self.vertices
-        t = self.triangles
-        at = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
-        q = self.quads
-        aq = 0.5 * np.linalg.norm(np.cross(v[q[:, 2]] - v[q[:, 0]], v[q[:, 3]] - v[q[:, 1]]), axis=1)
-        return at, aq
+        """(t,) and (q,) float: triangle areas and quad areas (Newell vector area).
+
+        Computed once per mesh (the mesh is immutable); the arrays are read-only.
+        """
+        return self._element_areas
+
+    @functools.cached_property
+    def _element_areas(self):
+        # |a x b| / 2 with a = v1 - v0, b = v2 - v0 (triangles), a = v2 - v0, b = v3 - v1
+        # (quads), per coordinate and in cache-sized chunks; the same operations as
+        # norm(cross(a, b)), so the same bits.
+        cols = [np.ascontiguousarray(self.vertices[:, d]) for d in range(3)]
+        out = []
+        for el, (i, j, k, l) in ((self.triangles, (0, 1, 0, 2)), (self.quads, (0, 2, 1, 3))):
+            area = np.empty(len(el))
+            for s in chunks(len(el)):
+                e = np.ascontiguousarray(el[s].T)
+                ax, ay, az = (c[e[j]] - c[e[i]] for c in cols)
+                bx, by, bz = (c[e[l]] - c[e[k]] for c in cols)
+                cx = ay * bz - az * by
+                cy = az * bx - ax * bz
+                cz = ax * by - ay * bx
+                area[s] = 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
+            area.setflags(write=False)
+            out.append(area)
+        return tuple(out)
 
     def area(self) -> float:
         at, aq = self.element_areas()

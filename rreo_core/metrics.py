@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .mesh import SurfaceMesh
+from .mesh import chunks as _chunks
 
 
 def _signed_area_2d(x):
@@ -26,42 +27,81 @@ def _signed_area_2d(x):
     return 0.5 * (x[..., 0] * nxt[..., 1] - x[..., 1] * nxt[..., 0]).sum(axis=1)
 
 
-def _coords(a, el):
-    """Per-coordinate (k, m) gathers of the element nodes: list of d arrays."""
-    elT = np.ascontiguousarray(el.T)
-    return [np.ascontiguousarray(a[:, d])[elT] for d in range(a.shape[1])]
+def _edge_vectors(c):
+    """(k, m) ``c[i + 1] - c[i]`` (cyclic) of one coordinate of (k, m) polygon corners."""
+    e = np.empty_like(c)
+    np.subtract(c[1:], c[:-1], out=e[:-1])
+    np.subtract(c[:1], c[-1:], out=e[-1:])
+    return e
 
 
 def _corner_angles_soa(C):
-    """(k, m) unsigned interior corner angles of polygons given as per-coordinate (k, m) arrays."""
-    k = C[0].shape[0]
-    prv = [np.roll(c, 1, axis=0) - c for c in C]
-    nxt = [np.roll(c, -1, axis=0) - c for c in C]
-    dot = sum(p * q for p, q in zip(prv, nxt))
+    """(k, m) unsigned interior corner angles of polygons given as per-coordinate (k, m) arrays.
+
+    With the edge vectors ``E_i = c_{i+1} - c_i`` the corner's vectors are ``-E_{i-1}`` and
+    ``E_i``: the dot product is ``0.0 - (E_{i-1} . E_i)`` and the cross product is negated,
+    which are exact in IEEE arithmetic (the ``0.0 -`` keeps a zero dot product ``+0``), so
+    the angles are those of the two difference vectors, bit for bit, with half the work.
+    """
+    E = [_edge_vectors(c) for c in C]
+    P = [np.concatenate((e[-1:], e[:-1])) for e in E]
+    dot = P[0] * E[0]
+    for p, e in zip(P[1:], E[1:]):
+        dot += p * e
+    dot = np.subtract(0.0, dot, out=dot)
     if len(C) == 2:
-        cr = np.abs(prv[0] * nxt[1] - prv[1] * nxt[0])
+        cr = np.abs(P[0] * E[1] - P[1] * E[0])
     else:
-        cx = prv[1] * nxt[2] - prv[2] * nxt[1]
-        cy = prv[2] * nxt[0] - prv[0] * nxt[2]
-        cz = prv[0] * nxt[1] - prv[1] * nxt[0]
-        cr = np.sqrt(cx * cx + cy * cy + cz * cz)
-    del k
-    return np.arctan2(cr, dot)
+        cx = P[1] * E[2] - P[2] * E[1]
+        cy = P[2] * E[0] - P[0] * E[2]
+        cz = P[0] * E[1] - P[1] * E[0]
+        cx *= cx
+        cy *= cy
+        cz *= cz
+        cx += cy
+        cx += cz
+        cr = np.sqrt(cx, out=cx)
+    return np.arctan2(cr, dot, out=dot)
 
 
-def _area_3d_soa(C):
-    """(m,) area of triangles / Newell area of quads from per-coordinate (k, m) arrays."""
-    x, y, z = C
-    if x.shape[0] == 3:
-        ax, ay, az = x[1] - x[0], y[1] - y[0], z[1] - z[0]
-        bx, by, bz = x[2] - x[0], y[2] - y[0], z[2] - z[0]
-    else:
-        ax, ay, az = x[2] - x[0], y[2] - y[0], z[2] - z[0]
-        bx, by, bz = x[3] - x[1], y[3] - y[1], z[3] - z[1]
-    cx = ay * bz - az * by
-    cy = az * bx - ax * bz
-    cz = ax * by - ay * bx
-    return 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz)
+def _columns(a):
+    """The coordinate columns of an (n, d) array as d contiguous (n,) arrays."""
+    return [np.ascontiguousarray(a[:, d]) for d in range(a.shape[1])]
+
+
+def _gather(cols, el):
+    """Per-coordinate (k, c) gathers of the nodes of the (c, k) elements ``el``."""
+    elT = np.ascontiguousarray(el.T)
+    return [c[elT] for c in cols]
+
+
+def _twice_signed_area(X, Y):
+    """(c,) twice the signed flat area of (k, c) triangles / quads (diagonal cross product)."""
+    if X.shape[0] == 3:
+        return (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    return (X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0])
+
+
+def _flipped(X, Y, C, a2x2):
+    """(c,) bool flipped test of one chunk: see :func:`flipped_elements`.
+
+    ``C`` are the 3D coordinates (only used for quads), ``a2x2`` :func:`_twice_signed_area`.
+    """
+    k = X.shape[0]
+    if k == 3:
+        return ~(a2x2 > 0)
+    # Newell normal of the 3D quads
+    nrm = [sum(C[(d + 1) % 3][i] * C[(d + 2) % 3][(i + 1) % k] - C[(d + 2) % 3][i] * C[(d + 1) % 3][(i + 1) % k]
+               for i in range(k)) for d in range(3)]
+    bad = ~(0.5 * a2x2 > 0)
+    for i in range(k):  # over the four corners
+        nx_, pv = (i + 1) % k, (i - 1) % k
+        c2 = (X[nx_] - X[i]) * (Y[pv] - Y[i]) - (Y[nx_] - Y[i]) * (X[pv] - X[i])
+        a = [C[d][nx_] - C[d][i] for d in range(3)]
+        b = [C[d][pv] - C[d][i] for d in range(3)]
+        c3 = sum((a[(d + 1) % 3] * b[(d + 2) % 3] - a[(d + 2) % 3] * b[(d + 1) % 3]) * nrm[d] for d in range(3))
+        bad |= (c2 <= 0) & (c3 > 0)
+    return bad
 
 
 def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
@@ -70,28 +110,14 @@ def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
     A triangle is flipped when its signed flat area is <= 0; a quad when a corner that
     is convex in 3D turns clockwise in the flat map (inverted or bow-tied).
     """
-    out = []
-    for name, el, _ in mesh.element_blocks():
-        X, Y = _coords(uv, el)
-        k = X.shape[0]
-        if k == 3:
-            a2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
-            out.append(~(a2 > 0))
-            continue
-        C = _coords(mesh.vertices, el)
-        # Newell normal of the 3D quads
-        nrm = [sum(C[(d + 1) % 3][i] * C[(d + 2) % 3][(i + 1) % k] - C[(d + 2) % 3][i] * C[(d + 1) % 3][(i + 1) % k]
-                   for i in range(k)) for d in range(3)]
-        bad = ~(0.5 * ((X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0])) > 0)
-        for i in range(k):  # over the four corners
-            nx_, pv = (i + 1) % k, (i - 1) % k
-            c2 = (X[nx_] - X[i]) * (Y[pv] - Y[i]) - (Y[nx_] - Y[i]) * (X[pv] - X[i])
-            a = [C[d][nx_] - C[d][i] for d in range(3)]
-            b = [C[d][pv] - C[d][i] for d in range(3)]
-            c3 = sum((a[(d + 1) % 3] * b[(d + 2) % 3] - a[(d + 2) % 3] * b[(d + 1) % 3]) * nrm[d] for d in range(3))
-            bad |= (c2 <= 0) & (c3 > 0)
-        out.append(bad)
-    return np.concatenate(out)
+    UV, V = _columns(np.asarray(uv)), _columns(mesh.vertices)
+    out = np.empty(mesh.n_elements, dtype=bool)
+    for _, el, first in mesh.element_blocks():
+        for s in _chunks(len(el)):
+            X, Y = _gather(UV, el[s])
+            C = _gather(V, el[s]) if el.shape[1] == 4 else None
+            out[first + s.start:first + s.stop] = _flipped(X, Y, C, _twice_signed_area(X, Y))
+    return out
 
 
 def _principal_stretches(F00, F01, F10, F11):
@@ -121,35 +147,56 @@ def element_strains(mesh: SurfaceMesh, uv, rest_blocks):
     major, minor : (m,) float
         Principal stretches minus one of the deformation gradient (at the quad centre).
     """
-    area, major, minor = [], [], []
-    for (name, el, _), rest in zip(mesh.element_blocks(), rest_blocks):
-        X, Y = _coords(uv, el)
-        a2 = _signed_area_2d(np.stack([X.T, Y.T], axis=-1))
-        a3 = _area_3d_soa(_coords(mesh.vertices, el))
+    m = mesh.n_elements
+    area, major, minor = np.empty(m), np.empty(m), np.empty(m)
+    a3_all = np.concatenate(mesh.element_areas())
+    UV = _columns(np.asarray(uv))
+    for (name, el, first), rest in zip(mesh.element_blocks(), rest_blocks):
+        for s in _chunks(len(el)):
+            out = slice(first + s.start, first + s.stop)
+            X, Y = _gather(UV, el[s])
+            a2 = 0.5 * _twice_signed_area(X, Y)
+            a3 = a3_all[out]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                area[out] = np.where(a3 > 0, a2 / a3 - 1.0, 0.0)
+            RX, RY = rest[s, :, 0].T, rest[s, :, 1].T
+            if name == "tri":
+                d = [(RX[1] - RX[0], RY[1] - RY[0]), (RX[2] - RX[0], RY[2] - RY[0])]
+                e = [(X[1] - X[0], Y[1] - Y[0]), (X[2] - X[0], Y[2] - Y[0])]
+            else:  # centre of the bilinear map: the two mid-line vectors
+                d = [(0.5 * (RX[1] + RX[2] - RX[0] - RX[3]), 0.5 * (RY[1] + RY[2] - RY[0] - RY[3])),
+                     (0.5 * (RX[2] + RX[3] - RX[0] - RX[1]), 0.5 * (RY[2] + RY[3] - RY[0] - RY[1]))]
+                e = [(0.5 * (X[1] + X[2] - X[0] - X[3]), 0.5 * (Y[1] + Y[2] - Y[0] - Y[3])),
+                     (0.5 * (X[2] + X[3] - X[0] - X[1]), 0.5 * (Y[2] + Y[3] - Y[0] - Y[1]))]
+            # F = [e1 e2] [d1 d2]^-1 (columns)
+            det = d[0][0] * d[1][1] - d[1][0] * d[0][1]
+            ok = np.abs(det) > 0
+            inv = 1.0 / np.where(ok, det, 1.0)
+            i00, i01, i10, i11 = d[1][1] * inv, -d[1][0] * inv, -d[0][1] * inv, d[0][0] * inv
+            F00 = e[0][0] * i00 + e[1][0] * i10
+            F01 = e[0][0] * i01 + e[1][0] * i11
+            F10 = e[0][1] * i00 + e[1][1] * i10
+            F11 = e[0][1] * i01 + e[1][1] * i11
+            s1, s2 = _principal_stretches(F00, F01, F10, F11)
+            major[out] = np.where(ok, s1 - 1.0, 0.0)
+            minor[out] = np.where(ok, s2 - 1.0, 0.0)
+    return area, major, minor
+
+
+def _edge_length_errors(v, uv, edges):
+    """(e,) 3D edge lengths and squared relative flat length errors (NaN/inf where 0)."""
+    l3, r2 = np.empty(len(edges)), np.empty(len(edges))
+    V, UV = _columns(v), _columns(uv)
+    for s in _chunks(len(edges)):
+        a, b = edges[s, 0], edges[s, 1]
+        dx, dy, dz = (c[a] - c[b] for c in V)
+        l3s = np.sqrt(dx * dx + dy * dy + dz * dz)
+        du, dv = (c[a] - c[b] for c in UV)
+        l2s = np.sqrt(du * du + dv * dv)
+        l3[s] = l3s
         with np.errstate(divide="ignore", invalid="ignore"):
-            area.append(np.where(a3 > 0, a2 / a3 - 1.0, 0.0))
-        RX, RY = rest[..., 0].T, rest[..., 1].T
-        if name == "tri":
-            d = [(RX[1] - RX[0], RY[1] - RY[0]), (RX[2] - RX[0], RY[2] - RY[0])]
-            e = [(X[1] - X[0], Y[1] - Y[0]), (X[2] - X[0], Y[2] - Y[0])]
-        else:  # centre of the bilinear map: the two mid-line vectors
-            d = [(0.5 * (RX[1] + RX[2] - RX[0] - RX[3]), 0.5 * (RY[1] + RY[2] - RY[0] - RY[3])),
-                 (0.5 * (RX[2] + RX[3] - RX[0] - RX[1]), 0.5 * (RY[2] + RY[3] - RY[0] - RY[1]))]
-            e = [(0.5 * (X[1] + X[2] - X[0] - X[3]), 0.5 * (Y[1] + Y[2] - Y[0] - Y[3])),
-                 (0.5 * (X[2] + X[3] - X[0] - X[1]), 0.5 * (Y[2] + Y[3] - Y[0] - Y[1]))]
-        # F = [e1 e2] [d1 d2]^-1 (columns)
-        det = d[0][0] * d[1][1] - d[1][0] * d[0][1]
-        ok = np.abs(det) > 0
-        inv = 1.0 / np.where(ok, det, 1.0)
-        i00, i01, i10, i11 = d[1][1] * inv, -d[1][0] * inv, -d[0][1] * inv, d[0][0] * inv
-        F00 = e[0][0] * i00 + e[1][0] * i10
-        F01 = e[0][0] * i01 + e[1][0] * i11
-        F10 = e[0][1] * i00 + e[1][1] * i10
-        F11 = e[0][1] * i01 + e[1][1] * i11
-        s1, s2 = _principal_stretches(F00, F01, F10, F11)
-        major.append(np.where(ok, s1 - 1.0, 0.0))
-        minor.append(np.where(ok, s2 - 1.0, 0.0))
-    return np.concatenate(area), np.concatenate(major), np.concatenate(minor)
+            r2[s] = ((l2s - l3s) / l3s) ** 2
+    return l3, r2
 
 
 def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
@@ -171,29 +218,39 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
     """
     uv = np.asarray(uv, dtype=float)
     v = mesh.vertices
-    a3s, a2s, da, dd = [], [], [], []
-    for name, el, _ in mesh.element_blocks():
-        C3 = _coords(v, el)
-        C2 = _coords(uv, el)
-        a3s.append(_area_3d_soa(C3))
-        a2s.append(_signed_area_2d(np.stack([C2[0].T, C2[1].T], axis=-1)))
-        beta = _corner_angles_soa(C3)
-        alpha = _corner_angles_soa(C2)
-        da.append((alpha - beta).ravel())
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dd.append(np.where(beta > 0, (alpha - beta) / beta, 0.0).ravel())
-    a3 = np.concatenate(a3s)
-    a2 = np.concatenate(a2s)
+    V, UV = _columns(v), _columns(uv)
+    m = mesh.n_elements
+    a3 = np.concatenate(mesh.element_areas())
+    a2 = np.empty(m)
+    flipped = np.empty(m, dtype=bool)
+    # per corner (element blocks one after the other, corner-major in each): |alpha - beta|
+    # and ((alpha - beta) / beta)^2, reduced over the whole array as before the chunking
+    n_corners = sum(el.size for _, el, _ in mesh.element_blocks())
+    abs_da, dd2 = np.empty(n_corners), np.empty(n_corners)
+    off = 0
+    for _, el, first in mesh.element_blocks():
+        k = el.shape[1]
+        ADA = abs_da[off:off + el.size].reshape(k, -1)
+        DD2 = dd2[off:off + el.size].reshape(k, -1)
+        off += el.size
+        for s in _chunks(len(el)):
+            out = slice(first + s.start, first + s.stop)
+            C3, C2 = _gather(V, el[s]), _gather(UV, el[s])
+            a2x2 = _twice_signed_area(*C2)
+            a2[out] = 0.5 * a2x2
+            flipped[out] = _flipped(C2[0], C2[1], C3, a2x2)
+            beta = _corner_angles_soa(C3)
+            d = _corner_angles_soa(C2)
+            d -= beta
+            ADA[:, s] = np.abs(d)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                DD2[:, s] = np.where(beta > 0, d / beta, 0.0) ** 2
     good = a3 > 0
     rel = np.zeros_like(a3)
     rel[good] = (a2[good] - a3[good]) / a3[good]
     w = a3 / a3.sum()
     edges, _, _ = mesh.edge_table
-    l3 = np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)
-    l2 = np.linalg.norm(uv[edges[:, 0]] - uv[edges[:, 1]], axis=1)
-    eg = l3 > 0
-    da = np.concatenate(da)
-    dd = np.concatenate(dd)
+    l3, r2 = _edge_length_errors(v, uv, edges)
     loops = mesh.boundary_loops() if loops is None else loops
     loop_info = []
     for lp in loops:  # one per boundary loop
@@ -206,11 +263,11 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
         )
     return {
         "d_area": float(np.sum(w * rel**2)),
-        "angle_distortion": float(np.mean(dd**2)),
-        "angle_error_deg": float(np.degrees(np.mean(np.abs(da)))),
-        "edge_rms": float(np.sqrt(np.mean(((l2[eg] - l3[eg]) / l3[eg]) ** 2))),
+        "angle_distortion": float(np.mean(dd2)),
+        "angle_error_deg": float(np.degrees(np.mean(abs_da))),
+        "edge_rms": float(np.sqrt(np.mean(r2[l3 > 0]))),
         "max_area_strain": float(np.max(np.abs(rel))),
-        "flipped": int(flipped_elements(mesh, uv).sum()),
+        "flipped": int(flipped.sum()),
         "area_3d": float(a3.sum()),
         "area_2d": float(a2.sum()),
         "area_ratio": float(a2.sum() / a3.sum()),
@@ -226,7 +283,7 @@ def total_angle_defect(mesh: SurfaceMesh) -> float:
     """
     s = np.zeros(mesh.n_vertices)
     for _, el, _ in mesh.element_blocks():
-        ang = _corner_angles_soa(_coords(mesh.vertices, el))  # (k, m)
+        ang = _corner_angles_soa(_gather(_columns(mesh.vertices), el))  # (k, m)
         s += np.bincount(np.ascontiguousarray(el.T).ravel(), weights=ang.ravel(), minlength=mesh.n_vertices)
     interior = mesh.used_vertices.copy()
     interior[mesh.boundary_halfedges()[:, 0]] = False
