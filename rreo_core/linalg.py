@@ -36,11 +36,13 @@ def backend_name() -> str:
     return "cholmod" if _cholmod() is not None else "superlu"
 
 
-def factorize_spd(A: sp.spmatrix):
+def factorize_spd(A: sp.spmatrix, ordering: str = "amd"):
     """Factorise a sparse symmetric positive definite matrix; return ``solve(b)``.
 
     A CSR matrix is passed on as the CSC matrix of the same arrays (its transpose, which
-    for a symmetric matrix is itself): no conversion copy.
+    for a symmetric matrix is itself): no conversion copy.  ``ordering="natural"`` keeps
+    the given order (the caller has ordered the matrix, e.g. by nested dissection); it
+    applies to CHOLMOD, SuperLU always orders by ``MMD_AT_PLUS_A``.
     """
     if sp.isspmatrix_csr(A):
         A = sp.csc_matrix((A.data, A.indices, A.indptr), shape=A.shape)
@@ -51,7 +53,7 @@ def factorize_spd(A: sp.spmatrix):
         # AMD: measured 3x faster to factorise than METIS/nested dissection on these
         # 2D-mesh systems (METIS's ordering time dominates), similar solve times
         try:
-            return chol(A, ordering_method="amd")
+            return chol(A, ordering_method=ordering)
         except Exception as exc:  # CholmodNotPositiveDefiniteError on degenerate input
             log.info("CHOLMOD failed (%s): falling back to LU with pivoting", exc)
             return factorize_general(A)

@@ -30,7 +30,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from . import fem, initial, kernels, linalg, local, metrics
+from . import fem, initial, kernels, linalg, local, metrics, ordering
 from .errors import InputError
 from .mesh import SurfaceMesh
 from .heap import heap_reuse
@@ -78,6 +78,10 @@ FAST_REGISTERED_MAX_NU = 0.5
 #: Stop as stalled when the step has not halved for this many iterations (a converging
 #: run shrinks it by 0.3-0.7 per iteration; strongly non-developable input wanders).
 STALL_WINDOW = 40
+#: From this many vertices on (with CHOLMOD), K is assembled in the nested-dissection order
+#: of the flat positions (``rreo_core.ordering``) and factorised in that order instead of
+#: CHOLMOD's AMD: on the 1e6-triangle cap 101-111 M nonzeros in L instead of 137 M.
+ND_MIN_VERTICES = 20_000
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -291,7 +295,8 @@ class _Solver:
                      a0=np.abs(kernels.signed_area(vx, vy)), rest=rest)
             )
         self.rest = [b["rest"] for b in self.blocks]
-        self.asm = fem.Assembler(mesh.n_vertices, [b["el"] for b in self.blocks])
+        self.asm = None  # built at the first factorisation, in the order found from P then
+        self.perm = self.inv = None  # node order of K: position -> vertex, vertex -> position
         self.timings = dict(initial=0.0, assembly=0.0, factorization=0.0, solve=0.0, local=0.0)
         self.n_guarded = 0
 
@@ -346,16 +351,39 @@ class _Solver:
         self.timings["local"] += time.perf_counter() - t
         return ks, F
 
-    def factor(self, ks, pinned):
+    def _build_assembler(self, P):
+        """The K pattern, in nested-dissection order of the flat positions ``P`` when large."""
+        blocks = [b["el"] for b in self.blocks]
+        if self.n >= ND_MIN_VERTICES and linalg.backend_name() == "cholmod":
+            t = time.perf_counter()
+            edges = self.mesh.edge_table[0]
+            q = self.mesh.quads
+            pairs = np.concatenate([edges, q[:, [0, 2]], q[:, [1, 3]]]) if len(q) else edges
+            self.perm = ordering.nested_dissection(P, pairs)
+            self.inv = np.empty_like(self.perm)
+            self.inv[self.perm] = np.arange(self.n)
+            blocks = [self.inv[el] for el in blocks]
+            self.timings["ordering"] = time.perf_counter() - t
+        self.asm = fem.Assembler(self.n, blocks)
+
+    def factor(self, ks, pins, P):
+        """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order."""
+        if self.asm is None:
+            self._build_assembler(P)
         t = time.perf_counter()
         K = self.asm.assemble_components(ks)
         t1 = time.perf_counter()
         self.timings["assembly"] += t1 - t
         # K is ours (freshly assembled): rotate node b's frame and pin in place, no copies
-        K = linalg.pin(pinned.transform_matrix(K, inplace=True), pinned.dofs, inplace=True)
-        f = linalg.factorize_spd(K)
+        inv = self.inv
+        K = linalg.pin(pins.transform_matrix(K, inplace=True, node_map=inv),
+                       pins.node_dofs(inv), inplace=True)
+        f = linalg.factorize_spd(K, ordering="amd" if inv is None else "natural")
         self.timings["factorization"] += time.perf_counter() - t1
-        return f
+        if inv is None:
+            return f
+        perm = self.perm
+        return lambda b: np.asarray(f(b.reshape(-1, 2)[perm].ravel())).reshape(-1, 2)[inv].ravel()
 
 
 def _boundary_crossings(P, loops) -> int:
@@ -386,11 +414,19 @@ class _Pins:
         self.R = np.array([[d[0], -d[1]], [d[1], d[0]]])  # columns: along, across
         self.dofs = np.array([2 * self.a, 2 * self.a + 1, 2 * self.b + 1])
 
-    def transform_matrix(self, K, inplace=False):
+    def node_dofs(self, node_map=None):
+        """The pinned DOFs in a matrix whose node order is ``node_map[vertex]``."""
+        if node_map is None:
+            return self.dofs
+        a, b = node_map[self.a], node_map[self.b]
+        return np.array([2 * a, 2 * a + 1, 2 * b + 1])
+
+    def transform_matrix(self, K, inplace=False, node_map=None):
         """``T^T K T`` with T the identity but R on node b (CSR with both DOFs of a node)."""
         K = K if (inplace and sp.isspmatrix_csr(K)) else sp.csr_matrix(K, copy=True)
         K.sort_indices()
-        b0, b1 = 2 * self.b, 2 * self.b + 1
+        b = self.b if node_map is None else int(node_map[self.b])
+        b0, b1 = 2 * b, 2 * b + 1
         data, ind, ptr = K.data, K.indices, K.indptr
         R = self.R
         # columns of node b, in every row: the 2b+1 entry follows the 2b entry
@@ -491,7 +527,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
         ks, F = S.forces(P, with_stiffness=need_k, stiffness_on=on)
         if need_k:
             pins = _Pins(P)
-            factor = S.factor(ks, pins)
+            factor = S.factor(ks, pins, P)
             factor_age = 0
             n_fact += 1
             fresh = False
