@@ -176,3 +176,86 @@ def q4_stiffness(X, Y, D):
 def stiffness(kind, X, Y, D):
     """Dispatch to :func:`cst_stiffness` or :func:`q4_stiffness`."""
     return cst_stiffness(X, Y, D) if kind == "tri" else q4_stiffness(X, Y, D)
+
+
+# --- fused local step: rotation + residual forces without forming q = E'' - E_t ---------
+#
+# With the rest shapes centred (sum_i v_i = 0) the Kabsch sums need no centring of the
+# current element, and the strain of q = R v + centroid - x is (grad of R v) - I, because
+# the shape-function gradients of the current element reproduce its own coordinates
+# (sum_i dN_i/dx x_i = 1, sum_i dN_i/dx y_i = 0, ...).  ``register`` + ``forces`` give the
+# same numbers (to rounding, tested) with several (k, m) temporaries fewer.
+
+#: Q4 shape-function derivatives at the 2x2 Gauss points, (gauss point, node) per xi / eta.
+_DXI = np.ascontiguousarray(_DN[:, 0, :])
+_DETA = np.ascontiguousarray(_DN[:, 1, :])
+
+
+def _dot(a, b):
+    """Column sums of a * b for (k, m) arrays, without the (k, m) temporary."""
+    return np.einsum("km,km->m", a, b)
+
+
+def rotation(vx, vy, X, Y):
+    """cos and sin (m,) of the rotation registering centred rest shapes onto X, Y (eq. 1-4)."""
+    a = _dot(vx, X) + _dot(vy, Y)  # H00 + H11
+    b = _dot(vx, Y) - _dot(vy, X)  # H01 - H10
+    r = np.hypot(a, b)
+    ok = r > 0
+    r = np.where(ok, r, 1.0)
+    return np.where(ok, a / r, 1.0), np.where(ok, b / r, 0.0)
+
+
+def registered(vx, vy, X, Y, c, s):
+    """E'' = R E' + (centroid of E_t): the registered rest shapes, (k, m) x and y."""
+    k = X.shape[0]
+    return c * vx - s * vy + X.sum(axis=0) / k, s * vx + c * vy + Y.sum(axis=0) / k
+
+
+def cst_residual_forces(X, Y, vx, vy, c, s, D):
+    """``k(E_t) (E'' - E_t)`` of constant-strain triangles from the rotation (c, s)."""
+    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
+    g = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
+    a2 = X[0] * b[0] + X[1] * b[1] + X[2] * b[2]  # twice the signed area = sum b_i x_i
+    bvx, bvy, gvx, gvy = _dot(b, vx), _dot(b, vy), _dot(g, vx), _dot(g, vy)
+    exx = c * bvx - s * bvy - a2  # 2A * strain components of q
+    eyy = s * gvx + c * gvy - a2
+    gxy = c * gvx - s * gvy + s * bvx + c * bvy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = 1.0 / (2.0 * np.abs(a2))
+    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
+    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
+    sxy = D[2, 2] * gxy * w
+    return b * sxx + g * sxy, g * syy + b * sxy
+
+
+def q4_residual_forces(X, Y, vx, vy, c, s, D):
+    """``k(E_t) (E'' - E_t)`` of Q4 quadrilaterals (2x2 Gauss) from the rotation (c, s).
+
+    All four Gauss points at once: the Jacobians and the gradients of the rotated rest
+    shape are (4 x 4) @ (4, m) products, and so is the scatter back to the nodes.
+    """
+    ux = c * vx - s * vy
+    uy = s * vx + c * vy
+    j00, j01, j10, j11 = _DXI @ X, _DXI @ Y, _DETA @ X, _DETA @ Y  # (gauss, m)
+    det = j00 * j11 - j01 * j10
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / det
+    uxi, ueta, vxi, veta = _DXI @ ux, _DETA @ ux, _DXI @ uy, _DETA @ uy
+    exx = (j11 * uxi - j01 * ueta) * inv - 1.0
+    eyy = (j00 * veta - j10 * vxi) * inv - 1.0
+    gxy = (j00 * ueta - j10 * uxi + j11 * vxi - j01 * veta) * inv
+    w = np.abs(det)
+    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
+    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
+    sxy = D[2, 2] * gxy * w
+    # f_i = sum_g B_gi^T sigma_g with dN/dx = (j11 dxi - j01 deta) / det, dN/dy = (j00 deta - j10 dxi) / det
+    fx = _DXI.T @ ((j11 * sxx - j10 * sxy) * inv) + _DETA.T @ ((j00 * sxy - j01 * sxx) * inv)
+    fy = _DXI.T @ ((j11 * sxy - j10 * syy) * inv) + _DETA.T @ ((j00 * syy - j01 * sxy) * inv)
+    return fx, fy
+
+
+def residual_forces(kind, X, Y, vx, vy, c, s, D):
+    """Dispatch to :func:`cst_residual_forces` or :func:`q4_residual_forces`."""
+    f = cst_residual_forces if kind == "tri" else q4_residual_forces
+    return f(X, Y, vx, vy, c, s, D)

@@ -325,25 +325,28 @@ class _Solver:
         ks = []
         guarded = 0
         for b in self.blocks:
-            elT = b["elT"]
+            elT, vx, vy, name = b["elT"], b["vx"], b["vy"], b["name"]
             X = Px[elT]
             Y = Py[elT]
-            qx, qy, _, _ = kernels.register(b["vx"], b["vy"], X, Y)
+            c, s = kernels.rotation(vx, vy, X, Y)
+            fx, fy = kernels.residual_forces(name, X, Y, vx, vy, c, s, self.D)
             a = kernels.signed_area(X, Y)
             bad = ~(a > DEGENERATE_AREA_FRACTION * b["a0"])
-            if b["name"] == "quad":
+            if name == "quad":
                 bad |= ~(kernels.min_corner_cross(X, Y) > 0)
-            if bad.any():
+            if bad.any():  # these use the stiffness of their registered shape E''
                 guarded += int(bad.sum())
-                X = np.where(bad, X + qx, X)
-                Y = np.where(bad, Y + qy, Y)
-            fx, fy = kernels.forces(b["name"], X, Y, qx, qy, self.D)
+                i = np.flatnonzero(bad)
+                Rx, Ry = kernels.registered(vx[:, i], vy[:, i], X[:, i], Y[:, i], c[i], s[i])
+                fx[:, i], fy[:, i] = kernels.forces(name, Rx, Ry, Rx - X[:, i], Ry - Y[:, i], self.D)
+                if with_stiffness and stiffness_on != "registered":
+                    X[:, i], Y[:, i] = Rx, Ry
             Fx += np.bincount(elT.ravel(), weights=fx.ravel(), minlength=self.n)
             Fy += np.bincount(elT.ravel(), weights=fy.ravel(), minlength=self.n)
             if with_stiffness:
                 if stiffness_on == "registered":
-                    X, Y = Px[elT] + qx, Py[elT] + qy
-                ks.append(kernels.stiffness(b["name"], X, Y, self.D))
+                    X, Y = kernels.registered(vx, vy, X, Y, c, s)
+                ks.append(kernels.stiffness(name, X, Y, self.D))
         self.n_guarded = guarded
         F = np.empty(2 * self.n)
         F[0::2] = Fx

@@ -33,6 +33,32 @@ def test_soa_register_and_forces_equal_reference(k, kind):
     assert np.allclose(f_ref, f_mat, atol=1e-11)
 
 
+@pytest.mark.parametrize("k,kind", [(3, "tri"), (4, "quad")])
+def test_fused_rotation_and_residual_forces_equal_register_then_forces(k, kind):
+    # the solver's fused local step (no explicit q) against register + forces with q
+    rng = np.random.default_rng(11)
+    m = 500
+    if k == 3:
+        cur = rng.normal(size=(m, 3, 2)) * 10.0 + 100.0  # off-origin, as real parts are
+    else:
+        cur = 10.0 * (np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(-0.2, 0.2, size=(m, 4, 2))) + 100.0
+    rest = (cur - cur.mean(axis=1, keepdims=True)) @ np.array([[0.6, -0.8], [0.8, 0.6]]).T
+    rest += rng.normal(scale=0.3, size=rest.shape)
+    rest -= rest.mean(axis=1, keepdims=True)
+    D = fem.plane_stress(0.3)
+    X, Y = cur[..., 0].T.copy(), cur[..., 1].T.copy()
+    vx, vy = rest[..., 0].T.copy(), rest[..., 1].T.copy()
+    qx, qy, c, s = kernels.register(vx, vy, X, Y)
+    fx, fy = kernels.forces(kind, X, Y, qx, qy, D)
+    c2, s2 = kernels.rotation(vx, vy, X, Y)
+    assert np.allclose(c2, c, atol=1e-14) and np.allclose(s2, s, atol=1e-14)
+    gx, gy = kernels.residual_forces(kind, X, Y, vx, vy, c2, s2, D)
+    scale = np.abs(fx).max()
+    assert np.abs(gx - fx).max() < 1e-10 * scale and np.abs(gy - fy).max() < 1e-10 * scale
+    Rx, Ry = kernels.registered(vx, vy, X, Y, c2, s2)
+    assert np.allclose(Rx - X, qx, atol=1e-12) and np.allclose(Ry - Y, qy, atol=1e-12)
+
+
 def test_node_level_assembler_equals_plain_coo_assembly():
     mesh = saddle("mixed", n=9)
     D = fem.plane_stress(0.3)
