@@ -66,6 +66,11 @@ def min_corner_cross(X, Y):
     return out
 
 
+def _stress(exx, eyy, gxy, w, D):
+    """Plane-stress stresses (sxx, syy, sxy) of the strains, times the weight ``w``."""
+    return (D[0, 0] * exx + D[0, 1] * eyy) * w, (D[1, 0] * exx + D[1, 1] * eyy) * w, D[2, 2] * gxy * w
+
+
 def cst_forces(X, Y, qx, qy, D):
     """``k(E_t) q`` of constant-strain triangles, (3, m) layout.
 
@@ -81,9 +86,7 @@ def cst_forces(X, Y, qx, qy, D):
     gxy = (c * qx).sum(axis=0) + (b * qy).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         w = 1.0 / (2.0 * np.abs(a2))
-    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
-    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
-    sxy = D[2, 2] * gxy * w
+    sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
     return b * sxx + c * sxy, c * syy + b * sxy
 
 
@@ -119,9 +122,7 @@ def q4_forces(X, Y, qx, qy, D):
         exx = (dx * qx).sum(axis=0)
         eyy = (dy * qy).sum(axis=0)
         gxy = (dy * qx).sum(axis=0) + (dx * qy).sum(axis=0)
-        sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
-        syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
-        sxy = D[2, 2] * gxy * w
+        sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
         fx += dx * sxx + dy * sxy
         fy += dy * syy + dx * sxy
     return fx, fy
@@ -223,9 +224,7 @@ def cst_residual_forces(X, Y, vx, vy, c, s, D):
     gxy = c * gvx - s * gvy + s * bvx + c * bvy
     with np.errstate(divide="ignore", invalid="ignore"):
         w = 1.0 / (2.0 * np.abs(a2))
-    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
-    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
-    sxy = D[2, 2] * gxy * w
+    sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
     return b * sxx + g * sxy, g * syy + b * sxy
 
 
@@ -246,9 +245,7 @@ def q4_residual_forces(X, Y, vx, vy, c, s, D):
     eyy = (j00 * veta - j10 * vxi) * inv - 1.0
     gxy = (j00 * ueta - j10 * uxi + j11 * vxi - j01 * veta) * inv
     w = np.abs(det)
-    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
-    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
-    sxy = D[2, 2] * gxy * w
+    sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
     # f_i = sum_g B_gi^T sigma_g with dN/dx = (j11 dxi - j01 deta) / det, dN/dy = (j00 deta - j10 dxi) / det
     fx = _DXI.T @ ((j11 * sxx - j10 * sxy) * inv) + _DETA.T @ ((j00 * sxy - j01 * sxx) * inv)
     fy = _DXI.T @ ((j11 * sxy - j10 * syy) * inv) + _DETA.T @ ((j00 * syy - j01 * sxy) * inv)
