@@ -172,14 +172,22 @@ class SurfaceMesh:
         corner : (h,) int
             Local corner index of the ``from`` vertex.
         """
-        parts, elems, corners = [], [], []
-        for name, el, first in self.element_blocks():
-            loc = TRI_EDGES if name == "tri" else QUAD_EDGES
-            parts.append(el[:, loc].reshape(-1, 2))
-            elems.append(np.repeat(np.arange(len(el)) + first, len(loc)))
-            corners.append(np.tile(loc[:, 0], len(el)))
-        he = np.concatenate(parts)
-        return he, np.concatenate(elems), np.concatenate(corners)
+        # written in place: (i, i + 1 mod k) of every element, block after block
+        h = self.triangles.size + self.quads.size
+        he = np.empty((h, 2), dtype=np.int64)
+        elem = np.empty(h, dtype=np.int64)
+        corner = np.empty(h, dtype=np.int64)
+        start = 0
+        for _, el, first in self.element_blocks():
+            k = el.shape[1]
+            blk = slice(start, start + el.size)
+            he[blk].reshape(len(el), k, 2)[:, :, 0] = el
+            he[blk].reshape(len(el), k, 2)[:, :-1, 1] = el[:, 1:]
+            he[blk].reshape(len(el), k, 2)[:, -1, 1] = el[:, 0]
+            elem[blk].reshape(len(el), k)[:] = np.arange(first, first + len(el))[:, None]
+            corner[blk].reshape(len(el), k)[:] = np.arange(k)
+            start += el.size
+        return he, elem, corner
 
     @functools.cached_property
     def edge_table(self):
@@ -201,32 +209,55 @@ class SurfaceMesh:
         """Edge table plus the half-edge order sorted by edge (pairs interior half-edges)."""
         he, _, _ = self.halfedges
         n = np.int64(self.n_vertices)
-        key = np.minimum(he[:, 0], he[:, 1]) * n + np.maximum(he[:, 0], he[:, 1])
+        lo = np.minimum(he[:, 0], he[:, 1])
+        hi = np.maximum(he[:, 0], he[:, 1])
+        key = lo * n + hi
         order = np.argsort(key, kind="stable")
         ks = key[order]
         first = np.empty(len(ks), dtype=bool)
         first[:1] = True
-        first[1:] = ks[1:] != ks[:-1]
-        ukey = ks[first]
+        np.not_equal(ks[1:], ks[:-1], out=first[1:])
+        starts = np.flatnonzero(first)
         inv = np.empty(len(key), dtype=np.int64)
-        inv[order] = np.cumsum(first) - 1
-        count = np.diff(np.append(np.flatnonzero(first), len(ks)))
-        edges = np.stack([ukey // n, ukey % n], axis=1)
-        return edges, inv, count, order
+        inv[order] = np.cumsum(first, dtype=np.int64) - 1
+        count = np.diff(starts, append=len(ks))
+        fh = order[starts]  # the first half-edge of each edge
+        edges = np.stack([lo[fh], hi[fh]], axis=1)
+        return edges, inv, count, order, starts
+
+    @functools.cached_property
+    def _interior_pairs(self):
+        """(a, b): the two half-edges (a < b) of each edge with exactly two, in edge order."""
+        _, _, count, order, starts = self._edge_sort
+        s2 = starts[count == 2]
+        return order[s2], order[s2 + 1]
+
+    @functools.cached_property
+    def _misoriented_pairs(self):
+        """(p,) bool per interior pair: both half-edges run the same way (inconsistent)."""
+        he, _, _ = self.halfedges
+        a, b = self._interior_pairs
+        return (he[a, 0] < he[a, 1]) == (he[b, 0] < he[b, 1])
 
     @functools.cached_property
     def components(self):
         """(n_components, element labels (m,)) of the element adjacency through edges and vertices."""
-        he, elem, _ = self.halfedges
+        # elements sharing a vertex are connected, so the patches are those of the vertex
+        # graph of the (undirected) edges; edges are sorted by their first vertex (CSR rows)
+        edges = self.edge_table[0]
         m = self.n_elements
         n = self.n_vertices
-        # bipartite element-vertex graph: elements connected through shared vertices
-        g = sp.coo_matrix((np.ones(len(he)), (elem, he[:, 0])), shape=(m, n)).tocsr()
-        a = sp.bmat([[None, g], [g.T, None]]).tocsr()
-        k, labels = connected_components(a, directed=False)
-        el = labels[:m]
-        uniq, el = np.unique(el, return_inverse=True)
-        return len(uniq), el.ravel()
+        it = np.int32 if max(n, len(edges)) < 2**31 - 1 else np.int64
+        indptr = np.searchsorted(edges[:, 0], np.arange(n + 1)).astype(it)
+        g = sp.csr_matrix((np.ones(len(edges)), edges[:, 1].astype(it), indptr), shape=(n, n))
+        k, vlab = connected_components(g, directed=False)
+        lab = np.concatenate([vlab[el[:, 0]] for _, el, _ in self.element_blocks()])
+        # number the patches by their first element, as the element-vertex graph did
+        first = np.full(k, m, dtype=np.int64)
+        np.minimum.at(first, lab, np.arange(m))
+        rank = np.empty(k, dtype=np.int64)
+        rank[np.argsort(first, kind="stable")] = np.arange(k)
+        return int(np.count_nonzero(first < m)), rank[lab]
 
     def boundary_halfedges(self) -> np.ndarray:
         """(b, 2) int: the directed half-edges that lie on the boundary."""
@@ -300,15 +331,9 @@ class SurfaceMesh:
                 f"({int(bad.sum())} edges are shared by more than two elements): "
                 "split the mesh into manifold parts"
             )
-        he, elem, _ = self.halfedges
-        inner = count[he_edge] == 2
-        # each interior edge must be used once in each direction
-        key_dir = he[:, 0] < he[:, 1]
-        same = np.zeros(len(edges), dtype=np.int64)
-        np.add.at(same, he_edge[inner], np.where(key_dir[inner], 1, -1))
-        wrong = (count == 2) & (same != 0)
+        wrong = self._misoriented_pairs
         if wrong.any():
-            a, b = edges[np.flatnonzero(wrong)[0]]
+            a, b = edges[he_edge[self._interior_pairs[0][np.argmax(wrong)]]]
             raise OrientationError(
                 f"inconsistent element orientation across the edge between vertices {a} and {b} "
                 f"({int(wrong.sum())} such edges): repair the mesh (rreo_core.repair) first"
@@ -322,14 +347,14 @@ class SurfaceMesh:
                 f"({int(nm.sum())} such vertices); split the mesh there"
             )
         if require_boundary:
-            ncomp, lab = self.components
-            bhe = self.boundary_halfedges()
-            if len(bhe) == 0:
+            he_b = count[he_edge] == 1
+            if not he_b.any():
                 raise ClosedSurfaceError(
                     "the surface is closed (it has no boundary): select fewer faces or add a cut"
                 )
             # every component needs a boundary
-            he_b = count[he_edge] == 1
+            ncomp, lab = self.components
+            _, elem, _ = self.halfedges
             has_b = np.zeros(ncomp, dtype=bool)
             has_b[lab[elem[he_b]]] = True
             if not has_b.all():
@@ -341,17 +366,13 @@ class SurfaceMesh:
 
     def fans_per_vertex(self) -> np.ndarray:
         """(n,) int: the number of edge-connected element fans around each vertex (1 if manifold)."""
-        he, elem, corner = self.halfedges
-        _, he_edge, count = self.edge_table
+        he, _, _ = self.halfedges
         h = len(he)
-        # corner node id per half-edge: (elem, from-vertex) == half-edge index itself
-        # pair the two half-edges of every interior edge
-        order = self._edge_sort[3]
-        # half-edges sorted by edge: the two of an interior edge are neighbours
-        order = order[count[he_edge[order]] == 2]
-        a, b = order[0::2], order[1::2]
-        # half-edge a: u->v in element e; b: v->u in element f.  Corner (e,u) ~ corner (f,u).
-        # corner (f,u) is the half-edge of f starting at u = successor of b in f.
+        # corner node id per half-edge: (elem, from-vertex) == half-edge index itself.
+        # Half-edge a: u->v in element e; its twin b: v->u in f.  Corner (e,u) ~ corner (f,u),
+        # the half-edge of f starting at u = successor of b in f.  (Twins that run the same
+        # way link corners of different vertices: the count is then not meaningful.)
+        a, b = self._interior_pairs
         nxt = self._next_halfedge()
         rows = np.concatenate([a, b])
         cols = np.concatenate([nxt[b], nxt[a]])
