@@ -201,12 +201,12 @@ def element_dofs(elements: np.ndarray) -> np.ndarray:
 
 
 class Assembler:
-    """COO -> CSR assembly with the sparsity pattern computed once, at node level.
+    """Assembly with the sparsity pattern computed once, at node level.
 
-    The pattern is found on node pairs (k^2 per element instead of (2k)^2 DOF pairs), and
-    the DOF-level CSR structure and scatter map are derived from it arithmetically: each
-    node pair is a 2x2 block.  ``assemble`` then costs one ``bincount`` over the element
-    data.
+    The pattern is found on node pairs (k^2 per element instead of (2k)^2 DOF pairs); each
+    node pair is a 2x2 block of K.  ``assemble`` sums the element data into the blocks
+    with one ``bincount`` per component and hands the block matrix (BSR) to scipy, which
+    expands it into the sorted CSR matrix in compiled code.
 
     Parameters
     ----------
@@ -229,35 +229,21 @@ class Assembler:
         first = np.empty(len(ks), dtype=bool)
         first[:1] = True
         first[1:] = ks[1:] != ks[:-1]
-        upos = np.cumsum(first) - 1
         pos = np.empty(len(key), dtype=np.int64)
-        pos[order] = upos
+        pos[order] = np.cumsum(first) - 1
         ukey = ks[first]
-        nr = ukey // n
-        nc = ukey % n
-        npair = len(ukey)
-        rowlen = np.bincount(nr, minlength=n)
-        nip = np.concatenate([[0], np.cumsum(rowlen)])
-        self.nnz = 4 * npair
-        # DOF-level CSR: dof row 2r+a holds, for every node column c of node row r (sorted),
-        # dofs 2c, 2c+1.  Values are built per component a in node-pair order
-        # S = [(a=0: b=0, b=1 per pair), (a=1: ...)] and gathered into CSR order once.
-        dof_len = np.repeat(2 * rowlen, 2)
-        self.indptr = np.concatenate([[0], np.cumsum(dof_len)])
-        a = np.tile([0, 1], n)
-        src = a * 2 * npair + 2 * np.repeat(nip[:-1], 2)
-        self._gather = np.repeat(src - self.indptr[:-1], dof_len) + np.arange(self.nnz)
-        cols = np.stack([2 * nc, 2 * nc + 1], axis=1).ravel()
-        self.indices = np.concatenate([cols, cols])[self._gather]
-        # per element block: the node-pair position of every (i, j, m) entry; the four DOF
-        # components (a, b) of a pair are summed with one bincount each
+        self.nnzb = len(ukey)
+        self.nnz = 4 * self.nnzb
+        # block CSR: node row r holds its node columns, sorted
+        self.bindices = ukey % n
+        self.bindptr = np.concatenate([[0], np.cumsum(np.bincount(ukey // n, minlength=n))])
+        # per element block: the node-pair position of every (i, j, m) entry
         self._posT = []
         off = 0
         for el in self.blocks:
             m, k = el.shape
             self._posT.append(pos[off : off + m * k * k])
             off += m * k * k
-        self.nnzb = npair
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
@@ -270,14 +256,15 @@ class Assembler:
 
     def assemble_components(self, comp_blocks) -> sp.csr_matrix:
         """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``)."""
-        acc = {}
-        for key in ((0, 0), (0, 1), (1, 0), (1, 1)):
-            acc[key] = np.zeros(self.nnzb)
+        data = np.empty((self.nnzb, 2, 2))
+        for a, b in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            acc = np.zeros(self.nnzb)
             for p, comp in zip(self._posT, comp_blocks):
-                acc[key] += np.bincount(p, weights=comp[key].ravel(), minlength=self.nnzb)
-        S = np.concatenate([np.stack([acc[(0, 0)], acc[(0, 1)]], axis=1).ravel(),
-                            np.stack([acc[(1, 0)], acc[(1, 1)]], axis=1).ravel()])
-        return sp.csr_matrix((S[self._gather], self.indices, self.indptr), shape=(self.n, self.n))
+                acc += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
+            data[:, a, b] = acc
+        K = sp.bsr_matrix((data, self.bindices, self.bindptr), shape=(self.n, self.n)).tocsr()
+        K.has_sorted_indices = True  # block columns sorted, each block row-major
+        return K
 
     def scatter_vector(self, f_blocks) -> np.ndarray:
         """Sum element vectors (list of (m, d) or (m, k, 2)) into a global (2n,) vector (eq. 7)."""

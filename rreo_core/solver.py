@@ -367,7 +367,9 @@ class _Solver:
             self.inv[self.perm] = np.arange(self.n)
             blocks = [self.inv[el] for el in blocks]
             self.timings["ordering"] = time.perf_counter() - t
+        t = time.perf_counter()
         self.asm = fem.Assembler(self.n, blocks)
+        self.timings["assembly"] += time.perf_counter() - t  # the pattern: once per run
 
     def factor(self, ks, pins, P):
         """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order."""

@@ -263,7 +263,8 @@ def test_progress_silent_when_quiet_or_not_a_terminal(enabled, tty):
 # ----------------------------------------------------------------------------- big runs: pty, Ctrl-C
 @pytest.fixture(scope="module")
 def big_mesh(tmp_path_factory):
-    """A 2e5-element saddle (about 40 s to flatten): runs that must be interrupted."""
+    """A 2e5-element saddle for runs that must be interrupted (flattened with ``--mode paper``,
+    which re-factorises K every iteration: about 20 s, where the default takes 3 s)."""
     p = tmp_path_factory.mktemp("big") / "saddle.obj"
     m = saddle("tri", n=316)
     write_obj(p, m.vertices, m.triangles)
@@ -291,7 +292,7 @@ def test_ctrl_c_mid_solve_keeps_previous_outputs(tmp_path, big_mesh):
     master, slave = pty.openpty()  # stderr on a terminal: the progress bar shows the solve has begun
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rreo_core.cli", "flatten", str(big_mesh), "-o", str(out / "b.dxf"), "--json",
+        [sys.executable, "-m", "rreo_core.cli", "flatten", str(big_mesh), "--mode", "paper", "-o", str(out / "b.dxf"), "--json",
          str(out / "m.json"), "--mesh-out", str(out / "flat.obj"), "--report", str(out / "r.png")],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=slave, env=env)
     os.close(slave)
@@ -314,8 +315,8 @@ def test_ctrl_c_mid_solve_keeps_previous_outputs(tmp_path, big_mesh):
 
 def test_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path, big_mesh):
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    proc = subprocess.Popen([sys.executable, "-m", "rreo_core.cli", "flatten", str(big_mesh), "-o",
-                             str(tmp_path / "b.dxf")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    proc = subprocess.Popen([sys.executable, "-m", "rreo_core.cli", "flatten", str(big_mesh), "--mode", "paper",
+                             "-o", str(tmp_path / "b.dxf")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     time.sleep(4.0)  # reading, repair and several solver iterations: past the progress delay
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
