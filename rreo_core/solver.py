@@ -66,6 +66,10 @@ ANDERSON_MEMORY = 5
 #: recliner bracket from 24 iterations / 15 factorisations to 15 / 2, same blanks; always-on
 #: (no threshold) added flips to a diverging cylinder run.
 ANDERSON_START = 1.0
+#: ... or below this fraction of the part size (sqrt of its area), whichever is larger: on a
+#: fine mesh one edge length is a tiny deformation (1e6 triangles: Anderson from the first
+#: step, 8 iterations instead of 9; coarse meshes are unchanged).
+ANDERSON_START_SIZE = 0.01
 #: fast mode: a step that grows by more than this factor sends the iteration back to its
 #: best iterate with a fresh K from the current elements; growing again right after a
 #: fresh K switches to the paper's policy for the rest of the run.
@@ -584,7 +588,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
             P = P + q
             break
         g = P + q
-        if policy == "fast" and ANDERSON_MEMORY > 0 and step < ANDERSON_START * h_rel:
+        if policy == "fast" and ANDERSON_MEMORY > 0 and step < max(ANDERSON_START * h_rel, ANDERSON_START_SIZE):
             f = q.ravel()
             if aa_prev is not None:
                 aa_dF.append(f - aa_prev[0])
