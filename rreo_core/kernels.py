@@ -137,25 +137,32 @@ def _stiffness_from_gradients(grads, D):
     """Sum over integration points of w (B_i^T D B_j) as four (k, k, m) component blocks.
 
     ``grads`` is a list of ``(dx, dy, w)`` with (k, m) shape-function gradients and (m,)
-    weights.  Returns ``{(a, b): (k, k, m)}`` for a, b in {0 (x), 1 (y)}.
+    weights.  Returns ``{(a, b): (k, k, m)}`` for a, b in {0 (x), 1 (y)}; the (1, 0) block
+    is the transpose of (0, 1) (D is symmetric).  Written with in-place products: at 1e6
+    elements every (k, k, m) temporary is 72 MB.
     """
     out = None
     for dx, dy, w in grads:
-        xx = dx[:, None] * dx[None, :]
-        yy = dy[:, None] * dy[None, :]
-        xy = dx[:, None] * dy[None, :]
-        yx = dy[:, None] * dx[None, :]
-        blk = {
-            (0, 0): (D[0, 0] * xx + D[2, 2] * yy) * w,
-            (0, 1): (D[0, 1] * xy + D[2, 2] * yx) * w,
-            (1, 0): (D[1, 0] * yx + D[2, 2] * xy) * w,
-            (1, 1): (D[1, 1] * yy + D[2, 2] * xx) * w,
-        }
+        dxw, dyw = dx * w, dy * w
+        A = dxw[:, None] * dx[None, :]  # w dx_i dx_j
+        B = dyw[:, None] * dy[None, :]  # w dy_i dy_j
+        C = dxw[:, None] * dy[None, :]  # w dx_i dy_j
+        tmp = np.multiply(B, D[2, 2])
+        k00 = np.multiply(A, D[0, 0])
+        k00 += tmp
+        np.multiply(B, D[1, 1], out=tmp)
+        k11 = np.multiply(A, D[2, 2], out=A)
+        k11 += tmp
+        np.multiply(C.transpose(1, 0, 2), D[2, 2], out=tmp)  # w dy_i dx_j
+        k01 = np.multiply(C, D[0, 1], out=C)
+        k01 += tmp
         if out is None:
-            out = blk
+            out = {(0, 0): k00, (0, 1): k01, (1, 1): k11}
         else:
-            for key in out:
-                out[key] += blk[key]
+            out[(0, 0)] += k00
+            out[(0, 1)] += k01
+            out[(1, 1)] += k11
+    out[(1, 0)] = np.ascontiguousarray(out[(0, 1)].transpose(1, 0, 2))
     return out
 
 

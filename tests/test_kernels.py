@@ -97,3 +97,20 @@ def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatc
     b = flatten(mesh)
     assert a.iterations == b.iterations
     assert np.allclose(a.uv, b.uv, atol=1e-9 * 200)
+
+
+@pytest.mark.parametrize("k,kind", [(3, "tri"), (4, "quad")])
+def test_soa_stiffness_components_equal_reference_matrices(k, kind):
+    rng = np.random.default_rng(3)
+    m = 60
+    if k == 3:
+        cur = rng.normal(size=(m, 3, 2))
+    else:
+        cur = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(-0.2, 0.2, size=(m, 4, 2))
+    D = fem.plane_stress(0.3)
+    comp = kernels.stiffness(kind, cur[..., 0].T.copy(), cur[..., 1].T.copy(), D)
+    k5 = fem.element_stiffness(kind, cur, D).reshape(m, k, 2, k, 2)
+    scale = np.abs(k5).max()
+    for a in (0, 1):
+        for b in (0, 1):
+            assert np.abs(k5[:, :, a, :, b].transpose(1, 2, 0) - comp[(a, b)]).max() < 1e-13 * scale
