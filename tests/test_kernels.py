@@ -8,14 +8,18 @@ from rreo_core import fem, kernels, local
 from surfaces import saddle
 
 
+def _random_elements(k, m, rng):
+    """(m, k, 2) random triangles, or convex quads near the unit square."""
+    if k == 3:
+        return rng.normal(size=(m, 3, 2))
+    return np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(-0.2, 0.2, size=(m, 4, 2))
+
+
 @pytest.mark.parametrize("k,kind", [(3, "tri"), (4, "quad")])
 def test_soa_register_and_forces_equal_reference(k, kind):
     rng = np.random.default_rng(7)
     m = 400
-    if k == 3:
-        cur = rng.normal(size=(m, 3, 2))
-    else:
-        cur = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(-0.2, 0.2, size=(m, 4, 2))
+    cur = _random_elements(k, m, rng)
     rest = cur + rng.normal(scale=0.05, size=cur.shape)
     rest -= rest.mean(axis=1, keepdims=True)
     D = fem.plane_stress(0.3)
@@ -103,10 +107,7 @@ def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatc
 def test_soa_stiffness_components_equal_reference_matrices(k, kind):
     rng = np.random.default_rng(3)
     m = 60
-    if k == 3:
-        cur = rng.normal(size=(m, 3, 2))
-    else:
-        cur = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(-0.2, 0.2, size=(m, 4, 2))
+    cur = _random_elements(k, m, rng)
     D = fem.plane_stress(0.3)
     comp = kernels.stiffness(kind, cur[..., 0].T.copy(), cur[..., 1].T.copy(), D)
     k5 = fem.element_stiffness(kind, cur, D).reshape(m, k, 2, k, 2)
