@@ -13,7 +13,13 @@ import numpy as np
 
 
 def rest_shapes(vertices: np.ndarray, elements: np.ndarray) -> np.ndarray:
-    """Map each element into its own plane.
+    """Map each element into its own plane: :func:`rest_shapes_soa` as one (m, k, 2) array."""
+    u, v = rest_shapes_soa(vertices, elements)
+    return np.stack([u.T, v.T], axis=2)
+
+
+def rest_shapes_soa(vertices: np.ndarray, elements: np.ndarray):
+    """Map each element into its own plane, as (k, m) x and y arrays (the solver's layout).
 
     Parameters
     ----------
@@ -24,7 +30,7 @@ def rest_shapes(vertices: np.ndarray, elements: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    (m, k, 2) float
+    u, v : (k, m) float
         Planar coordinates, centred on the element centroid, counter-clockwise about the
         element normal; the first axis runs from node 0 to node 1.
     """
@@ -49,7 +55,7 @@ def rest_shapes(vertices: np.ndarray, elements: np.ndarray) -> np.ndarray:
     fx, fy, fz = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex  # n x e1
     u = C[0] * ex + C[1] * ey + C[2] * ez
     v = C[0] * fx + C[1] * fy + C[2] * fz
-    return np.stack([u.T, v.T], axis=2)
+    return u, v
 
 
 def register(rest: np.ndarray, cur: np.ndarray):

@@ -291,14 +291,11 @@ class _Solver:
         self.D = fem.plane_stress(nu)
         self.blocks = []
         for name, el, _ in mesh.element_blocks():
-            rest = local.rest_shapes(mesh.vertices, el)  # (m, k, 2), centred
-            vx = np.ascontiguousarray(rest[..., 0].T)
-            vy = np.ascontiguousarray(rest[..., 1].T)
+            vx, vy = local.rest_shapes_soa(mesh.vertices, el)  # (k, m), centred
             self.blocks.append(
                 dict(name=name, el=el, elT=np.ascontiguousarray(el.T), vx=vx, vy=vy,
-                     a0=np.abs(kernels.signed_area(vx, vy)), rest=rest)
+                     a0=np.abs(kernels.signed_area(vx, vy)))
             )
-        self.rest = [b["rest"] for b in self.blocks]
         self.asm = None  # built at the first factorisation, in the order found from P then
         self.perm = self.inv = None  # node order of K: position -> vertex, vertex -> position
         self.timings = dict(initial=0.0, assembly=0.0, factorization=0.0, solve=0.0, local=0.0)
@@ -358,6 +355,11 @@ class _Solver:
         self.timings["local"] += time.perf_counter() - t
         return ks, F
 
+    @property
+    def rest(self):
+        """Rest shapes as (m, k, 2) arrays per block (for the strains and single elements)."""
+        return [np.stack([b["vx"].T, b["vy"].T], axis=2) for b in self.blocks]
+
     def _build_assembler(self, P):
         """The K pattern, in nested-dissection order of the flat positions ``P`` when large."""
         blocks = [b["el"] for b in self.blocks]
@@ -376,11 +378,16 @@ class _Solver:
         self.timings["assembly"] += time.perf_counter() - t  # the pattern: once per run
 
     def factor(self, ks, pins, P):
-        """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order."""
+        """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order.
+
+        Consumes ``ks`` (the list is emptied once K is assembled): the element matrices are
+        freed before CHOLMOD allocates the factor, which then reuses their memory.
+        """
         if self.asm is None:
             self._build_assembler(P)
         t = time.perf_counter()
         K = self.asm.assemble_components(ks)
+        ks.clear()
         t1 = time.perf_counter()
         self.timings["assembly"] += t1 - t
         # K is ours (freshly assembled): rotate node b's frame and pin in place, no copies
