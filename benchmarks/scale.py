@@ -179,7 +179,7 @@ def report(results: list, e2e: list, args) -> str:
             tm = info["timings"]
             known = sum(tm.values())
             prof.append([label, _element_text(r), METHOD_LABEL[r["method"]], B.fmt_time(r["times"][0])]
-                        + [B.fmt_time(tm.get(k, 0.0)) for k in ("initial", "assembly", "factorization", "solve", "local")]
+                        + [B.fmt_time(tm.get(k, 0.0)) for k in ("initial", "ordering", "assembly", "factorization", "solve", "local")]
                         + [B.fmt_time(max(0.0, r["times"][0] - known)), str(info.get("factorizations", "-")),
                            info.get("init", "-")])
     # speed-up and D_area ratio against ARAP on the same mesh
@@ -205,9 +205,11 @@ def report(results: list, e2e: list, args) -> str:
            "\n**Against libigl ARAP on the same mesh, same run** (time ARAP / time rreo; D_area rreo / ARAP; "
            "flips rreo / ARAP):\n",
            B.md_table(["mesh", "elements", "method", "speed-up vs ARAP", "D_area / ARAP", "flips"], ratio_rows),
-           "\n**Profile of this solver** (`FlatResult.timings` of the first run; 'other' = wall time minus the "
-           "listed parts: topology checks, metrics, strains):\n",
-           B.md_table(["mesh", "elements", "method", "wall", "initial map", "assembly", "factorization",
+           "\n**Profile of this solver** (`FlatResult.timings` of the first run; 'ordering' = nested "
+           "dissection of the flat start (from 2000 vertices); 'assembly' includes the one-off sparsity "
+           "pattern; 'local step' = registration + forces (+ element stiffness when K is rebuilt); "
+           "'other' = wall time minus the listed parts: topology checks, rest shapes, metrics, strains):\n",
+           B.md_table(["mesh", "elements", "method", "wall", "initial map", "ordering", "assembly", "factorization",
                        "solve", "local step", "other", "factorizations", "init used"], prof)]
     if e2e:
         ok = [e for e in e2e if "time_s" in e]

@@ -84,8 +84,9 @@ FAST_REGISTERED_MAX_NU = 0.5
 STALL_WINDOW = 40
 #: From this many vertices on (with CHOLMOD), K is assembled in the nested-dissection order
 #: of the flat positions (``rreo_core.ordering``) and factorised in that order instead of
-#: CHOLMOD's AMD: on the 1e6-triangle cap 101-111 M nonzeros in L instead of 137 M.
-ND_MIN_VERTICES = 20_000
+#: CHOLMOD's AMD: on the 1e6-triangle cap 108 M nonzeros in L instead of 137 M; measured faster
+#: from 1e4 elements (5k vertices) up.
+ND_MIN_VERTICES = 2_000
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
