@@ -177,7 +177,7 @@ def flatten(
         ARAP) and area preservation (towards 1).  0.3 is sheet steel.
     tol : float
         Stop when the RMS nodal step divided by the part size (square root of its area) is below ``tol``
-        (scale-free: the same part in metres or millimetres takes the same iterations).
+        (scale-free: the same part in metres or millimetres takes the same steps).
     max_iter : int
         Iteration cap.
     init : {"auto", "lscm", "floater"}
