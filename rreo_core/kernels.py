@@ -14,39 +14,6 @@ import numpy as np
 from .fem import _DN
 
 
-def register(vx, vy, X, Y):
-    """Rigid registration (eq. 1-4) of centred rest shapes onto current elements.
-
-    Parameters
-    ----------
-    vx, vy : (k, m) float
-        Rest shapes E', centred on their centroid.
-    X, Y : (k, m) float
-        Current flat element E_t.
-
-    Returns
-    -------
-    qx, qy : (k, m) float
-        ``E'' - E_t`` with ``E'' = R E' + T``.
-    c, s : (m,) float
-        cos and sin of the rotation.
-    """
-    k = X.shape[0]
-    mx = X.sum(axis=0) / k
-    my = Y.sum(axis=0) / k
-    px = X - mx
-    py = Y - my
-    a = (vx * px).sum(axis=0) + (vy * py).sum(axis=0)  # H00 + H11
-    b = (vx * py).sum(axis=0) - (vy * px).sum(axis=0)  # H01 - H10
-    r = np.hypot(a, b)
-    ok = r > 0
-    c = np.where(ok, a / np.where(ok, r, 1.0), 1.0)
-    s = np.where(ok, b / np.where(ok, r, 1.0), 0.0)
-    qx = c * vx - s * vy - px
-    qy = s * vx + c * vy - py
-    return qx, qy, c, s
-
-
 def signed_area(X, Y):
     """(m,) signed area of (k, m) polygons (shoelace)."""
     k = X.shape[0]
@@ -71,6 +38,18 @@ def _stress(exx, eyy, gxy, w, D):
     return (D[0, 0] * exx + D[0, 1] * eyy) * w, (D[1, 0] * exx + D[1, 1] * eyy) * w, D[2, 2] * gxy * w
 
 
+def _cst_gradients(X, Y):
+    """CST shape-function gradients times 2A, ``b`` (d/dx) and ``g`` (d/dy), (3, m) each;
+    twice the signed area ``a2`` and the weight ``1 / (2 |a2|)`` (so that ``w b`` etc. are
+    the gradients scaled by the area), (m,) each."""
+    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
+    g = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
+    a2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = 1.0 / (2.0 * np.abs(a2))
+    return b, g, a2, w
+
+
 def cst_forces(X, Y, qx, qy, D):
     """``k(E_t) q`` of constant-strain triangles, (3, m) layout.
 
@@ -78,14 +57,10 @@ def cst_forces(X, Y, qx, qy, D):
     -------
     fx, fy : (3, m) float
     """
-    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
-    c = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
-    a2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+    b, c, _, w = _cst_gradients(X, Y)
     exx = (b * qx).sum(axis=0)
     eyy = (c * qy).sum(axis=0)
     gxy = (c * qx).sum(axis=0) + (b * qy).sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = 1.0 / (2.0 * np.abs(a2))
     sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
     return b * sxx + c * sxy, c * syy + b * sxy
 
@@ -168,11 +143,7 @@ def _stiffness_from_gradients(grads, D):
 
 def cst_stiffness(X, Y, D):
     """CST stiffness ``|A| B^T D B`` as four (3, 3, m) component blocks (see :func:`forces`)."""
-    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
-    c = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
-    a2 = np.abs((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = 1.0 / (2.0 * a2)  # |A| / (2A)^2 with gradients scaled by 2A
+    b, c, _, w = _cst_gradients(X, Y)  # w = |A| / (2A)^2 with gradients scaled by 2A
     return _stiffness_from_gradients([(b, c, w)], D)
 
 
@@ -191,8 +162,9 @@ def stiffness(kind, X, Y, D):
 # With the rest shapes centred (sum_i v_i = 0) the Kabsch sums need no centring of the
 # current element, and the strain of q = R v + centroid - x is (grad of R v) - I, because
 # the shape-function gradients of the current element reproduce its own coordinates
-# (sum_i dN_i/dx x_i = 1, sum_i dN_i/dx y_i = 0, ...).  ``register`` + ``forces`` give the
-# same numbers (to rounding, tested) with several (k, m) temporaries fewer.
+# (sum_i dN_i/dx x_i = 1, sum_i dN_i/dx y_i = 0, ...).  ``forces`` with the explicit
+# q = ``registered`` - E_t gives the same numbers (to rounding, tested); it is kept for the
+# guarded elements, whose stiffness is that of E'' rather than E_t.
 
 #: Q4 shape-function derivatives at the 2x2 Gauss points, (gauss point, node) per xi / eta.
 _DXI = np.ascontiguousarray(_DN[:, 0, :])
@@ -222,15 +194,11 @@ def registered(vx, vy, X, Y, c, s):
 
 def cst_residual_forces(X, Y, vx, vy, c, s, D):
     """``k(E_t) (E'' - E_t)`` of constant-strain triangles from the rotation (c, s)."""
-    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
-    g = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
-    a2 = X[0] * b[0] + X[1] * b[1] + X[2] * b[2]  # twice the signed area = sum b_i x_i
+    b, g, a2, w = _cst_gradients(X, Y)  # a2 = sum_i b_i x_i = sum_i g_i y_i
     bvx, bvy, gvx, gvy = _dot(b, vx), _dot(b, vy), _dot(g, vx), _dot(g, vy)
     exx = c * bvx - s * bvy - a2  # 2A * strain components of q
     eyy = s * gvx + c * gvy - a2
     gxy = c * gvx - s * gvy + s * bvx + c * bvy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = 1.0 / (2.0 * np.abs(a2))
     sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
     return b * sxx + g * sxy, g * syy + b * sxy
 

@@ -50,8 +50,9 @@ def factorize_spd(A: sp.spmatrix, ordering: str = "amd"):
         A = sp.csc_matrix(A)
     chol = _cholmod()
     if chol is not None:
-        # AMD: measured 3x faster to factorise than METIS/nested dissection on these
-        # 2D-mesh systems (METIS's ordering time dominates), similar solve times
+        # default AMD: CHOLMOD's METIS / NESDIS give less fill on these 2D-mesh systems but
+        # cost more to order than they save; the solver orders K itself (rreo_core.ordering)
+        # and passes "natural"
         try:
             return chol(A, ordering_method=ordering)
         except Exception as exc:  # CholmodNotPositiveDefiniteError on degenerate input

@@ -1,15 +1,15 @@
 """Fill-reducing node ordering for the stiffness factorisation: geometric nested dissection.
 
-The stiffness graph of a surface mesh is a planar-like graph with coordinates.  Cutting it
-recursively in half across the longer side of each part's bounding box, and numbering the
-cut (the separator) after both halves, gives the O(n log n) fill of nested dissection
-(George 1973; the geometric variant of Miller, Teng, Thurston and Vavasis).  On the
-10^6-triangle cap of ``benchmarks/scale.py`` CHOLMOD factorises K in this order markedly
-faster than in its own AMD order (see benchmarks/RESULTS.md), and the ordering costs a
-fraction of CHOLMOD's METIS.
+The stiffness graph of a surface mesh is a planar-like graph with coordinates (the solver
+passes the flat start, a planar embedding).  Cutting it recursively in half and numbering
+each cut (the separator) after both halves gives the O(n log n) fill of nested dissection
+(George 1973; the geometric variant of Miller, Teng, Thurston and Vavasis).  Here the cuts
+halve the bounding box's cells, always across their longest side, so a vertex's place in
+the dissection tree is a bit code of its coordinates and the whole ordering is a few
+vectorised passes, without a sort per level (a median-split version measured 1.3-1.7 s at
+1e6 vertices, this one 0.1-0.2 s).  On the 1e6-triangle cap of ``benchmarks/scale.py`` the
+factor has 108 M nonzeros in this order instead of 137 M in CHOLMOD's AMD order.
 
-The dissection runs level by level on all parts at once (one sort per level), so there is
-no Python loop over parts or vertices.  A part stops being cut below ``leaf`` vertices.
 The separator of a cut is the set of vertices on the low side with a neighbour on the high
 side: removing it leaves no edge between the two halves.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Parts with at most this many vertices are not cut further.
+#: Target number of vertices per uncut cell (the depth is ceil(log2(n / leaf))).
 LEAF_SIZE = 16
 #: Deepest level (a safeguard; 2^40 parts is never reached).
 MAX_LEVELS = 40

@@ -429,13 +429,11 @@ class _Pins:
         self.b = int(np.argmax(np.einsum("ij,ij->i", r, r)))
         d = r[self.b] / np.linalg.norm(r[self.b])
         self.R = np.array([[d[0], -d[1]], [d[1], d[0]]])  # columns: along, across
-        self.dofs = np.array([2 * self.a, 2 * self.a + 1, 2 * self.b + 1])
+        self.dofs = self.node_dofs()
 
     def node_dofs(self, node_map=None):
-        """The pinned DOFs in a matrix whose node order is ``node_map[vertex]``."""
-        if node_map is None:
-            return self.dofs
-        a, b = node_map[self.a], node_map[self.b]
+        """The pinned DOFs (a x, a y, b across) in a matrix whose node order is ``node_map[vertex]``."""
+        a, b = (self.a, self.b) if node_map is None else (int(node_map[self.a]), int(node_map[self.b]))
         return np.array([2 * a, 2 * a + 1, 2 * b + 1])
 
     def transform_matrix(self, K, inplace=False, node_map=None):

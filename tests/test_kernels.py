@@ -27,7 +27,9 @@ def test_soa_register_and_forces_equal_reference(k, kind):
     q_ref = aligned - cur
     f_ref = fem.element_forces(kind, cur, q_ref, D)
     X, Y = cur[..., 0].T.copy(), cur[..., 1].T.copy()
-    qx, qy, c, s = kernels.register(rest[..., 0].T.copy(), rest[..., 1].T.copy(), X, Y)
+    vx, vy = rest[..., 0].T.copy(), rest[..., 1].T.copy()
+    Rx, Ry = kernels.registered(vx, vy, X, Y, *kernels.rotation(vx, vy, X, Y))
+    qx, qy = Rx - X, Ry - Y
     assert np.allclose(np.stack([qx.T, qy.T], -1), q_ref, atol=1e-12)
     fx, fy = kernels.forces(kind, X, Y, qx, qy, D)
     assert np.allclose(np.stack([fx.T, fy.T], -1), f_ref, atol=1e-11)
@@ -39,7 +41,8 @@ def test_soa_register_and_forces_equal_reference(k, kind):
 
 @pytest.mark.parametrize("k,kind", [(3, "tri"), (4, "quad")])
 def test_fused_rotation_and_residual_forces_equal_register_then_forces(k, kind):
-    # the solver's fused local step (no explicit q) against register + forces with q
+    # the solver's fused local step (no explicit q) against the reference registration
+    # (rreo_core.local) followed by the forces of the explicit q
     rng = np.random.default_rng(11)
     m = 500
     if k == 3:
@@ -52,7 +55,9 @@ def test_fused_rotation_and_residual_forces_equal_register_then_forces(k, kind):
     D = fem.plane_stress(0.3)
     X, Y = cur[..., 0].T.copy(), cur[..., 1].T.copy()
     vx, vy = rest[..., 0].T.copy(), rest[..., 1].T.copy()
-    qx, qy, c, s = kernels.register(vx, vy, X, Y)
+    aligned, R = local.register(rest, cur)
+    qx, qy = (aligned[..., 0] - cur[..., 0]).T, (aligned[..., 1] - cur[..., 1]).T
+    c, s = R[:, 0, 0], R[:, 1, 0]
     fx, fy = kernels.forces(kind, X, Y, qx, qy, D)
     c2, s2 = kernels.rotation(vx, vy, X, Y)
     assert np.allclose(c2, c, atol=1e-14) and np.allclose(s2, s, atol=1e-14)
