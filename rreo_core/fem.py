@@ -219,7 +219,6 @@ class Assembler:
         n = int(n_vertices)
         self.n = 2 * n
         self.blocks = [np.asarray(el, dtype=np.int64) for el in element_blocks]
-        self.dofs = [element_dofs(el) for el in self.blocks]
         # node-level pattern: every element node pair (i, j) as a key row * n + col, laid out
         # (i, j, m) per block like the component blocks of rreo_core.kernels
         elTs = [np.ascontiguousarray(el.T) for el in self.blocks]
@@ -237,6 +236,8 @@ class Assembler:
         # block CSR: node row r holds its node columns, sorted
         self.bindices = ukey % n
         self.bindptr = np.concatenate([[0], np.cumsum(np.bincount(ukey // n, minlength=n))])
+        # the block (j, i) of every block (i, j): the pattern is symmetric
+        self._tpos = np.searchsorted(ukey, self.bindices * np.int64(n) + ukey // n)
         # per element block: the node-pair position of every (i, j, m) entry
         self._posT = []
         off = 0
@@ -255,19 +256,24 @@ class Assembler:
         return self.assemble_components(comps)
 
     def assemble_components(self, comp_blocks) -> sp.csr_matrix:
-        """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``)."""
+        """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``).
+
+        Only the (0, 0), (0, 1) and (1, 1) components are read (the element matrices are
+        symmetric, so their (1, 0) component is the transpose of (0, 1)).
+        """
         data = np.empty((self.nnzb, 2, 2))
-        for a, b in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        for a, b in ((0, 0), (0, 1), (1, 1)):
             acc = np.zeros(self.nnzb)
             for p, comp in zip(self._posT, comp_blocks):
                 acc += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
             data[:, a, b] = acc
+        data[:, 1, 0] = data[self._tpos, 0, 1]
         K = sp.bsr_matrix((data, self.bindices, self.bindptr), shape=(self.n, self.n)).tocsr()
         K.has_sorted_indices = True  # block columns sorted, each block row-major
         return K
 
     def scatter_vector(self, f_blocks) -> np.ndarray:
         """Sum element vectors (list of (m, d) or (m, k, 2)) into a global (2n,) vector (eq. 7)."""
-        dofs = np.concatenate([d.ravel() for d in self.dofs])
+        dofs = np.concatenate([element_dofs(el).ravel() for el in self.blocks])
         f = np.concatenate([np.asarray(x).reshape(-1) for x in f_blocks])
         return np.bincount(dofs, weights=f, minlength=self.n)

@@ -112,8 +112,9 @@ def _stiffness_from_gradients(grads, D):
     """Sum over integration points of w (B_i^T D B_j) as four (k, k, m) component blocks.
 
     ``grads`` is a list of ``(dx, dy, w)`` with (k, m) shape-function gradients and (m,)
-    weights.  Returns ``{(a, b): (k, k, m)}`` for a, b in {0 (x), 1 (y)}; the (1, 0) block
-    is the transpose of (0, 1) (D is symmetric).  Written with in-place products: at 1e6
+    weights.  Returns ``{(a, b): (k, k, m)}`` for (a, b) in (0, 0), (0, 1), (1, 1), with
+    0 = x and 1 = y; the (1, 0) block is the transpose of (0, 1) (D is symmetric) and is
+    not formed (:meth:`rreo_core.fem.Assembler.assemble_components` does not need it).  Written with in-place products: at 1e6
     elements every (k, k, m) temporary is 72 MB.
     """
     out = None
@@ -137,7 +138,6 @@ def _stiffness_from_gradients(grads, D):
             out[(0, 0)] += k00
             out[(0, 1)] += k01
             out[(1, 1)] += k11
-    out[(1, 0)] = np.ascontiguousarray(out[(0, 1)].transpose(1, 0, 2))
     return out
 
 

@@ -212,7 +212,7 @@ class SurfaceMesh:
         lo = np.minimum(he[:, 0], he[:, 1])
         hi = np.maximum(he[:, 0], he[:, 1])
         key = lo * n + hi
-        order = np.argsort(key, kind="stable")
+        order = np.argsort(key)  # not stable (3x faster): _interior_pairs orders the two twins
         ks = key[order]
         first = np.empty(len(ks), dtype=bool)
         first[:1] = True
@@ -230,7 +230,8 @@ class SurfaceMesh:
         """(a, b): the two half-edges (a < b) of each edge with exactly two, in edge order."""
         _, _, count, order, starts = self._edge_sort
         s2 = starts[count == 2]
-        return order[s2], order[s2 + 1]
+        a, b = order[s2], order[s2 + 1]
+        return np.minimum(a, b), np.maximum(a, b)
 
     @functools.cached_property
     def _misoriented_pairs(self):

@@ -470,6 +470,26 @@ class _Pins:
         return z
 
 
+def _anderson_coefficients(dF, f):
+    """Least-squares ``gamma`` minimising ``|f - sum_j gamma_j dF_j|`` for a few long vectors.
+
+    Through the Gram matrix of the column-scaled ``dF`` (at most ANDERSON_MEMORY columns),
+    with ``einsum`` dot products: numpy's own BLAS (which ``lstsq`` on the tall matrix would
+    use) starts worker threads that then spin and take the second core from CHOLMOD's.
+    """
+    k = len(dF)
+    G = np.empty((k, k))
+    r = np.empty(k)
+    for i in range(k):  # k <= ANDERSON_MEMORY
+        r[i] = np.einsum("i,i->", dF[i], f)
+        for j in range(i + 1):
+            G[i, j] = G[j, i] = np.einsum("i,i->", dF[i], dF[j])
+    d = np.sqrt(np.diag(G))
+    d[d == 0] = 1.0
+    gs = np.linalg.lstsq(G / np.outer(d, d), r / d, rcond=1e-12)[0]
+    return gs / d
+
+
 def _remove_rigid(q, P):
     """Project the (n, 2) step ``q`` onto the complement of the rigid modes about ``P``."""
     q = q - q.mean(axis=0)
@@ -602,8 +622,11 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
                 del aa_dF[:-ANDERSON_MEMORY], aa_dG[:-ANDERSON_MEMORY]
             aa_prev = (f, g.ravel())
             if aa_dF:
-                gamma = np.linalg.lstsq(np.stack(aa_dF, axis=1), f, rcond=None)[0]
-                g = g - (np.stack(aa_dG, axis=1) @ gamma).reshape(-1, 2)
+                gamma = _anderson_coefficients(aa_dF, f)
+                g = g.ravel().copy()  # aa_prev holds a view of g
+                for c, dg in zip(gamma, aa_dG):  # at most ANDERSON_MEMORY columns
+                    g -= c * dg
+                g = g.reshape(-1, 2)
         P = g
         factor_age += 1
         if policy == "fast" and (

@@ -117,6 +117,7 @@ def test_soa_stiffness_components_equal_reference_matrices(k, kind):
     comp = kernels.stiffness(kind, cur[..., 0].T.copy(), cur[..., 1].T.copy(), D)
     k5 = fem.element_stiffness(kind, cur, D).reshape(m, k, 2, k, 2)
     scale = np.abs(k5).max()
-    for a in (0, 1):
-        for b in (0, 1):
-            assert np.abs(k5[:, :, a, :, b].transpose(1, 2, 0) - comp[(a, b)]).max() < 1e-13 * scale
+    assert sorted(comp) == [(0, 0), (0, 1), (1, 1)]  # (1, 0) is the transpose of (0, 1)
+    for a, b in comp:
+        assert np.abs(k5[:, :, a, :, b].transpose(1, 2, 0) - comp[(a, b)]).max() < 1e-13 * scale
+    assert np.abs(k5[:, :, 1, :, 0] - k5[:, :, 0, :, 1].transpose(0, 2, 1)).max() < 1e-13 * scale
