@@ -10,7 +10,8 @@ Firecracker VM): touching 500 MB of never-used memory 1.45 s, of reused memory 0
 served from the heap and freed memory kept for reuse (peak RSS 2.67 -> 2.90 GB).
 
 :func:`heap_reuse` sets exactly that for the duration of a ``with`` block (``M_MMAP_MAX``
-0: no mmap; ``M_TRIM_THRESHOLD`` very large: no trimming) and afterwards restores glibc's
+0: no mmap; ``M_TRIM_THRESHOLD`` very large: no trimming; ``M_ARENA_MAX`` 1: the solver's
+worker threads, started inside, allocate from the same heap instead of arenas of their own) and afterwards restores glibc's
 defaults and hands the unused heap back to the system (``malloc_trim``).  It is a no-op
 where glibc's ``mallopt`` is unavailable, and nests (only the outermost block acts).
 ``RREO_HEAP_REUSE=0`` in the environment turns it off.
@@ -28,6 +29,7 @@ from contextlib import contextmanager
 #: mallopt parameters (malloc.h)
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_MAX = -4
+_M_ARENA_MAX = -8
 #: glibc defaults restored afterwards
 _DEFAULT_TRIM_THRESHOLD = 128 * 1024
 _DEFAULT_MMAP_MAX = 65536
@@ -74,6 +76,7 @@ def heap_reuse():
         if _depth == 1:
             lib.mallopt(_M_MMAP_MAX, 0)
             lib.mallopt(_M_TRIM_THRESHOLD, _NO_TRIM)
+            lib.mallopt(_M_ARENA_MAX, 1)  # threads started inside share the main heap
     try:
         yield
     finally:
@@ -82,4 +85,5 @@ def heap_reuse():
             if _depth == 0:
                 lib.mallopt(_M_MMAP_MAX, _DEFAULT_MMAP_MAX)
                 lib.mallopt(_M_TRIM_THRESHOLD, _DEFAULT_TRIM_THRESHOLD)
+                lib.mallopt(_M_ARENA_MAX, 0)  # 0: glibc's default (8 per core)
                 lib.malloc_trim(0)

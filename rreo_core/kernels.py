@@ -108,53 +108,59 @@ def forces(kind, X, Y, qx, qy, D):
     return cst_forces(X, Y, qx, qy, D) if kind == "tri" else q4_forces(X, Y, qx, qy, D)
 
 
-def _stiffness_from_gradients(grads, D):
-    """Sum over integration points of w (B_i^T D B_j) as four (k, k, m) component blocks.
+def _stiffness_from_gradients(grads, D, out=None):
+    """Sum over integration points of w (B_i^T D B_j) as (k, k, m) component blocks.
 
     ``grads`` is a list of ``(dx, dy, w)`` with (k, m) shape-function gradients and (m,)
     weights.  Returns ``{(a, b): (k, k, m)}`` for (a, b) in (0, 0), (0, 1), (1, 1), with
     0 = x and 1 = y; the (1, 0) block is the transpose of (0, 1) (D is symmetric) and is
-    not formed (:meth:`rreo_core.fem.Assembler.assemble_components` does not need it).  Written with in-place products: at 1e6
-    elements every (k, k, m) temporary is 72 MB.
+    not formed (:meth:`rreo_core.fem.Assembler.assemble_components` does not need it).
+    ``out``: the same dict of (k, k, m) arrays (or views) to write into.  Written with
+    in-place products: at 1e6 elements every (k, k, m) temporary is 72 MB.
     """
-    out = None
-    for dx, dy, w in grads:
+    k, m = grads[0][0].shape
+    if out is None:
+        out = {key: np.empty((k, k, m)) for key in ((0, 0), (0, 1), (1, 1))}
+    o00, o01, o11 = out[(0, 0)], out[(0, 1)], out[(1, 1)]
+    for g, (dx, dy, w) in enumerate(grads):
         dxw, dyw = dx * w, dy * w
         A = dxw[:, None] * dx[None, :]  # w dx_i dx_j
         B = dyw[:, None] * dy[None, :]  # w dy_i dy_j
         C = dxw[:, None] * dy[None, :]  # w dx_i dy_j
         tmp = np.multiply(B, D[2, 2])
-        k00 = np.multiply(A, D[0, 0])
-        k00 += tmp
-        np.multiply(B, D[1, 1], out=tmp)
-        k11 = np.multiply(A, D[2, 2], out=A)
-        k11 += tmp
-        np.multiply(C.transpose(1, 0, 2), D[2, 2], out=tmp)  # w dy_i dx_j
-        k01 = np.multiply(C, D[0, 1], out=C)
-        k01 += tmp
-        if out is None:
-            out = {(0, 0): k00, (0, 1): k01, (1, 1): k11}
+        if g == 0:
+            np.multiply(A, D[0, 0], out=o00)
+            o00 += tmp
+            np.multiply(B, D[1, 1], out=tmp)
+            np.multiply(A, D[2, 2], out=o11)
+            o11 += tmp
+            np.multiply(C.transpose(1, 0, 2), D[2, 2], out=tmp)  # w dy_i dx_j
+            np.multiply(C, D[0, 1], out=o01)
+            o01 += tmp
         else:
-            out[(0, 0)] += k00
-            out[(0, 1)] += k01
-            out[(1, 1)] += k11
+            o00 += tmp
+            o00 += np.multiply(A, D[0, 0], out=tmp)
+            o11 += np.multiply(B, D[1, 1], out=tmp)
+            o11 += np.multiply(A, D[2, 2], out=tmp)
+            o01 += np.multiply(C.transpose(1, 0, 2), D[2, 2], out=tmp)
+            o01 += np.multiply(C, D[0, 1], out=tmp)
     return out
 
 
-def cst_stiffness(X, Y, D):
-    """CST stiffness ``|A| B^T D B`` as four (3, 3, m) component blocks (see :func:`forces`)."""
+def cst_stiffness(X, Y, D, out=None):
+    """CST stiffness ``|A| B^T D B`` as (3, 3, m) component blocks (see :func:`_stiffness_from_gradients`)."""
     b, c, _, w = _cst_gradients(X, Y)  # w = |A| / (2A)^2 with gradients scaled by 2A
-    return _stiffness_from_gradients([(b, c, w)], D)
+    return _stiffness_from_gradients([(b, c, w)], D, out)
 
 
-def q4_stiffness(X, Y, D):
-    """Q4 stiffness (2x2 Gauss) as four (4, 4, m) component blocks."""
-    return _stiffness_from_gradients(_q4_gradients(X, Y), D)
+def q4_stiffness(X, Y, D, out=None):
+    """Q4 stiffness (2x2 Gauss) as (4, 4, m) component blocks."""
+    return _stiffness_from_gradients(_q4_gradients(X, Y), D, out)
 
 
-def stiffness(kind, X, Y, D):
+def stiffness(kind, X, Y, D, out=None):
     """Dispatch to :func:`cst_stiffness` or :func:`q4_stiffness`."""
-    return cst_stiffness(X, Y, D) if kind == "tri" else q4_stiffness(X, Y, D)
+    return cst_stiffness(X, Y, D, out) if kind == "tri" else q4_stiffness(X, Y, D, out)
 
 
 # --- fused local step: rotation + residual forces without forming q = E'' - E_t ---------

@@ -23,8 +23,10 @@ point (area -0.16 %); the fast mode does not do that: only the linear solve is a
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import logging
+import os
 import time
 
 import numpy as np
@@ -87,6 +89,10 @@ STALL_WINDOW = 40
 #: CHOLMOD's AMD: on the 1e6-triangle cap 108 M nonzeros in L instead of 137 M; measured faster
 #: from 1e4 elements (5k vertices) up.
 ND_MIN_VERTICES = 2_000
+#: The local step runs in one thread per core (at most MAX_THREADS, RREO_THREADS in the
+#: environment overrides) when every thread gets at least this many elements of a block.
+THREAD_MIN_ELEMENTS = 20_000
+MAX_THREADS = 8
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -301,13 +307,16 @@ class _Solver:
         self.perm = self.inv = None  # node order of K: position -> vertex, vertex -> position
         self.timings = dict(initial=0.0, assembly=0.0, factorization=0.0, solve=0.0, local=0.0)
         self.n_guarded = 0
+        self.n_threads = _n_threads() if mesh.n_elements >= 2 * THREAD_MIN_ELEMENTS else 1
+        self.pool = None  # a thread pool while a large run lasts (see run())
 
-    @np.errstate(divide="ignore", invalid="ignore", over="ignore")
     def forces(self, P, with_stiffness=False, stiffness_on="current"):
         """Registration + element forces with the current stiffness (eq. 1-7).
 
         Elements whose current flat shape is degenerate or inverted use the stiffness
-        of their registered rest shape E'' (= R k(E') R^T, ALGORITHM.md's guard).
+        of their registered rest shape E'' (= R k(E') R^T, ALGORITHM.md's guard).  On large
+        meshes the elements are split into one contiguous range per core, computed in
+        threads (numpy releases the GIL in its loops); the result does not depend on it.
 
         Returns
         -------
@@ -326,35 +335,60 @@ class _Solver:
         Fy = np.zeros(self.n)
         ks = []
         guarded = 0
+        pool = self.pool
         for b in self.blocks:
-            elT, vx, vy, name = b["elT"], b["vx"], b["vy"], b["name"]
-            X = Px[elT]
-            Y = Py[elT]
-            c, s = kernels.rotation(vx, vy, X, Y)
-            fx, fy = kernels.residual_forces(name, X, Y, vx, vy, c, s, self.D)
-            a = kernels.signed_area(X, Y)
-            bad = ~(a > DEGENERATE_AREA_FRACTION * b["a0"])
-            if name == "quad":
-                bad |= ~(kernels.min_corner_cross(X, Y) > 0)
-            if bad.any():  # these use the stiffness of their registered shape E''
-                guarded += int(bad.sum())
-                i = np.flatnonzero(bad)
-                Rx, Ry = kernels.registered(vx[:, i], vy[:, i], X[:, i], Y[:, i], c[i], s[i])
-                fx[:, i], fy[:, i] = kernels.forces(name, Rx, Ry, Rx - X[:, i], Ry - Y[:, i], self.D)
-                if with_stiffness and stiffness_on != "registered":
-                    X[:, i], Y[:, i] = Rx, Ry
-            Fx += np.bincount(elT.ravel(), weights=fx.ravel(), minlength=self.n)
-            Fy += np.bincount(elT.ravel(), weights=fy.ravel(), minlength=self.n)
+            m = b["el"].shape[0]
+            kk = b["el"].shape[1]
+            out = None
             if with_stiffness:
-                if stiffness_on == "registered":
-                    X, Y = kernels.registered(vx, vy, X, Y, c, s)
-                ks.append(kernels.stiffness(name, X, Y, self.D))
+                out = {key: np.empty((kk, kk, m)) for key in ((0, 0), (0, 1), (1, 1))}
+                ks.append(out)
+            nchunks = self.n_threads if m >= THREAD_MIN_ELEMENTS * self.n_threads else 1
+            bounds = np.linspace(0, m, nchunks + 1).astype(np.int64)
+            args = [(b, slice(int(lo), int(hi)), Px, Py, out, stiffness_on) for lo, hi in zip(bounds[:-1], bounds[1:])]
+            if nchunks == 1 or pool is None:
+                res = [self._element_step(*a) for a in args]
+            else:
+                res = list(pool.map(lambda a: self._element_step(*a), args))
+            for (_, sl, _, _, _, _), (fx, fy, g) in zip(args, res):
+                idx = b["elT"][:, sl].ravel()
+                Fx += np.bincount(idx, weights=fx.ravel(), minlength=self.n)
+                Fy += np.bincount(idx, weights=fy.ravel(), minlength=self.n)
+                guarded += g
         self.n_guarded = guarded
         F = np.empty(2 * self.n)
         F[0::2] = Fx
         F[1::2] = Fy
         self.timings["local"] += time.perf_counter() - t
         return ks, F
+
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")  # per thread: set here
+    def _element_step(self, b, sl, Px, Py, out, stiffness_on):
+        """Forces (and stiffness into ``out``) of the elements ``sl`` of block ``b``."""
+        name = b["name"]
+        elT = b["elT"][:, sl]
+        vx, vy = b["vx"][:, sl], b["vy"][:, sl]
+        X = Px[elT]
+        Y = Py[elT]
+        c, s = kernels.rotation(vx, vy, X, Y)
+        fx, fy = kernels.residual_forces(name, X, Y, vx, vy, c, s, self.D)
+        a = kernels.signed_area(X, Y)
+        bad = ~(a > DEGENERATE_AREA_FRACTION * b["a0"][sl])
+        if name == "quad":
+            bad |= ~(kernels.min_corner_cross(X, Y) > 0)
+        guarded = 0
+        if bad.any():  # these use the stiffness of their registered shape E''
+            guarded = int(bad.sum())
+            i = np.flatnonzero(bad)
+            Rx, Ry = kernels.registered(vx[:, i], vy[:, i], X[:, i], Y[:, i], c[i], s[i])
+            fx[:, i], fy[:, i] = kernels.forces(name, Rx, Ry, Rx - X[:, i], Ry - Y[:, i], self.D)
+            if out is not None and stiffness_on != "registered":
+                X[:, i], Y[:, i] = Rx, Ry
+        if out is not None:
+            if stiffness_on == "registered":
+                X, Y = kernels.registered(vx, vy, X, Y, c, s)
+            kernels.stiffness(name, X, Y, self.D, out={key: v[:, :, sl] for key, v in out.items()})
+        return fx, fy, guarded
 
     @property
     def rest(self):
@@ -401,6 +435,18 @@ class _Solver:
             return f
         perm = self.perm
         return lambda b: np.asarray(f(b.reshape(-1, 2)[perm].ravel())).reshape(-1, 2)[inv].ravel()
+
+
+def _n_threads() -> int:
+    """Threads for the local step: RREO_THREADS, else the CPUs this process may use."""
+    env = os.environ.get("RREO_THREADS", "")
+    if env.strip().isdigit() and int(env) > 0:
+        return min(int(env), MAX_THREADS)
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(n, MAX_THREADS))
 
 
 def _boundary_crossings(P, loops) -> int:
@@ -502,9 +548,20 @@ def _remove_rigid(q, P):
 
 
 def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
+    S = _Solver(mesh, opts["nu"])
+    if S.n_threads == 1:
+        return _run(mesh, opts, progress, S)
+    with concurrent.futures.ThreadPoolExecutor(S.n_threads, thread_name_prefix="rreo-local") as pool:
+        S.pool = pool
+        try:
+            return _run(mesh, opts, progress, S)
+        finally:
+            S.pool = None
+
+
+def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     theta, tol, max_iter, mode = opts["theta"], opts["tol"], opts["max_iter"], opts["mode"]
     warnings = []
-    S = _Solver(mesh, opts["nu"])
     edges, _, _ = mesh.edge_table
     h = float(np.mean(np.linalg.norm(mesh.vertices[edges[:, 0]] - mesh.vertices[edges[:, 1]], axis=1)))
     size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size

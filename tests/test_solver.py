@@ -324,3 +324,45 @@ def test_metrics_keys_and_strain_arrays():
     assert np.isclose(lp["length_2d"], loop.length, rtol=1e-12)
     # area-preserving blanks stretch the rim: the flat circle of the cap's area is longer
     assert lp["length_2d"] > lp["length_3d"]
+
+
+def test_threaded_local_step_gives_the_same_blank(monkeypatch):
+    """The local step split over threads (one element range per thread) changes nothing
+    but the order of the force sums: same forces and stiffness, also for guarded
+    (inverted) elements, and the same iterations and blank."""
+    import concurrent.futures
+
+    from rreo_core import initial, solver
+
+    mesh = saddle("mixed", n=40)  # 1600 quads, half of them split
+    monkeypatch.setattr(solver, "THREAD_MIN_ELEMENTS", 100)
+    # forces and stiffness on a start with inverted elements
+    P = initial.projection(mesh)[0]
+    rng = np.random.default_rng(5)
+    P = P + rng.normal(scale=0.6 * 100 / 40, size=P.shape)
+    out = {}
+    with concurrent.futures.ThreadPoolExecutor(3) as pool:
+        for threads in (1, 3):
+            S = solver._Solver(mesh, 0.3)
+            S.n_threads, S.pool = threads, (pool if threads > 1 else None)
+            for on in ("current", "registered"):
+                out[threads, on] = S.forces(P, with_stiffness=True, stiffness_on=on), S.n_guarded
+    for on in ("current", "registered"):
+        (ks1, F1), g1 = out[1, on]
+        (ks3, F3), g3 = out[3, on]
+        assert g1 == g3 > 0
+        assert np.abs(F1 - F3).max() <= 1e-12 * np.abs(F1).max()
+        for b1, b3 in zip(ks1, ks3):
+            assert sorted(b1) == sorted(b3)
+            for key in b1:
+                assert np.array_equal(b1[key], b3[key])
+    # whole runs
+    results = {}
+    for threads in ("1", "3"):
+        monkeypatch.setenv("RREO_THREADS", threads)
+        assert solver._Solver(mesh, 0.3).n_threads == int(threads)
+        results[threads] = flatten(mesh)
+    a, b = results["1"], results["3"]
+    assert a.converged and b.converged
+    assert a.iterations == b.iterations and a.factorizations == b.factorizations
+    assert np.abs(a.uv - b.uv).max() < 1e-9 * 100
