@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .keysort import argsort_keys
+
 #: Gauss points of the 2x2 rule on [-1, 1]^2 (weights are all 1).
 _G = 1.0 / np.sqrt(3.0)
 GAUSS_2X2 = np.array([[-_G, -_G], [_G, -_G], [_G, _G], [-_G, _G]])
@@ -223,8 +225,7 @@ class Assembler:
         # (i, j, m) per block like the component blocks of rreo_core.kernels
         elTs = [np.ascontiguousarray(el.T) for el in self.blocks]
         key = np.concatenate([(eT[:, None, :] * np.int64(n) + eT[None, :, :]).ravel() for eT in elTs])
-        order = np.argsort(key)  # ties need no order: equal keys get the same position
-        ks = key[order]
+        order, ks = argsort_keys(key, n * n)
         first = np.empty(len(ks), dtype=bool)
         first[:1] = True
         first[1:] = ks[1:] != ks[:-1]
@@ -236,14 +237,17 @@ class Assembler:
         # block CSR: node row r holds its node columns, sorted
         self.bindices = ukey % n
         self.bindptr = np.concatenate([[0], np.cumsum(np.bincount(ukey // n, minlength=n))])
-        # the block (j, i) of every block (i, j): the pattern is symmetric
-        self._tpos = np.searchsorted(ukey, self.bindices * np.int64(n) + ukey // n)
         # per element block: the node-pair position of every (i, j, m) entry
         self._posT = []
+        # the block (j, i) of every block (i, j) (the pattern is symmetric): element entry
+        # (i, j) of an element sits in block pos(i, j), its entry (j, i) in the transpose
+        self._tpos = np.empty(self.nnzb, dtype=np.int64)
         off = 0
         for el in self.blocks:
             m, k = el.shape
-            self._posT.append(pos[off : off + m * k * k])
+            p = pos[off : off + m * k * k]
+            self._posT.append(p)
+            self._tpos[p] = p.reshape(k, k, m).transpose(1, 0, 2).ravel()
             off += m * k * k
 
     def assemble(self, k_blocks) -> sp.csr_matrix:

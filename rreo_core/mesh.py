@@ -21,6 +21,7 @@ from .errors import (
     NonManifoldError,
     OrientationError,
 )
+from .keysort import argsort_keys
 
 #: Elements per chunk of the element-wise geometry: the temporaries stay in cache.
 CHUNK = 8192
@@ -212,8 +213,7 @@ class SurfaceMesh:
         lo = np.minimum(he[:, 0], he[:, 1])
         hi = np.maximum(he[:, 0], he[:, 1])
         key = lo * n + hi
-        order = np.argsort(key)  # not stable (3x faster): _interior_pairs orders the two twins
-        ks = key[order]
+        order, ks = argsort_keys(key, int(n) * int(n))  # stable
         first = np.empty(len(ks), dtype=bool)
         first[:1] = True
         np.not_equal(ks[1:], ks[:-1], out=first[1:])
@@ -230,8 +230,7 @@ class SurfaceMesh:
         """(a, b): the two half-edges (a < b) of each edge with exactly two, in edge order."""
         _, _, count, order, starts = self._edge_sort
         s2 = starts[count == 2]
-        a, b = order[s2], order[s2 + 1]
-        return np.minimum(a, b), np.maximum(a, b)
+        return order[s2], order[s2 + 1]  # a < b: the sort is stable
 
     @functools.cached_property
     def _misoriented_pairs(self):

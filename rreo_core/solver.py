@@ -540,10 +540,13 @@ def _remove_rigid(q, P):
     """Project the (n, 2) step ``q`` onto the complement of the rigid modes about ``P``."""
     q = q - q.mean(axis=0)
     r = P - P.mean(axis=0)
-    rot = np.stack([-r[:, 1], r[:, 0]], axis=1)
-    nr = np.sum(rot * rot)
+    # rotation mode rot = (-r_y, r_x): its component of q and its squared norm, without
+    # forming rot (the translations are already removed and sum(rot) = 0)
+    nr = np.einsum("ij,ij->", r, r)
     if nr > 0:
-        q = q - (np.sum(q * rot) / nr) * rot
+        w = (np.einsum("i,i->", q[:, 1], r[:, 0]) - np.einsum("i,i->", q[:, 0], r[:, 1])) / nr
+        q[:, 0] += w * r[:, 1]
+        q[:, 1] -= w * r[:, 0]
     return q
 
 
