@@ -93,6 +93,11 @@ ND_MIN_VERTICES = 2_000
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
 MAX_THREADS = 8
+#: Elements per chunk of the local step (cache blocking: a (4, 16384) float64 temporary is 512 kB).
+LOCAL_CHUNK = 16_384
+#: ... for ranges of at least this many elements (measured at 1e5 elements: no gain from
+#: chunks, and a loss with two threads, whose small numpy calls then contend for the GIL).
+LOCAL_CHUNK_MIN_RANGE = 8 * LOCAL_CHUNK
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -362,9 +367,32 @@ class _Solver:
         self.timings["local"] += time.perf_counter() - t
         return ks, F
 
-    @np.errstate(divide="ignore", invalid="ignore", over="ignore")  # per thread: set here
     def _element_step(self, b, sl, Px, Py, out, stiffness_on):
-        """Forces (and stiffness into ``out``) of the elements ``sl`` of block ``b``."""
+        """Forces (and stiffness into ``out``) of the elements ``sl`` of block ``b``.
+
+        Long ranges go in chunks of LOCAL_CHUNK elements, so that the dozens of temporaries
+        of the kernels stay in the cache (measured on one thread at 1e6: rotation + forces
+        2.3x faster for triangles, 2.7x for quads; with two threads the mixed local step
+        0.34 -> 0.22 s, with the stiffness 0.89 -> 0.52 s).
+        """
+        k = b["elT"].shape[0]
+        lo, hi = sl.start, sl.stop
+        if hi - lo < LOCAL_CHUNK_MIN_RANGE:
+            return self._element_chunk(b, sl, Px, Py, out, stiffness_on)
+        fx = np.empty((k, hi - lo))
+        fy = np.empty((k, hi - lo))
+        guarded = 0
+        for a in range(lo, hi, LOCAL_CHUNK):  # over cache-sized chunks, not elements
+            c = slice(a, min(a + LOCAL_CHUNK, hi))
+            fx[:, c.start - lo : c.stop - lo], fy[:, c.start - lo : c.stop - lo], g = self._element_chunk(
+                b, c, Px, Py, out, stiffness_on
+            )
+            guarded += g
+        return fx, fy, guarded
+
+    @np.errstate(divide="ignore", invalid="ignore", over="ignore")  # per thread: set here
+    def _element_chunk(self, b, sl, Px, Py, out, stiffness_on):
+        """:meth:`_element_step` on one chunk."""
         name = b["name"]
         elT = b["elT"][:, sl]
         vx, vy = b["vx"][:, sl], b["vy"][:, sl]

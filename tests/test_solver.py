@@ -327,9 +327,9 @@ def test_metrics_keys_and_strain_arrays():
 
 
 def test_threaded_local_step_gives_the_same_blank(monkeypatch):
-    """The local step split over threads (one element range per thread) changes nothing
-    but the order of the force sums: same forces and stiffness, also for guarded
-    (inverted) elements, and the same iterations and blank."""
+    """The local step split over threads (one element range per thread, optionally in
+    cache-sized chunks) changes nothing but the order of the force sums: same forces and
+    stiffness, also for guarded (inverted) elements, and the same iterations and blank."""
     import concurrent.futures
 
     from rreo_core import initial, solver
@@ -342,20 +342,25 @@ def test_threaded_local_step_gives_the_same_blank(monkeypatch):
     P = P + rng.normal(scale=0.6 * 100 / 40, size=P.shape)
     out = {}
     with concurrent.futures.ThreadPoolExecutor(3) as pool:
-        for threads in (1, 3):
+        # one thread; three threads; three threads whose ranges go in cache chunks of 64
+        for threads, chunk in ((1, None), (3, None), (3, 64)):
+            if chunk:
+                monkeypatch.setattr(solver, "LOCAL_CHUNK", chunk)
+                monkeypatch.setattr(solver, "LOCAL_CHUNK_MIN_RANGE", 2 * chunk)
             S = solver._Solver(mesh, 0.3)
             S.n_threads, S.pool = threads, (pool if threads > 1 else None)
             for on in ("current", "registered"):
-                out[threads, on] = S.forces(P, with_stiffness=True, stiffness_on=on), S.n_guarded
+                out[threads, chunk, on] = S.forces(P, with_stiffness=True, stiffness_on=on), S.n_guarded
     for on in ("current", "registered"):
-        (ks1, F1), g1 = out[1, on]
-        (ks3, F3), g3 = out[3, on]
-        assert g1 == g3 > 0
-        assert np.abs(F1 - F3).max() <= 1e-12 * np.abs(F1).max()
-        for b1, b3 in zip(ks1, ks3):
-            assert sorted(b1) == sorted(b3)
-            for key in b1:
-                assert np.array_equal(b1[key], b3[key])
+        (ks1, F1), g1 = out[1, None, on]
+        for variant in ((3, None), (3, 64)):
+            (ks3, F3), g3 = out[variant + (on,)]
+            assert g1 == g3 > 0
+            assert np.abs(F1 - F3).max() <= 1e-12 * np.abs(F1).max()
+            for b1, b3 in zip(ks1, ks3):
+                assert sorted(b1) == sorted(b3)
+                for key in b1:
+                    assert np.array_equal(b1[key], b3[key])
     # whole runs
     results = {}
     for threads in ("1", "3"):
