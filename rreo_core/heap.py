@@ -11,8 +11,9 @@ served from the heap and freed memory kept for reuse (peak RSS 2.67 -> 2.90 GB).
 
 :func:`heap_reuse` sets exactly that for the duration of a ``with`` block (``M_MMAP_MAX``
 0: no mmap; ``M_TRIM_THRESHOLD`` very large: no trimming; ``M_ARENA_MAX`` 1: the solver's
-worker threads, started inside, allocate from the same heap instead of arenas of their own) and afterwards restores glibc's
-defaults and hands the unused heap back to the system (``malloc_trim``).  It is a no-op
+worker threads, started inside, allocate from the same heap instead of arenas of their
+own) and afterwards restores glibc's defaults and hands the unused heap back to the system
+(``malloc_trim``).  It is a no-op
 where glibc's ``mallopt`` is unavailable, and nests (only the outermost block acts).
 ``RREO_HEAP_REUSE=0`` in the environment turns it off.
 """

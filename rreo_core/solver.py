@@ -313,7 +313,7 @@ class _Solver:
         self.timings = dict(initial=0.0, assembly=0.0, factorization=0.0, solve=0.0, local=0.0)
         self.n_guarded = 0
         self.n_threads = _n_threads() if mesh.n_elements >= 2 * THREAD_MIN_ELEMENTS else 1
-        self.pool = None  # a thread pool while a large run lasts (see run())
+        self.pool = None  # a thread pool while a large run lasts (_flatten_connected)
 
     def forces(self, P, with_stiffness=False, stiffness_on="current"):
         """Registration + element forces with the current stiffness (eq. 1-7).
@@ -342,24 +342,23 @@ class _Solver:
         guarded = 0
         pool = self.pool
         for b in self.blocks:
-            m = b["el"].shape[0]
-            kk = b["el"].shape[1]
+            kk, m = b["elT"].shape
             out = None
             if with_stiffness:
                 out = {key: np.empty((kk, kk, m)) for key in ((0, 0), (0, 1), (1, 1))}
                 ks.append(out)
-            nchunks = self.n_threads if m >= THREAD_MIN_ELEMENTS * self.n_threads else 1
-            bounds = np.linspace(0, m, nchunks + 1).astype(np.int64)
-            args = [(b, slice(int(lo), int(hi)), Px, Py, out, stiffness_on) for lo, hi in zip(bounds[:-1], bounds[1:])]
-            if nchunks == 1 or pool is None:
-                res = [self._element_step(*a) for a in args]
+            fx = np.empty((kk, m))
+            fy = np.empty((kk, m))
+            nranges = self.n_threads if m >= THREAD_MIN_ELEMENTS * self.n_threads else 1
+            bounds = np.linspace(0, m, nranges + 1).astype(np.int64)
+            args = [(b, slice(int(lo), int(hi)), Px, Py, out, stiffness_on, fx, fy)
+                    for lo, hi in zip(bounds[:-1], bounds[1:])]
+            if nranges == 1 or pool is None:
+                guarded += sum(self._element_step(*a) for a in args)
             else:
-                res = list(pool.map(lambda a: self._element_step(*a), args))
-            for (_, sl, _, _, _, _), (fx, fy, g) in zip(args, res):
-                idx = b["elT"][:, sl].ravel()
-                Fx += np.bincount(idx, weights=fx.ravel(), minlength=self.n)
-                Fy += np.bincount(idx, weights=fy.ravel(), minlength=self.n)
-                guarded += g
+                guarded += sum(pool.map(lambda a: self._element_step(*a), args))
+            Fx += np.bincount(b["elT"].ravel(), weights=fx.ravel(), minlength=self.n)
+            Fy += np.bincount(b["elT"].ravel(), weights=fy.ravel(), minlength=self.n)
         self.n_guarded = guarded
         F = np.empty(2 * self.n)
         F[0::2] = Fx
@@ -367,32 +366,27 @@ class _Solver:
         self.timings["local"] += time.perf_counter() - t
         return ks, F
 
-    def _element_step(self, b, sl, Px, Py, out, stiffness_on):
-        """Forces (and stiffness into ``out``) of the elements ``sl`` of block ``b``.
+    def _element_step(self, b, sl, Px, Py, out, stiffness_on, fx, fy):
+        """Forces of the elements ``sl`` of block ``b`` into ``fx``, ``fy`` (and their stiffness
+        into ``out``); returns the number of guarded elements.
 
         Long ranges go in chunks of LOCAL_CHUNK elements, so that the dozens of temporaries
         of the kernels stay in the cache (measured on one thread at 1e6: rotation + forces
         2.3x faster for triangles, 2.7x for quads; with two threads the mixed local step
         0.34 -> 0.22 s, with the stiffness 0.89 -> 0.52 s).
         """
-        k = b["elT"].shape[0]
         lo, hi = sl.start, sl.stop
-        if hi - lo < LOCAL_CHUNK_MIN_RANGE:
-            return self._element_chunk(b, sl, Px, Py, out, stiffness_on)
-        fx = np.empty((k, hi - lo))
-        fy = np.empty((k, hi - lo))
+        step = LOCAL_CHUNK if hi - lo >= LOCAL_CHUNK_MIN_RANGE else hi - lo
         guarded = 0
-        for a in range(lo, hi, LOCAL_CHUNK):  # over cache-sized chunks, not elements
-            c = slice(a, min(a + LOCAL_CHUNK, hi))
-            fx[:, c.start - lo : c.stop - lo], fy[:, c.start - lo : c.stop - lo], g = self._element_chunk(
-                b, c, Px, Py, out, stiffness_on
-            )
+        for a in range(lo, hi, max(step, 1)):  # over cache-sized chunks, not elements
+            c = slice(a, min(a + step, hi))
+            fx[:, c], fy[:, c], g = self._element_chunk(b, c, Px, Py, out, stiffness_on)
             guarded += g
-        return fx, fy, guarded
+        return guarded
 
     @np.errstate(divide="ignore", invalid="ignore", over="ignore")  # per thread: set here
     def _element_chunk(self, b, sl, Px, Py, out, stiffness_on):
-        """:meth:`_element_step` on one chunk."""
+        """:meth:`_element_step` on one chunk: returns its forces and guarded count."""
         name = b["name"]
         elT = b["elT"][:, sl]
         vx, vy = b["vx"][:, sl], b["vy"][:, sl]

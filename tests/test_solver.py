@@ -328,8 +328,8 @@ def test_metrics_keys_and_strain_arrays():
 
 def test_threaded_local_step_gives_the_same_blank(monkeypatch):
     """The local step split over threads (one element range per thread, optionally in
-    cache-sized chunks) changes nothing but the order of the force sums: same forces and
-    stiffness, also for guarded (inverted) elements, and the same iterations and blank."""
+    cache-sized chunks) changes nothing: the same forces and stiffness to the bit, also for
+    guarded (inverted) elements, and the same iterations and blank."""
     import concurrent.futures
 
     from rreo_core import initial, solver
@@ -356,7 +356,7 @@ def test_threaded_local_step_gives_the_same_blank(monkeypatch):
         for variant in ((3, None), (3, 64)):
             (ks3, F3), g3 = out[variant + (on,)]
             assert g1 == g3 > 0
-            assert np.abs(F1 - F3).max() <= 1e-12 * np.abs(F1).max()
+            assert np.array_equal(F1, F3)
             for b1, b3 in zip(ks1, ks3):
                 assert sorted(b1) == sorted(b3)
                 for key in b1:
