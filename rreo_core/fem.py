@@ -202,53 +202,121 @@ def element_dofs(elements: np.ndarray) -> np.ndarray:
     return np.stack([2 * elements, 2 * elements + 1], axis=2).reshape(len(elements), -1)
 
 
+def element_node_pairs(n_vertices: int, element_blocks):
+    """The undirected vertex pairs of the elements' corners, found by one sort.
+
+    Returns ``(pairs, local)`` as :class:`Assembler` takes them: ``pairs`` (p, 2) sorted and
+    without repeats, ``local`` per block ``{(i, j): (m,) pair id}`` for local corners
+    ``i < j``.
+    """
+    n = np.int64(n_vertices)
+    keys = []
+    for el in element_blocks:
+        k = el.shape[1]
+        for i in range(k):  # local corner pairs, not elements
+            for j in range(i + 1, k):
+                keys.append(np.minimum(el[:, i], el[:, j]) * n + np.maximum(el[:, i], el[:, j]))
+    key = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
+    order, ks = argsort_keys(key, int(n) * int(n))
+    first = np.empty(len(ks), dtype=bool)
+    first[:1] = True
+    np.not_equal(ks[1:], ks[:-1], out=first[1:])
+    inv = np.empty(len(key), dtype=np.int64)
+    inv[order] = np.cumsum(first, dtype=np.int64) - 1
+    ukey = ks[first]
+    local, off = [], 0
+    for el in element_blocks:
+        m, k = el.shape
+        d = {}
+        for i in range(k):
+            for j in range(i + 1, k):
+                d[(i, j)] = inv[off : off + m]
+                off += m
+        local.append(d)
+    return np.stack([ukey // n, ukey % n], axis=1), local
+
+
 class Assembler:
     """Assembly with the sparsity pattern computed once, at node level.
 
-    The pattern is found on node pairs (k^2 per element instead of (2k)^2 DOF pairs); each
-    node pair is a 2x2 block of K.  ``assemble`` sums the element data into the blocks
-    with one ``bincount`` per component and hands the block matrix (BSR) to scipy, which
-    expands it into the sorted CSR matrix in compiled code.
+    The pattern is found on node pairs: every vertex pair that shares an element is a 2x2
+    block of K, plus the diagonal blocks.  ``assemble_components`` sums the element data
+    into the blocks with one ``bincount`` per component and writes them straight into the
+    sorted CSR arrays, which are built once here.
 
     Parameters
     ----------
     n_vertices : int
     element_blocks : list of (m, k) int arrays
         Vertex ids of each element block (triangles, quads).
+    node_pairs : (pairs, local), optional
+        The undirected vertex pairs that share an element, in the labelling of
+        ``element_blocks``: ``pairs`` (p, 2) without repeats, and per block a dict
+        ``{(i, j): (m,) int}`` giving the pair id of the local corners ``i < j`` of every
+        element (:attr:`rreo_core.mesh.SurfaceMesh.node_pairs` derives them from the edge
+        table the topology check has already sorted).  Found by one sort when not given.
     """
 
-    def __init__(self, n_vertices: int, element_blocks):
+    def __init__(self, n_vertices: int, element_blocks, node_pairs=None):
         n = int(n_vertices)
         self.n = 2 * n
         self.blocks = [np.asarray(el, dtype=np.int64) for el in element_blocks]
-        # node-level pattern: every element node pair (i, j) as a key row * n + col, laid out
-        # (i, j, m) per block like the component blocks of rreo_core.kernels
-        elTs = [np.ascontiguousarray(el.T) for el in self.blocks]
-        key = np.concatenate([(eT[:, None, :] * np.int64(n) + eT[None, :, :]).ravel() for eT in elTs])
-        order, ks = argsort_keys(key, n * n)
-        first = np.empty(len(ks), dtype=bool)
-        first[:1] = True
-        first[1:] = ks[1:] != ks[:-1]
-        pos = np.empty(len(key), dtype=np.int64)
-        pos[order] = np.cumsum(first) - 1
-        ukey = ks[first]
-        self.nnzb = len(ukey)
-        self.nnz = 4 * self.nnzb
-        # block CSR: node row r holds its node columns, sorted
-        self.bindices = ukey % n
-        self.bindptr = np.concatenate([[0], np.cumsum(np.bincount(ukey // n, minlength=n))])
-        # per element block: the node-pair position of every (i, j, m) entry
+        pairs, local = node_pairs if node_pairs is not None else element_node_pairs(n, self.blocks)
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        lo = np.minimum(pairs[:, 0], pairs[:, 1])
+        hi = np.maximum(pairs[:, 0], pairs[:, 1])
+        p = len(pairs)
+        # the directed blocks (lo, hi), (hi, lo) of every pair and the diagonal ones, in
+        # CSR order (rows, then columns): the position of each is its rank by row * n + col
+        ar = np.arange(n, dtype=np.int64)
+        rows = np.concatenate([lo, hi, ar])
+        cols = np.concatenate([hi, lo, ar])
+        order, _ = argsort_keys(rows * np.int64(n) + cols, n * n)
+        nnzb = len(rows)
+        where = np.empty(nnzb, dtype=np.int64)
+        where[order] = np.arange(nnzb)
+        upos, lpos, dpos = where[:p], where[p : 2 * p], where[2 * p :]
+        self.nnzb = nnzb
+        self.nnz = 4 * nnzb
+        bcol = cols[order]
+        brow = rows[order]
+        del rows, cols, order, where
+        rowlen = np.bincount(brow, minlength=n)
+        bptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(rowlen, out=bptr[1:])
+        # the block (j, i) of every block (i, j)
+        self._tpos = np.empty(nnzb, dtype=np.int64)
+        self._tpos[upos] = lpos
+        self._tpos[lpos] = upos
+        self._tpos[dpos] = dpos
+        # CSR of the 2n x 2n matrix: node row r gives DOF rows 2r, 2r + 1, each holding the
+        # two DOF columns of every block of the row; component (a, b) of block k sits at
+        # _p0[k] + b (a = 0) and _p1[k] + b (a = 1)
+        self._p0 = 2 * bptr[brow] + 2 * np.arange(nnzb, dtype=np.int64)
+        self._p1 = self._p0 + 2 * rowlen[brow]
+        it = np.int32 if self.nnz < 2**31 - 1 else np.int64
+        self.indptr = np.empty(self.n + 1, dtype=it)
+        self.indptr[0:-1:2] = 4 * bptr[:-1]
+        self.indptr[1::2] = 4 * bptr[:-1] + 2 * rowlen
+        self.indptr[-1] = self.nnz
+        self.indices = np.empty(self.nnz, dtype=it)
+        for a in (self._p0, self._p1):
+            self.indices[a] = 2 * bcol
+            self.indices[1:][a] = 2 * bcol + 1
+        del bcol, brow
+        # per element block: the block position of every (i, j, m) element entry
         self._posT = []
-        # the block (j, i) of every block (i, j) (the pattern is symmetric): element entry
-        # (i, j) of an element sits in block pos(i, j), its entry (j, i) in the transpose
-        self._tpos = np.empty(self.nnzb, dtype=np.int64)
-        off = 0
-        for el in self.blocks:
+        for el, loc in zip(self.blocks, local):
             m, k = el.shape
-            p = pos[off : off + m * k * k]
-            self._posT.append(p)
-            self._tpos[p] = p.reshape(k, k, m).transpose(1, 0, 2).ravel()
-            off += m * k * k
+            pos = np.empty((k, k, m), dtype=np.int64)
+            for i in range(k):  # the k^2 local entries, not the elements
+                pos[i, i] = dpos[el[:, i]]
+            for (i, j), pid in loc.items():
+                up = el[:, i] < el[:, j]
+                a, b = upos[pid], lpos[pid]
+                pos[i, j] = np.where(up, a, b)
+                pos[j, i] = np.where(up, b, a)
+            self._posT.append(pos.ravel())
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
@@ -265,14 +333,18 @@ class Assembler:
         Only the (0, 0), (0, 1) and (1, 1) components are read (the element matrices are
         symmetric, so their (1, 0) component is the transpose of (0, 1)).
         """
-        data = np.empty((self.nnzb, 2, 2))
+        data = np.empty(self.nnz)
+        acc = {}
         for a, b in ((0, 0), (0, 1), (1, 1)):
-            acc = np.zeros(self.nnzb)
+            s = np.zeros(self.nnzb)
             for p, comp in zip(self._posT, comp_blocks):
-                acc += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
-            data[:, a, b] = acc
-        data[:, 1, 0] = data[self._tpos, 0, 1]
-        K = sp.bsr_matrix((data, self.bindices, self.bindptr), shape=(self.n, self.n)).tocsr()
+                s += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
+            acc[a, b] = s
+        data[self._p0] = acc[0, 0]
+        data[1:][self._p0] = acc[0, 1]
+        data[self._p1] = acc[0, 1][self._tpos]
+        data[1:][self._p1] = acc[1, 1]
+        K = sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
         K.has_sorted_indices = True  # block columns sorted, each block row-major
         return K
 

@@ -226,6 +226,47 @@ class SurfaceMesh:
         return edges, inv, count, order, starts
 
     @functools.cached_property
+    def node_pairs(self):
+        """The vertex pairs that share an element: the node-level sparsity of a stiffness matrix.
+
+        Derived from :attr:`edge_table` (sorted once, by the topology check) instead of a
+        sort of every element's corner pairs.
+
+        Returns
+        -------
+        pairs : (p, 2) int
+            ``lo < hi``: the edges (ids ``0 .. e-1`` as in :attr:`edge_table`), then the
+            quad diagonals that are not also edges.
+        local : list of dict
+            Per element block (:meth:`element_blocks` order) ``{(i, j): (m,) int}``: the
+            pair id of the local corners ``i < j`` of every element.
+        """
+        edges, he_edge, _ = self.edge_table
+        local = []
+        start = 0
+        for _, el, _ in self.element_blocks():
+            m, k = el.shape
+            he_e = he_edge[start : start + el.size].reshape(m, k)  # half-edge (c, c + 1) of each element
+            local.append({(min(c, (c + 1) % k), max(c, (c + 1) % k)): he_e[:, c] for c in range(k)})
+            start += el.size
+        pairs = edges
+        if len(self.quads):  # the diagonals (0, 2), (1, 3): edges elsewhere, or new pairs
+            n = np.int64(self.n_vertices)
+            q = self.quads
+            key = (np.minimum(q[:, :2], q[:, 2:]) * n + np.maximum(q[:, :2], q[:, 2:])).ravel()
+            ekey = edges[:, 0] * n + edges[:, 1]  # ascending: the edge table is sorted
+            at = np.minimum(np.searchsorted(ekey, key), len(ekey) - 1)
+            ids = at.copy()
+            new = ekey[at] != key
+            ukey, inv = np.unique(key[new], return_inverse=True)
+            ids[new] = len(edges) + inv
+            pairs = np.concatenate([edges, np.stack([ukey // n, ukey % n], axis=1)])
+            ids = ids.reshape(-1, 2)
+            local[-1][(0, 2)] = ids[:, 0]
+            local[-1][(1, 3)] = ids[:, 1]
+        return pairs, local
+
+    @functools.cached_property
     def _interior_pairs(self):
         """(a, b): the two half-edges (a < b) of each edge with exactly two, in edge order."""
         _, _, count, order, starts = self._edge_sort
@@ -368,20 +409,32 @@ class SurfaceMesh:
         """(n,) int: the number of edge-connected element fans around each vertex (1 if manifold)."""
         he, _, _ = self.halfedges
         h = len(he)
-        # corner node id per half-edge: (elem, from-vertex) == half-edge index itself.
-        # Half-edge a: u->v in element e; its twin b: v->u in f.  Corner (e,u) ~ corner (f,u),
-        # the half-edge of f starting at u = successor of b in f.  (Twins that run the same
-        # way link corners of different vertices: the count is then not meaningful.)
+        # corner id per half-edge: (elem, from-vertex) == half-edge index itself.  Half-edge
+        # a: u->v in element e; its twin b: v->u in f.  The corner (e, u) is followed, around
+        # u, by the corner (f, u): the half-edge of f starting at u, the successor of b in f.
+        # "rot" maps every corner to the next one around its vertex (-1 across a boundary
+        # edge): one-to-one, so the fans are its chains and cycles.  (Twins that run the
+        # same way link corners of different vertices: the count is then not meaningful.)
         a, b = self._interior_pairs
         nxt = self._next_halfedge()
-        rows = np.concatenate([a, b])
-        cols = np.concatenate([nxt[b], nxt[a]])
-        g = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(h, h))
-        ncomp, lab = connected_components(g, directed=False)
-        # corners only connect around their own vertex: each component is one fan of one vertex
-        comp_vertex = np.empty(ncomp, dtype=np.int64)
-        comp_vertex[lab] = he[:, 0]
-        return np.bincount(comp_vertex, minlength=self.n_vertices)
+        it = np.int32 if h < 2**31 - 1 else np.int64  # half the memory traffic
+        rot = np.full(h, -1, dtype=it)
+        rot[a] = nxt[b]
+        rot[b] = nxt[a]
+        # pointer doubling: after k rounds p is the 2^k-th successor (a chain's last corner
+        # stays put) and low the smallest corner among the 2^k from each; a fan has at most
+        # as many corners as its vertex, so enough rounds make p the end of every chain and
+        # low the smallest corner of every cycle
+        idx = np.arange(h, dtype=it)
+        end = rot < 0
+        p = np.where(end, idx, rot)
+        low = idx.copy()
+        longest = int(np.bincount(he[:, 0]).max()) if h else 1
+        for _ in range(max(1, longest - 1).bit_length()):  # log2(corners per vertex) rounds
+            np.minimum(low, low[p], out=low)
+            p = p[p]
+        rep = np.where(end[p], p, low)  # one corner per fan: a chain's end, a cycle's smallest
+        return np.bincount(he[rep == idx, 0], minlength=self.n_vertices)
 
     def _next_halfedge(self) -> np.ndarray:
         """(h,) int: the next half-edge inside the same element."""

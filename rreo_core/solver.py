@@ -420,18 +420,17 @@ class _Solver:
     def _build_assembler(self, P):
         """The K pattern, in nested-dissection order of the flat positions ``P`` when large."""
         blocks = [b["el"] for b in self.blocks]
+        pairs, local_pairs = self.mesh.node_pairs  # from the edge table: no sort of element pairs
         if self.n >= ND_MIN_VERTICES and linalg.backend_name() == "cholmod":
             t = time.perf_counter()
-            edges = self.mesh.edge_table[0]
-            q = self.mesh.quads
-            pairs = np.concatenate([edges, q[:, [0, 2]], q[:, [1, 3]]]) if len(q) else edges
             self.perm = ordering.nested_dissection(P, pairs)
             self.inv = np.empty_like(self.perm)
             self.inv[self.perm] = np.arange(self.n)
             blocks = [self.inv[el] for el in blocks]
+            pairs = self.inv[pairs]
             self.timings["ordering"] = time.perf_counter() - t
         t = time.perf_counter()
-        self.asm = fem.Assembler(self.n, blocks)
+        self.asm = fem.Assembler(self.n, blocks, node_pairs=(pairs, local_pairs))
         self.timings["assembly"] += time.perf_counter() - t  # the pattern: once per run
 
     def factor(self, ks, pins, P):

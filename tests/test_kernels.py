@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from rreo_core import fem, kernels, local
+from rreo_core import SurfaceMesh, fem, kernels, local
 from surfaces import saddle
 
 
@@ -93,6 +93,52 @@ def test_node_level_assembler_equals_plain_coo_assembly():
     F = asm.scatter_vector(f)
     valence = np.bincount(np.concatenate([mesh.triangles.ravel(), mesh.quads.ravel()]), minlength=mesh.n_vertices)
     assert np.allclose(F[0::2], valence) and np.allclose(F[1::2], valence)
+
+
+def _coo_reference(blocks, ks, shape):
+    rows, cols, vals = [], [], []
+    for el, k in zip(blocks, ks):
+        d = fem.element_dofs(el)
+        rows.append(np.repeat(d, d.shape[1], 1).ravel())
+        cols.append(np.tile(d, (1, d.shape[1])).ravel())
+        vals.append(k.ravel())
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape).tocsr()
+
+
+def test_assembler_from_the_mesh_edge_table_equals_the_sorted_pattern():
+    """The pattern from ``SurfaceMesh.node_pairs`` (edge table + quad diagonals) gives the
+    same CSR matrix, to the bit, as the pattern found by sorting every element's corner
+    pairs, in a permuted node order too; including a quad whose diagonal is an edge of a
+    triangle elsewhere (the pair must not appear twice)."""
+    mesh = saddle("mixed", n=7)
+    # a quad 0-1-2-3 and a triangle on its diagonal 0-2, sharing no edge with it: (0, 2) is
+    # both a quad diagonal and a triangle edge
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 2, 1]], float)
+    odd = SurfaceMesh(V, triangles=[[0, 2, 4]], quads=[[0, 1, 2, 3]])
+    pairs, _ = odd.node_pairs
+    # 4 quad edges, 3 triangle edges (one is the diagonal 0-2), the other diagonal 1-3
+    assert len(pairs) == 8 and len(np.unique(pairs, axis=0)) == 8
+    rng = np.random.default_rng(3)
+    D = fem.plane_stress(0.3)
+    for m in (mesh, odd):
+        perm = rng.permutation(m.n_vertices)
+        inv = np.empty_like(perm)
+        inv[perm] = np.arange(m.n_vertices)
+        for node_map in (None, inv):
+            blocks = [el if node_map is None else node_map[el] for _, el, _ in m.element_blocks()]
+            pairs, local = m.node_pairs
+            if node_map is not None:
+                pairs = node_map[pairs]
+            a = fem.Assembler(m.n_vertices, blocks, node_pairs=(pairs, local))
+            b = fem.Assembler(m.n_vertices, blocks)
+            x = rng.normal(size=(m.n_vertices, 2))
+            ks = [fem.element_stiffness(name, x[el], D) for (name, _, _), el in zip(m.element_blocks(), blocks)]
+            Ka, Kb = a.assemble(ks), b.assemble(ks)
+            for arr in ("data", "indices", "indptr"):
+                assert np.array_equal(getattr(Ka, arr), getattr(Kb, arr))
+            ref = _coo_reference(blocks, ks, Ka.shape)
+            assert abs(Ka - ref).max() < 1e-13 * abs(ref).max()
+            assert Ka.has_sorted_indices and Ka.nnz == ref.nnz
 
 
 def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatch):

@@ -326,6 +326,45 @@ def test_metrics_keys_and_strain_arrays():
     assert lp["length_2d"] > lp["length_3d"]
 
 
+def test_stiffness_pattern_in_nested_dissection_order_is_the_sorted_one(monkeypatch):
+    """In the solver (a mixed mesh above ND_MIN_VERTICES: K in nested-dissection order, its
+    pattern from the mesh's edge table) K equals, to the bit, K assembled with the pattern
+    found by sorting the permuted elements' corner pairs, and the factorisation needs no
+    fallback (a wrong pattern makes K indefinite, and the LU fallback hides it)."""
+    from rreo_core import linalg, solver
+
+    mesh = saddle("mixed", n=50)
+    assert mesh.n_vertices >= solver.ND_MIN_VERTICES
+    made = []
+    Plain = fem.Assembler
+
+    class Checked(Plain):
+        def __init__(self, n, blocks, node_pairs=None):
+            assert node_pairs is not None
+            super().__init__(n, blocks, node_pairs=node_pairs)
+            self.sorted = Plain(n, blocks)
+            made.append(self)
+
+        def assemble_components(self, comp_blocks):
+            K = super().assemble_components(comp_blocks)
+            ref = self.sorted.assemble_components(comp_blocks)
+            for arr in ("data", "indices", "indptr"):
+                assert np.array_equal(getattr(K, arr), getattr(ref, arr))
+            return K
+
+    def no_fallback(A):
+        raise AssertionError("the stiffness matrix needed the LU fallback")
+
+    monkeypatch.setattr(solver.fem, "Assembler", Checked)
+    monkeypatch.setattr(linalg, "factorize_general", no_fallback)
+    for mode in ("fast", "paper"):
+        r = flatten(mesh, mode=mode, max_iter=4)
+        assert r.factorizations >= 1 and r.stop_reason in ("converged", "max_iter")
+    assert len(made) == 2
+    if linalg.backend_name() == "cholmod":
+        assert all(a.sorted.nnz == a.nnz for a in made)
+
+
 def test_threaded_local_step_gives_the_same_blank(monkeypatch):
     """The local step split over threads (one element range per thread, optionally in
     cache-sized chunks) changes nothing: the same forces and stiffness to the bit, also for
