@@ -34,8 +34,9 @@ _M_ARENA_MAX = -8
 #: glibc defaults restored afterwards
 _DEFAULT_TRIM_THRESHOLD = 128 * 1024
 _DEFAULT_MMAP_MAX = 65536
-#: trim threshold while reusing: never trim (1 TiB does not fit an int: use INT_MAX)
-_NO_TRIM = 2**31 - 1
+#: trim threshold while reusing: -1 disables trimming completely (mallopt(3)); a positive
+#: int would be at most 2 GiB, and a 10^6-element solve holds more than that
+_NO_TRIM = -1
 
 _lock = threading.Lock()
 _depth = 0

@@ -8,8 +8,11 @@ and no pivoting threshold), about twice as fast as its default on these systems
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import logging
 import os
+import threading
 
 import numpy as np
 import scipy.sparse as sp
@@ -29,6 +32,65 @@ def _cholmod():
     except Exception:  # pragma: no cover - optional extra
         return None
     return cholesky
+
+
+#: CHOLMOD 3.x runs a few loops of its supernodal factorisation in OpenMP with a fixed team
+#: of this many threads (``CHOLMOD_OMP_NUM_THREADS``), whatever ``OMP_NUM_THREADS`` says.
+CHOLMOD_OMP_THREADS = 4
+_omp_lock = threading.Lock()
+_omp_depth = 0
+_omp_saved = None
+
+
+def _libgomp():
+    """GNU OpenMP's runtime if this process has already loaded it (CHOLMOD links it), else None."""
+    try:
+        lib = ctypes.CDLL("libgomp.so.1", mode=os.RTLD_NOLOAD | ctypes.RTLD_GLOBAL)
+        lib.omp_get_max_active_levels.restype = ctypes.c_int
+        lib.omp_set_max_active_levels.argtypes = [ctypes.c_int]
+        return lib
+    except (OSError, AttributeError):  # not loaded, not GNU OpenMP, or not Linux
+        return None
+
+
+def _n_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def serial_openmp():
+    """Run the OpenMP parallel regions started inside the block on one thread, when this
+    machine has fewer cores than CHOLMOD's fixed team (:data:`CHOLMOD_OMP_THREADS`).
+
+    Four threads on two cores made CHOLMOD's assembly loops wait on each other (1.2 M futex
+    calls in one 1e6-element factorisation): measured here, the factorisation of the 1e5
+    triangle K 0.30-0.37 -> 0.19 s in a fresh process, 0.22 -> 0.15 s warm; of the 1e6 mixed K
+    4.7 -> 3.9 s warm.  Sets GNU OpenMP's max-active-levels to 0 for the block (the setting is
+    process-wide; it is restored afterwards, and blocks nest).  ``RREO_CHOLMOD_OPENMP=1``
+    leaves OpenMP alone.
+    """
+    global _omp_depth, _omp_saved
+    lib = None
+    if _n_cpus() < CHOLMOD_OMP_THREADS and os.environ.get("RREO_CHOLMOD_OPENMP", "") != "1":
+        lib = _libgomp()
+    if lib is None:
+        yield
+        return
+    with _omp_lock:
+        _omp_depth += 1
+        if _omp_depth == 1:
+            _omp_saved = lib.omp_get_max_active_levels()
+            lib.omp_set_max_active_levels(0)
+    try:
+        yield
+    finally:
+        with _omp_lock:
+            _omp_depth -= 1
+            if _omp_depth == 0:
+                lib.omp_set_max_active_levels(_omp_saved)
 
 
 def backend_name() -> str:
@@ -54,7 +116,9 @@ def factorize_spd(A: sp.spmatrix, ordering: str = "amd"):
         # cost more to order than they save; the solver orders K itself (rreo_core.ordering)
         # and passes "natural"
         try:
-            return chol(A, ordering_method=ordering)
+            with serial_openmp():
+                f = chol(A, ordering_method=ordering)
+            return f
         except Exception as exc:  # CholmodNotPositiveDefiniteError on degenerate input
             log.info("CHOLMOD failed (%s): falling back to LU with pivoting", exc)
             return factorize_general(A)

@@ -167,3 +167,37 @@ def test_soa_stiffness_components_equal_reference_matrices(k, kind):
     for a, b in comp:
         assert np.abs(k5[:, :, a, :, b].transpose(1, 2, 0) - comp[(a, b)]).max() < 1e-13 * scale
     assert np.abs(k5[:, :, 1, :, 0] - k5[:, :, 0, :, 1].transpose(0, 2, 1)).max() < 1e-13 * scale
+
+
+def test_cholmod_openmp_is_serial_only_inside_the_factorisation(monkeypatch):
+    """``linalg.serial_openmp`` sets GNU OpenMP's max-active-levels to 0 inside (nested
+    blocks too) and restores it afterwards, also after an exception; a blank factorised
+    with CHOLMOD's OpenMP team is the same as with the serial loops."""
+    from rreo_core import flatten, linalg
+    from surfaces import spherical_cap
+
+    if linalg.backend_name() != "cholmod":
+        pytest.skip("scikit-sparse (CHOLMOD) is not installed: nothing to serialise")
+    mesh = spherical_cap(n=40)
+    a = flatten(mesh)  # loads CHOLMOD, and with it libgomp
+    gomp = linalg._libgomp()
+    if gomp is None:
+        pytest.skip("this CHOLMOD does not use GNU OpenMP")
+    monkeypatch.setattr(linalg, "_n_cpus", lambda: 2)
+    before = gomp.omp_get_max_active_levels()
+    assert before > 0
+    with linalg.serial_openmp():
+        assert gomp.omp_get_max_active_levels() == 0
+        with linalg.serial_openmp():
+            assert gomp.omp_get_max_active_levels() == 0
+        assert gomp.omp_get_max_active_levels() == 0
+    assert gomp.omp_get_max_active_levels() == before
+    with pytest.raises(RuntimeError):
+        with linalg.serial_openmp():
+            raise RuntimeError
+    assert gomp.omp_get_max_active_levels() == before
+    monkeypatch.setenv("RREO_CHOLMOD_OPENMP", "1")  # CHOLMOD's own team of threads
+    b = flatten(mesh)
+    assert gomp.omp_get_max_active_levels() == before
+    assert a.iterations == b.iterations
+    assert np.allclose(a.uv, b.uv, rtol=0, atol=1e-9 * 200)
