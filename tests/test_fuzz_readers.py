@@ -110,3 +110,21 @@ def _mutated(draw):
 def test_mutated_valid_files(tmp_path_factory, case):
     ext, data = case
     _read(tmp_path_factory.mktemp("m"), ext, data)
+
+
+def test_huge_declared_counts_are_refused_without_allocating(tmp_path):
+    """Found by the mutation fuzz: a count in a header far beyond what the file holds (OFF
+    faces, binary PLY faces) is an InputError, not a numpy ValueError from allocating it."""
+    import pytest
+
+    off = tmp_path / "huge.off"
+    off.write_bytes(VALID[".off"].replace(b"5 2 0", b"5 999999999999999999992 0"))
+    with pytest.raises(InputError, match="file holds only"):
+        read_mesh(off)
+    head = (b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            b"property float z\nelement face 99999999999999\nproperty list uchar int vertex_indices\nend_header\n")
+    body = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<B3i", 3, 0, 1, 2)
+    ply = tmp_path / "huge.ply"
+    ply.write_bytes(head + body)
+    with pytest.raises(InputError, match="truncated binary PLY"):
+        read_mesh(ply)

@@ -199,6 +199,12 @@ def read_off(src: Source):
         raise src.error(f"the header declares {n_v} vertices and {n_f} faces: nothing to read", lno(first - 1))
     body = lines[first:]
     vals, counts = numbers_per_line(src, b"\n".join(body), _LazyLines(lno, first), "number")
+    if 3 * n_v + 2 * n_f > vals.size:  # a vertex takes 3 numbers, a face at least 2
+        raise src.error(
+            f"the header declares {n_v} vertices and {n_f} faces, but the file holds only {vals.size} "
+            "numbers (truncated file, or a wrong count)",
+            lno(first - 1),
+        )
     line_of_value = np.repeat(np.arange(len(body)), counts) + first
     starts = _row_starts(counts)
     vcounts = counts[:n_v]
@@ -596,6 +602,11 @@ def _ply_list_records(src, buf, pos, count, props, endian, name):
     isize = np.dtype(itype).itemsize
     post_size = sum(np.dtype(p[1]).itemsize for p in post_props)
     rows_by_k = {}
+    if count * (pre_size + csize + post_size) > len(buf) - pos:  # each record takes at least that
+        raise src.error(
+            f"truncated binary PLY: the header declares {count} '{name.decode('latin-1')}' records, "
+            f"more than the {len(buf) - pos} bytes left can hold"
+        )
     ks_all = np.empty(count, dtype=np.int64)
     done, window = 0, 64
     while done < count:
