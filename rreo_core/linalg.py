@@ -93,6 +93,66 @@ def serial_openmp():
                 lib.omp_set_max_active_levels(_omp_saved)
 
 
+_np_blas_lock = threading.Lock()
+_np_blas_depth = 0
+_np_blas_saved = None
+_np_blas = None  # (get, set) of numpy's own OpenBLAS, False when there is none to find
+
+
+def _numpy_openblas():
+    """``(get_num_threads, set_num_threads)`` of the OpenBLAS bundled in numpy's wheel, or None."""
+    global _np_blas
+    if _np_blas is None:
+        _np_blas = False
+        try:
+            libdir = os.path.realpath(os.path.join(os.path.dirname(np.__file__), os.pardir, "numpy.libs"))
+            with open("/proc/self/maps") as fh:  # the copy numpy has loaded (Linux)
+                paths = {ln.split()[-1] for ln in fh if "openblas" in ln and libdir in ln}
+            names = [(p, f) for p in sorted(paths)  # one library, by one of two names
+                     for f in ("scipy_openblas_{}_num_threads64_", "openblas_{}_num_threads64_")]
+            for path, name in names:
+                lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
+                if hasattr(lib, name.format("get")) and hasattr(lib, name.format("set")):
+                    get, set_ = getattr(lib, name.format("get")), getattr(lib, name.format("set"))
+                    get.restype = ctypes.c_int
+                    set_.argtypes = [ctypes.c_int]
+                    _np_blas = (get, set_)
+                    break
+        except (OSError, AttributeError):  # not Linux, no wheel OpenBLAS
+            _np_blas = False
+    return _np_blas or None
+
+
+@contextlib.contextmanager
+def serial_numpy_blas():
+    """numpy's own BLAS on one thread inside the block (restored afterwards; blocks nest).
+
+    The solver's only numpy BLAS calls are the Q4 kernels' (4 x 4) @ (4, m) products, as fast
+    on one thread as on two at the sizes it calls them (the local step is threaded over
+    element ranges itself), while a second BLAS thread, once woken, spins on the core the
+    other threads and CHOLMOD's BLAS need: measured on the 1e5 mixed cap, a whole flatten
+    1.38 -> 1.22 s (median of 5).  The setting is process-wide while the block lasts.
+    """
+    global _np_blas_depth, _np_blas_saved
+    fns = _numpy_openblas()
+    if fns is None:
+        yield
+        return
+    get, set_ = fns
+    with _np_blas_lock:
+        _np_blas_depth += 1
+        if _np_blas_depth == 1:
+            _np_blas_saved = get()
+            set_(1)
+    try:
+        yield
+    finally:
+        with _np_blas_lock:
+            _np_blas_depth -= 1
+            if _np_blas_depth == 0:
+                set_(_np_blas_saved)
+
+
 def backend_name() -> str:
     """Name of the SPD backend that :func:`factorize_spd` uses here."""
     return "cholmod" if _cholmod() is not None else "superlu"

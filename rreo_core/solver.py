@@ -224,7 +224,9 @@ def flatten(
     """
     t0 = time.perf_counter()
     _check_options(theta, nu, tol, max_iter, init, mode)
-    with heap_reuse():  # large temporaries: reuse freed memory instead of faulting in new
+    # large temporaries: reuse freed memory instead of faulting in new; numpy's BLAS on one
+    # thread (the solver threads the local step itself)
+    with heap_reuse(), linalg.serial_numpy_blas():
         mesh.check_topology()
         opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
         parts = mesh.split_components()

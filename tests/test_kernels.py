@@ -201,3 +201,44 @@ def test_cholmod_openmp_is_serial_only_inside_the_factorisation(monkeypatch):
     assert gomp.omp_get_max_active_levels() == before
     assert a.iterations == b.iterations
     assert np.allclose(a.uv, b.uv, rtol=0, atol=1e-9 * 200)
+
+
+def test_numpy_blas_is_single_threaded_only_inside_flatten(monkeypatch):
+    """``linalg.serial_numpy_blas`` puts numpy's own OpenBLAS on one thread inside (nested
+    blocks too) and restores its thread count afterwards, also after an exception; flatten
+    runs inside it and leaves the count as it found it."""
+    from rreo_core import flatten, linalg
+    from surfaces import saddle as saddle_mesh
+
+    fns = linalg._numpy_openblas()
+    if fns is None:
+        pytest.skip("numpy here does not bundle an OpenBLAS whose threads can be set")
+    get, set_ = fns
+    orig = get()
+    set_(2)
+    try:
+        if get() != 2:
+            pytest.skip("numpy's OpenBLAS cannot run two threads here")
+        seen = []
+        real = linalg.factorize_spd
+
+        def spy(A, ordering="amd"):
+            seen.append(get())
+            return real(A, ordering=ordering)
+
+        monkeypatch.setattr(linalg, "factorize_spd", spy)
+        flatten(saddle_mesh("mixed", n=12))
+        assert seen and set(seen) == {1}
+        assert get() == 2
+        with linalg.serial_numpy_blas():
+            assert get() == 1
+            with linalg.serial_numpy_blas():
+                assert get() == 1
+            assert get() == 1
+        assert get() == 2
+        with pytest.raises(RuntimeError):
+            with linalg.serial_numpy_blas():
+                raise RuntimeError
+        assert get() == 2
+    finally:
+        set_(orig)
