@@ -203,36 +203,26 @@ def element_dofs(elements: np.ndarray) -> np.ndarray:
 
 
 def element_node_pairs(n_vertices: int, element_blocks):
-    """The undirected vertex pairs of the elements' corners, found by one sort.
+    """The undirected vertex pairs of the elements' corners (one ``np.unique``).
 
     Returns ``(pairs, local)`` as :class:`Assembler` takes them: ``pairs`` (p, 2) sorted and
     without repeats, ``local`` per block ``{(i, j): (m,) pair id}`` for local corners
-    ``i < j``.
+    ``i < j``.  (The solver passes :attr:`rreo_core.mesh.SurfaceMesh.node_pairs` instead.)
     """
     n = np.int64(n_vertices)
-    keys = []
+    keys, slices, off = [], [], 0
     for el in element_blocks:
-        k = el.shape[1]
+        m, k = el.shape
+        sl = {}
         for i in range(k):  # local corner pairs, not elements
             for j in range(i + 1, k):
                 keys.append(np.minimum(el[:, i], el[:, j]) * n + np.maximum(el[:, i], el[:, j]))
-    key = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
-    order, ks = argsort_keys(key, int(n) * int(n))
-    first = np.empty(len(ks), dtype=bool)
-    first[:1] = True
-    np.not_equal(ks[1:], ks[:-1], out=first[1:])
-    inv = np.empty(len(key), dtype=np.int64)
-    inv[order] = np.cumsum(first, dtype=np.int64) - 1
-    ukey = ks[first]
-    local, off = [], 0
-    for el in element_blocks:
-        m, k = el.shape
-        d = {}
-        for i in range(k):
-            for j in range(i + 1, k):
-                d[(i, j)] = inv[off : off + m]
+                sl[(i, j)] = slice(off, off + m)
                 off += m
-        local.append(d)
+        slices.append(sl)
+    key = np.concatenate(keys) if keys else np.zeros(0, dtype=np.int64)
+    ukey, inv = np.unique(key, return_inverse=True)
+    local = [{ij: inv[s] for ij, s in sl.items()} for sl in slices]
     return np.stack([ukey // n, ukey % n], axis=1), local
 
 

@@ -37,9 +37,38 @@ def _cholmod():
 #: CHOLMOD 3.x runs a few loops of its supernodal factorisation in OpenMP with a fixed team
 #: of this many threads (``CHOLMOD_OMP_NUM_THREADS``), whatever ``OMP_NUM_THREADS`` says.
 CHOLMOD_OMP_THREADS = 4
-_omp_lock = threading.Lock()
-_omp_depth = 0
-_omp_saved = None
+
+
+class _HeldSetting:
+    """A process-wide integer setting held at a value while any block lasts.
+
+    Blocks nest, also across threads: the outermost one saves the setting and sets it, and
+    restores the saved value when it ends, also after an exception.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._saved = None
+
+    @contextlib.contextmanager
+    def hold(self, get, set_, value):
+        with self._lock:
+            self._depth += 1
+            if self._depth == 1:
+                self._saved = get()
+                set_(value)
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._depth -= 1
+                if self._depth == 0:
+                    set_(self._saved)
+
+
+_omp_levels = _HeldSetting()
+_np_blas_threads = _HeldSetting()
 
 
 def _libgomp():
@@ -53,14 +82,14 @@ def _libgomp():
         return None
 
 
-def _n_cpus() -> int:
+def cpu_count() -> int:
+    """The CPUs this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
         return os.cpu_count() or 1
 
 
-@contextlib.contextmanager
 def serial_openmp():
     """Run the OpenMP parallel regions started inside the block on one thread, when this
     machine has fewer cores than CHOLMOD's fixed team (:data:`CHOLMOD_OMP_THREADS`).
@@ -72,30 +101,14 @@ def serial_openmp():
     process-wide; it is restored afterwards, and blocks nest).  ``RREO_CHOLMOD_OPENMP=1``
     leaves OpenMP alone.
     """
-    global _omp_depth, _omp_saved
     lib = None
-    if _n_cpus() < CHOLMOD_OMP_THREADS and os.environ.get("RREO_CHOLMOD_OPENMP", "") != "1":
+    if cpu_count() < CHOLMOD_OMP_THREADS and os.environ.get("RREO_CHOLMOD_OPENMP", "") != "1":
         lib = _libgomp()
     if lib is None:
-        yield
-        return
-    with _omp_lock:
-        _omp_depth += 1
-        if _omp_depth == 1:
-            _omp_saved = lib.omp_get_max_active_levels()
-            lib.omp_set_max_active_levels(0)
-    try:
-        yield
-    finally:
-        with _omp_lock:
-            _omp_depth -= 1
-            if _omp_depth == 0:
-                lib.omp_set_max_active_levels(_omp_saved)
+        return contextlib.nullcontext()
+    return _omp_levels.hold(lib.omp_get_max_active_levels, lib.omp_set_max_active_levels, 0)
 
 
-_np_blas_lock = threading.Lock()
-_np_blas_depth = 0
-_np_blas_saved = None
 _np_blas = None  # (get, set) of numpy's own OpenBLAS, False when there is none to find
 
 
@@ -123,7 +136,6 @@ def _numpy_openblas():
     return _np_blas or None
 
 
-@contextlib.contextmanager
 def serial_numpy_blas():
     """numpy's own BLAS on one thread inside the block (restored afterwards; blocks nest).
 
@@ -131,26 +143,12 @@ def serial_numpy_blas():
     on one thread as on two at the sizes it calls them (the local step is threaded over
     element ranges itself), while a second BLAS thread, once woken, spins on the core the
     other threads and CHOLMOD's BLAS need: measured on the 1e5 mixed cap, a whole flatten
-    1.38 -> 1.22 s (median of 5).  The setting is process-wide while the block lasts.
+    1.35 -> 1.16 s (median of 5).  The setting is process-wide while the block lasts.
     """
-    global _np_blas_depth, _np_blas_saved
     fns = _numpy_openblas()
     if fns is None:
-        yield
-        return
-    get, set_ = fns
-    with _np_blas_lock:
-        _np_blas_depth += 1
-        if _np_blas_depth == 1:
-            _np_blas_saved = get()
-            set_(1)
-    try:
-        yield
-    finally:
-        with _np_blas_lock:
-            _np_blas_depth -= 1
-            if _np_blas_depth == 0:
-                set_(_np_blas_saved)
+        return contextlib.nullcontext()
+    return _np_blas_threads.hold(*fns, 1)
 
 
 def backend_name() -> str:
@@ -177,8 +175,7 @@ def factorize_spd(A: sp.spmatrix, ordering: str = "amd"):
         # and passes "natural"
         try:
             with serial_openmp():
-                f = chol(A, ordering_method=ordering)
-            return f
+                return chol(A, ordering_method=ordering)
         except Exception as exc:  # CholmodNotPositiveDefiniteError on degenerate input
             log.info("CHOLMOD failed (%s): falling back to LU with pivoting", exc)
             return factorize_general(A)

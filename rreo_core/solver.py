@@ -465,11 +465,7 @@ def _n_threads() -> int:
     env = os.environ.get("RREO_THREADS", "")
     if env.strip().isdigit() and int(env) > 0:
         return min(int(env), MAX_THREADS)
-    try:
-        n = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        n = os.cpu_count() or 1
-    return max(1, min(n, MAX_THREADS))
+    return max(1, min(linalg.cpu_count(), MAX_THREADS))
 
 
 def _boundary_crossings(P, loops) -> int:

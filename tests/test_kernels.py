@@ -183,7 +183,7 @@ def test_cholmod_openmp_is_serial_only_inside_the_factorisation(monkeypatch):
     gomp = linalg._libgomp()
     if gomp is None:
         pytest.skip("this CHOLMOD does not use GNU OpenMP")
-    monkeypatch.setattr(linalg, "_n_cpus", lambda: 2)
+    monkeypatch.setattr(linalg, "cpu_count", lambda: 2)
     before = gomp.omp_get_max_active_levels()
     assert before > 0
     with linalg.serial_openmp():
