@@ -230,9 +230,11 @@ class Assembler:
     """Assembly with the sparsity pattern computed once, at node level.
 
     The pattern is found on node pairs: every vertex pair that shares an element is a 2x2
-    block of K, plus the diagonal blocks.  ``assemble_components`` sums the element data
-    into the blocks with one ``bincount`` per component and writes them straight into the
-    sorted CSR arrays, which are built once here.
+    block of K in each direction, plus the diagonal blocks.  ``assemble_components`` sums
+    the element data per pair (one ``bincount`` per component, over the entries ``i <= j``
+    of the element matrices for the symmetric xx and yy components) and writes every sum
+    straight into the sorted CSR arrays, which are built once here.  Both blocks of a pair
+    come from the same sums, so K is exactly symmetric.
 
     Parameters
     ----------
@@ -256,57 +258,61 @@ class Assembler:
         lo = np.minimum(pairs[:, 0], pairs[:, 1])
         hi = np.maximum(pairs[:, 0], pairs[:, 1])
         p = len(pairs)
-        # the directed blocks (lo, hi), (hi, lo) of every pair and the diagonal ones, in
-        # CSR order (rows, then columns): the position of each is its rank by row * n + col
-        ar = np.arange(n, dtype=np.int64)
-        rows = np.concatenate([lo, hi, ar])
-        cols = np.concatenate([hi, lo, ar])
-        order, _ = argsort_keys(rows * np.int64(n) + cols, n * n)
-        nnzb = len(rows)
-        where = np.empty(nnzb, dtype=np.int64)
-        where[order] = np.arange(nnzb)
-        upos, lpos, dpos = where[:p], where[p : 2 * p], where[2 * p :]
-        self.nnzb = nnzb
-        self.nnz = 4 * nnzb
-        bcol = cols[order]
-        brow = rows[order]
-        del rows, cols, order, where
-        rowlen = np.bincount(brow, minlength=n)
+        self.n_pairs = p
+        # node row r holds, in column order: its lower blocks (r, c < r), the diagonal
+        # block, its upper blocks (r, c > r).  Each part is ordered by one sort of the pairs.
+        nup = np.bincount(lo, minlength=n)
+        nlow = np.bincount(hi, minlength=n)
+        rowlen = nup + nlow + 1
         bptr = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(rowlen, out=bptr[1:])
-        # the block (j, i) of every block (i, j)
-        self._tpos = np.empty(nnzb, dtype=np.int64)
-        self._tpos[upos] = lpos
-        self._tpos[lpos] = upos
-        self._tpos[dpos] = dpos
-        # CSR of the 2n x 2n matrix: node row r gives DOF rows 2r, 2r + 1, each holding the
-        # two DOF columns of every block of the row; component (a, b) of block k sits at
-        # _p0[k] + b (a = 0) and _p1[k] + b (a = 1)
-        self._p0 = 2 * bptr[brow] + 2 * np.arange(nnzb, dtype=np.int64)
-        self._p1 = self._p0 + 2 * rowlen[brow]
+        self.nnzb = int(bptr[-1])
+        self.nnz = 4 * self.nnzb
         it = np.int32 if self.nnz < 2**31 - 1 else np.int64
+        # first CSR position (row 2r) of every block, p0, and its row-(2r + 1) twin p1 =
+        # p0 + 2 rowlen[r]; the block at block position k of node row r has p0 = 2 bptr[r] + 2 k
+        ar = np.arange(p, dtype=np.int64)
+        self._pos = {}
+        for name, row, col, first in (("up", lo, hi, bptr[:-1] + nlow + 1), ("low", hi, lo, bptr[:-1])):
+            order, _ = argsort_keys(row * np.int64(n) + col, n * n)
+            r = row[order]
+            start = np.zeros(n, dtype=np.int64)
+            np.cumsum((nup if name == "up" else nlow)[:-1], out=start[1:])
+            p0 = np.empty(p, dtype=np.int64)
+            p0[order] = 2 * (bptr[r] + first[r] - start[r] + ar)
+            p1 = p0 + 2 * rowlen[row]
+            self._pos[name] = (p0.astype(it), p1.astype(it), col)
+            del order, r, start
+        d = np.arange(n, dtype=np.int64)
+        p0 = 2 * (bptr[:-1] + bptr[:-1] + nlow)
+        self._pos["diag"] = (p0.astype(it), (p0 + 2 * rowlen).astype(it), d)
         self.indptr = np.empty(self.n + 1, dtype=it)
         self.indptr[0:-1:2] = 4 * bptr[:-1]
         self.indptr[1::2] = 4 * bptr[:-1] + 2 * rowlen
         self.indptr[-1] = self.nnz
         self.indices = np.empty(self.nnz, dtype=it)
-        for a in (self._p0, self._p1):
-            self.indices[a] = 2 * bcol
-            self.indices[1:][a] = 2 * bcol + 1
-        del bcol, brow
-        # per element block: the block position of every (i, j, m) element entry
-        self._posT = []
+        for p0, p1, col in self._pos.values():
+            c = (2 * col).astype(it)
+            self.indices[p0] = c
+            self.indices[p1] = c
+            c += 1
+            self.indices[p0 + 1] = c
+            self.indices[p1 + 1] = c
+        for name in ("up", "low"):  # the columns are in the pattern now
+            self._pos[name] = self._pos[name][:2]
+        self._pos["diag"] = self._pos["diag"][:2]
+        del lo, hi, pairs
+        # per element block: the pair of every local corner pair i < j (in sorted (i, j)
+        # order, so that the sums do not depend on how ``local`` was built) and whether the
+        # element's corner i is the pair's lower vertex
+        self._pair_of = []
+        self._i_is_lo = []
+        self._ij = []
         for el, loc in zip(self.blocks, local):
-            m, k = el.shape
-            pos = np.empty((k, k, m), dtype=np.int64)
-            for i in range(k):  # the k^2 local entries, not the elements
-                pos[i, i] = dpos[el[:, i]]
-            for (i, j), pid in loc.items():
-                up = el[:, i] < el[:, j]
-                a, b = upos[pid], lpos[pid]
-                pos[i, j] = np.where(up, a, b)
-                pos[j, i] = np.where(up, b, a)
-            self._posT.append(pos.ravel())
+            keys = sorted(loc)
+            self._ij.append(keys)
+            self._pair_of.append(np.concatenate([np.asarray(loc[key], dtype=np.int64) for key in keys]) if keys else np.zeros(0, np.int64))
+            self._i_is_lo.append(np.concatenate([el[:, i] < el[:, j] for i, j in keys]) if keys else np.zeros(0, bool))
 
     def assemble(self, k_blocks) -> sp.csr_matrix:
         """Sum the element matrices (list of (m, d, d), same order as the blocks) into CSR."""
@@ -321,19 +327,50 @@ class Assembler:
         """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``).
 
         Only the (0, 0), (0, 1) and (1, 1) components are read (the element matrices are
-        symmetric, so their (1, 0) component is the transpose of (0, 1)).
+        symmetric: their (1, 0) component is the transpose of (0, 1), and the (0, 0) and
+        (1, 1) components are read on ``i <= j``).
         """
+        p, nv = self.n_pairs, self.n // 2
+        s00 = np.zeros(p)
+        s11 = np.zeros(p)
+        s01 = np.zeros(2 * p)  # per pair: (lower vertex x, upper vertex y), then (upper x, lower y)
+        d00 = np.zeros(nv)
+        d01 = np.zeros(nv)
+        d11 = np.zeros(nv)
+        for el, comp, keys, pid, lo_first in zip(self.blocks, comp_blocks, self._ij, self._pair_of, self._i_is_lo):
+            c00, c01, c11 = comp[(0, 0)], comp[(0, 1)], comp[(1, 1)]
+            m, k = el.shape
+            corner = np.arange(k)
+            elT = el.T.ravel()
+            d00 += np.bincount(elT, weights=c00[corner, corner].ravel(), minlength=nv)
+            d01 += np.bincount(elT, weights=c01[corner, corner].ravel(), minlength=nv)
+            d11 += np.bincount(elT, weights=c11[corner, corner].ravel(), minlength=nv)
+            if not keys:
+                continue
+            ii = [i for i, _ in keys]
+            jj = [j for _, j in keys]
+            s00 += np.bincount(pid, weights=c00[ii, jj].ravel(), minlength=p)
+            s11 += np.bincount(pid, weights=c11[ii, jj].ravel(), minlength=p)
+            # c01[i, j] couples x of corner i with y of corner j: the (lo, hi) block's xy
+            # entry when corner i is the lower vertex, else the (hi, lo) block's
+            b = 2 * pid + ~lo_first
+            s01 += np.bincount(b, weights=c01[ii, jj].ravel(), minlength=2 * p)
+            b ^= 1
+            s01 += np.bincount(b, weights=c01[jj, ii].ravel(), minlength=2 * p)
         data = np.empty(self.nnz)
-        acc = {}
-        for a, b in ((0, 0), (0, 1), (1, 1)):
-            s = np.zeros(self.nnzb)
-            for p, comp in zip(self._posT, comp_blocks):
-                s += np.bincount(p, weights=comp[(a, b)].ravel(), minlength=self.nnzb)
-            acc[a, b] = s
-        data[self._p0] = acc[0, 0]
-        data[1:][self._p0] = acc[0, 1]
-        data[self._p1] = acc[0, 1][self._tpos]
-        data[1:][self._p1] = acc[1, 1]
+        up0, up1 = self._pos["up"]
+        lw0, lw1 = self._pos["low"]
+        dg0, dg1 = self._pos["diag"]
+        su, sl = s01[0::2], s01[1::2]  # (lo, hi) block xy; (hi, lo) block xy = (lo, hi) block yx
+        for p0, p1, xy, yx in ((up0, up1, su, sl), (lw0, lw1, sl, su)):
+            data[p0] = s00
+            data[p0 + 1] = xy
+            data[p1] = yx
+            data[p1 + 1] = s11
+        data[dg0] = d00
+        data[dg0 + 1] = d01
+        data[dg1] = d01
+        data[dg1 + 1] = d11
         K = sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
         K.has_sorted_indices = True  # block columns sorted, each block row-major
         return K

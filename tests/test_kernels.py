@@ -138,6 +138,8 @@ def test_assembler_from_the_mesh_edge_table_equals_the_sorted_pattern():
                 assert np.array_equal(getattr(Ka, arr), getattr(Kb, arr))
             ref = _coo_reference(blocks, ks, Ka.shape)
             assert abs(Ka - ref).max() < 1e-13 * abs(ref).max()
+            # both blocks of a pair come from the same sums: K is symmetric to the bit
+            assert abs(Ka - Ka.T).max() == 0.0
             assert Ka.has_sorted_indices and Ka.nnz == ref.nnz
 
 
