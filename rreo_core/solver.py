@@ -93,6 +93,9 @@ ND_MIN_VERTICES = 2_000
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
 MAX_THREADS = 8
+#: Relative cost of a quad in the local step, per element, for balancing the threads (measured
+#: on one thread at 1e5 mixed elements: 0.52 us per Q4, 0.21 us per triangle).
+QUAD_COST = 2.5
 #: Elements per chunk of the local step (cache blocking: a (4, 16384) float64 temporary is 512 kB).
 LOCAL_CHUNK = 16_384
 #: ... for ranges of at least this many elements (measured at 1e5 elements: no gain from
@@ -341,8 +344,8 @@ class _Solver:
         Fx = np.zeros(self.n)
         Fy = np.zeros(self.n)
         ks = []
-        guarded = 0
         pool = self.pool
+        tasks, outs = [], []
         for b in self.blocks:
             kk, m = b["elT"].shape
             out = None
@@ -351,14 +354,20 @@ class _Solver:
                 ks.append(out)
             fx = np.empty((kk, m))
             fy = np.empty((kk, m))
+            outs.append((b, fx, fy))
             nranges = self.n_threads if m >= THREAD_MIN_ELEMENTS * self.n_threads else 1
             bounds = np.linspace(0, m, nranges + 1).astype(np.int64)
-            args = [(b, slice(int(lo), int(hi)), Px, Py, out, stiffness_on, fx, fy)
-                    for lo, hi in zip(bounds[:-1], bounds[1:])]
-            if nranges == 1 or pool is None:
-                guarded += sum(self._element_step(*a) for a in args)
-            else:
-                guarded += sum(pool.map(lambda a: self._element_step(*a), args))
+            cost = QUAD_COST if kk == 4 else 1.0
+            tasks += [(cost * (hi - lo), (b, slice(int(lo), int(hi)), Px, Py, out, stiffness_on, fx, fy))
+                      for lo, hi in zip(bounds[:-1], bounds[1:])]
+        if len(tasks) == 1 or pool is None:
+            guarded = sum(self._element_step(*a) for _, a in tasks)
+        else:
+            # all blocks' ranges in one batch, largest first: on a mixed mesh the quad block
+            # runs beside the triangle block instead of after it
+            tasks.sort(key=lambda t: -t[0])
+            guarded = sum(pool.map(lambda a: self._element_step(*a), [a for _, a in tasks]))
+        for b, fx, fy in outs:  # one per element block
             Fx += np.bincount(b["elT"].ravel(), weights=fx.ravel(), minlength=self.n)
             Fy += np.bincount(b["elT"].ravel(), weights=fy.ravel(), minlength=self.n)
         self.n_guarded = guarded
@@ -555,10 +564,27 @@ def _anderson_coefficients(dF, f):
     return gs / d
 
 
+def _mean_edge_length(mesh: SurfaceMesh) -> float:
+    """Mean 3D edge length, one coordinate at a time (no (e, 3) temporaries: at 1e6
+    elements the row-wise norm of gathered rows took 0.3 s, this 0.1 s)."""
+    edges, _, _ = mesh.edge_table
+    a, b = edges[:, 0], edges[:, 1]
+    s = np.zeros(len(edges))
+    for d in range(3):  # x, y, z
+        c = np.ascontiguousarray(mesh.vertices[:, d])
+        t = c[a]
+        t -= c[b]
+        t *= t
+        s += t
+    return float(np.sqrt(s, out=s).mean()) if len(s) else 0.0
+
+
 def _remove_rigid(q, P):
     """Project the (n, 2) step ``q`` onto the complement of the rigid modes about ``P``."""
-    q = q - q.mean(axis=0)
-    r = P - P.mean(axis=0)
+    n = len(q)
+    # column means by einsum: a mean over axis 0 of an (n, 2) array runs n inner loops of 2
+    q = q - np.einsum("ij->j", q) / n
+    r = P - np.einsum("ij->j", P) / n
     # rotation mode rot = (-r_y, r_x): its component of q and its squared norm, without
     # forming rot (the translations are already removed and sum(rot) = 0)
     nr = np.einsum("ij,ij->", r, r)
@@ -584,8 +610,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
 def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     theta, tol, max_iter, mode = opts["theta"], opts["tol"], opts["max_iter"], opts["mode"]
     warnings = []
-    edges, _, _ = mesh.edge_table
-    h = float(np.mean(np.linalg.norm(mesh.vertices[edges[:, 0]] - mesh.vertices[edges[:, 1]], axis=1)))
+    h = _mean_edge_length(mesh)
     size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size
     h_rel = h / size  # the mean edge length in those units (for the heuristics below)
     t = time.perf_counter()
