@@ -234,3 +234,23 @@ def pin(A: sp.spmatrix, pinned: np.ndarray, inplace: bool = False) -> sp.csr_mat
 def solve_with(factor, b: np.ndarray) -> np.ndarray:
     x = factor(b)
     return np.asarray(x).reshape(b.shape)
+
+
+@contextlib.contextmanager
+def no_numpy_hugepages():
+    """numpy's arrays made inside the block are not advised to use transparent huge pages."""
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:  # numpy < 2
+        try:
+            from numpy.core.multiarray import _set_madvise_hugepage
+        except ImportError:
+            _set_madvise_hugepage = None
+    if _set_madvise_hugepage is None:
+        yield
+        return
+    old = _set_madvise_hugepage(False)
+    try:
+        yield
+    finally:
+        _set_madvise_hugepage(old)

@@ -93,6 +93,13 @@ ND_MIN_VERTICES = 2_000
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
 MAX_THREADS = 8
+#: From this many vertices on (with CHOLMOD) the element stiffness blocks are carved out of
+#: a buffer as large as the expected factor, which the factor then reuses (``_stiffness_region``).
+REGION_MIN_VERTICES = 100_000
+#: ... whose size is this many entries per ``N log2 N`` (N unknowns): an overestimate (measured
+#: 5.3-5.4 on the generated caps in nested-dissection order: 12.0 M at N = 134k, 108 M at
+#: N = 1.0 M); the part the factor does not use is never touched.
+FACTOR_ENTRIES_PER_NLOGN = 8.0
 #: Relative cost of a quad in the local step, per element, for balancing the threads (measured
 #: on one thread at 1e5 mixed elements: 0.52 us per Q4, 0.21 us per triangle).
 QUAD_COST = 2.5
@@ -346,11 +353,16 @@ class _Solver:
         ks = []
         pool = self.pool
         tasks, outs = [], []
+        region = self._stiffness_region() if with_stiffness else None
+        at = 0
         for b in self.blocks:
             kk, m = b["elT"].shape
             out = None
             if with_stiffness:
-                out = {key: np.empty((kk, kk, m)) for key in ((0, 0), (0, 1), (1, 1))}
+                out = {}
+                for key in ((0, 0), (0, 1), (1, 1)):
+                    out[key] = region[at : at + kk * kk * m].reshape(kk, kk, m)
+                    at += kk * kk * m
                 ks.append(out)
             fx = np.empty((kk, m))
             fy = np.empty((kk, m))
@@ -376,6 +388,27 @@ class _Solver:
         F[1::2] = Fy
         self.timings["local"] += time.perf_counter() - t
         return ks, F
+
+    def _stiffness_region(self):
+        """One float64 buffer for all element stiffness blocks of a K.
+
+        On large meshes with CHOLMOD it is made as large as the factor is expected to be:
+        the blocks are freed once K is assembled, and the factor's one big allocation then
+        reuses this block, whose first part the stiffness has already touched.  Memory never
+        touched before costs about 2-3 ms per MB on this project's VM; the untouched rest of
+        the block costs nothing.  numpy would advise huge pages for it; that is switched off
+        for this block (huge-page faults on fresh memory were the slow case here).  Measured
+        on the 1e6 mixed cap, fresh processes alternating: factorisation 5.0-5.5 -> 4.2-4.4 s.
+        """
+        size = sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks)
+        if self.n >= REGION_MIN_VERTICES and linalg.backend_name() == "cholmod":
+            dofs = 2.0 * self.n
+            size = max(size, int(FACTOR_ENTRIES_PER_NLOGN * dofs * np.log2(dofs)))
+        with linalg.no_numpy_hugepages():  # the factor's pages, 4 KiB as CHOLMOD's own
+            try:
+                return np.empty(size)
+            except MemoryError:  # address space refused (strict overcommit): the blocks only
+                return np.empty(sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks))
 
     def _element_step(self, b, sl, Px, Py, out, stiffness_on, fx, fy):
         """Forces of the elements ``sl`` of block ``b`` into ``fx``, ``fy`` (and their stiffness

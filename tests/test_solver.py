@@ -410,3 +410,37 @@ def test_threaded_local_step_gives_the_same_blank(monkeypatch):
     assert a.converged and b.converged
     assert a.iterations == b.iterations and a.factorizations == b.factorizations
     assert np.abs(a.uv - b.uv).max() < 1e-9 * 100
+
+
+def test_stiffness_region_sized_for_the_factor_changes_nothing(monkeypatch):
+    """The element stiffness carved out of a factor-sized buffer (``REGION_MIN_VERTICES``
+    patched to 0) gives the same blank, to the bit, as the default; numpy's huge-page
+    advice is restored afterwards."""
+    from rreo_core import linalg, solver
+
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:
+        from numpy.core.multiarray import _set_madvise_hugepage
+    mesh = saddle("mixed", n=30)
+    ref = flatten(mesh)
+    monkeypatch.setattr(solver, "REGION_MIN_VERTICES", 0)
+    sizes = []
+    plain = solver._Solver._stiffness_region
+
+    def spy(self):
+        r = plain(self)
+        sizes.append(r.size)
+        return r
+
+    monkeypatch.setattr(solver._Solver, "_stiffness_region", spy)
+    before = _set_madvise_hugepage(True)
+    _set_madvise_hugepage(before)
+    r = flatten(mesh)
+    assert _set_madvise_hugepage(before) == before
+    assert np.array_equal(r.uv, ref.uv) and r.iterations == ref.iterations
+    blocks = 3 * (9 * len(mesh.triangles) + 16 * len(mesh.quads))
+    if linalg.backend_name() == "cholmod":
+        assert sizes and min(sizes) > blocks  # the factor-sized buffer was used
+    else:
+        assert sizes and min(sizes) == blocks
