@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .mesh import chunks
+
 
 def rest_shapes(vertices: np.ndarray, elements: np.ndarray) -> np.ndarray:
     """Map each element into its own plane: :func:`rest_shapes_soa` as one (m, k, 2) array."""
@@ -34,9 +36,23 @@ def rest_shapes_soa(vertices: np.ndarray, elements: np.ndarray):
         Planar coordinates, centred on the element centroid, counter-clockwise about the
         element normal; the first axis runs from node 0 to node 1.
     """
-    elT = np.ascontiguousarray(np.asarray(elements).T)
+    elements = np.asarray(elements)
+    m, k = elements.shape
+    cols = [np.ascontiguousarray(vertices[:, d]) for d in range(3)]
+    # in cache-sized chunks: the dozens of (k, m) temporaries of a 1e6-element block are
+    # 16-24 MB each otherwise (667k triangles: 0.12-0.22 s unchunked, 0.07-0.1 s chunked)
+    u = np.empty((k, m))
+    v = np.empty((k, m))
+    for s in chunks(m):  # over chunks, not elements
+        u[:, s], v[:, s] = _rest_shapes_chunk(cols, elements[s])
+    return u, v
+
+
+def _rest_shapes_chunk(cols, elements):
+    """:func:`rest_shapes_soa` of one chunk, from the vertex coordinate columns."""
+    elT = np.ascontiguousarray(elements.T)
     k = elT.shape[0]
-    C = [np.ascontiguousarray(vertices[:, d])[elT] for d in range(3)]  # 3 x (k, m)
+    C = [c[elT] for c in cols]  # 3 x (k, m)
     C = [c - c.sum(axis=0) / k for c in C]
     # Newell normal: sum over edges of p_i x p_{i+1}
     nx = sum(C[1][i] * C[2][(i + 1) % k] - C[2][i] * C[1][(i + 1) % k] for i in range(k))
