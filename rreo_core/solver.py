@@ -96,10 +96,14 @@ MAX_THREADS = 8
 #: From this many vertices on (with CHOLMOD) the element stiffness blocks are carved out of
 #: a buffer as large as the expected factor, which the factor then reuses (``_stiffness_region``).
 REGION_MIN_VERTICES = 100_000
-#: ... whose size is this many entries per ``N log2 N`` (N unknowns): an overestimate (measured
-#: 5.3-5.4 on the generated caps in nested-dissection order: 12.0 M at N = 134k, 108 M at
-#: N = 1.0 M); the part the factor does not use is never touched.
-FACTOR_ENTRIES_PER_NLOGN = 8.0
+#: ... whose size is this many entries per ``N log2 N`` (N unknowns).  CHOLMOD's supernodal
+#: factor (with the zeros of its relaxed supernodes) needed more than 6 and at most 7 on the
+#: 1e6-element mixed cap, at most 7 on the other 1e6 meshes of ``benchmarks/scale.py``.  A
+#: factor that does not fit is allocated elsewhere, as without the buffer; the part of the
+#: buffer it does not use is never touched, but later allocations may land there (fresh
+#: memory), so the estimate is not made larger than needed (8: 100 MB more fresh memory
+#: in the iterations at 1e6 mixed).
+FACTOR_ENTRIES_PER_NLOGN = 7.0
 #: Relative cost of a quad in the local step, per element, for balancing the threads (measured
 #: on one thread at 1e5 mixed elements: 0.52 us per Q4, 0.21 us per triangle).
 QUAD_COST = 2.5
