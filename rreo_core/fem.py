@@ -271,36 +271,34 @@ class Assembler:
         it = np.int32 if self.nnz < 2**31 - 1 else np.int64
         # first CSR position (row 2r) of every block, p0, and its row-(2r + 1) twin p1 =
         # p0 + 2 rowlen[r]; the block at block position k of node row r has p0 = 2 bptr[r] + 2 k
-        ar = np.arange(p, dtype=np.int64)
-        self._pos = {}
-        for name, row, col, first in (("up", lo, hi, bptr[:-1] + nlow + 1), ("low", hi, lo, bptr[:-1])):
-            order, _ = argsort_keys(row * np.int64(n) + col, n * n)
-            r = row[order]
-            start = np.zeros(n, dtype=np.int64)
-            np.cumsum((nup if name == "up" else nlow)[:-1], out=start[1:])
-            p0 = np.empty(p, dtype=np.int64)
-            p0[order] = 2 * (bptr[r] + first[r] - start[r] + ar)
-            p1 = p0 + 2 * rowlen[row]
-            self._pos[name] = (p0.astype(it), p1.astype(it), col)
-            del order, r, start
-        d = np.arange(n, dtype=np.int64)
-        p0 = 2 * (bptr[:-1] + bptr[:-1] + nlow)
-        self._pos["diag"] = (p0.astype(it), (p0 + 2 * rowlen).astype(it), d)
         self.indptr = np.empty(self.n + 1, dtype=it)
         self.indptr[0:-1:2] = 4 * bptr[:-1]
         self.indptr[1::2] = 4 * bptr[:-1] + 2 * rowlen
         self.indptr[-1] = self.nnz
         self.indices = np.empty(self.nnz, dtype=it)
-        for p0, p1, col in self._pos.values():
+        self._pos = {}
+
+        def place(name, p0, row, col):
+            """Keep the block positions (p0, p1) of ``name`` and write their DOF columns."""
+            p1 = p0 + 2 * rowlen[row]
             c = (2 * col).astype(it)
-            self.indices[p0] = c
-            self.indices[p1] = c
-            c += 1
-            self.indices[p0 + 1] = c
-            self.indices[p1 + 1] = c
-        for name in ("up", "low"):  # the columns are in the pattern now
-            self._pos[name] = self._pos[name][:2]
-        self._pos["diag"] = self._pos["diag"][:2]
+            for q in (p0, p1):  # the two DOF rows of each block
+                self.indices[q] = c
+                self.indices[q + 1] = c + 1
+            self._pos[name] = (p0.astype(it), p1.astype(it))
+
+        ar = np.arange(p, dtype=np.int64)
+        for name, row, col, first, count in (("up", lo, hi, bptr[:-1] + nlow + 1, nup), ("low", hi, lo, bptr[:-1], nlow)):
+            order, _ = argsort_keys(row * np.int64(n) + col, n * n)
+            r = row[order]
+            start = np.zeros(n, dtype=np.int64)
+            np.cumsum(count[:-1], out=start[1:])
+            p0 = np.empty(p, dtype=np.int64)
+            p0[order] = 2 * (bptr[r] + first[r] - start[r] + ar)
+            del order, r, start
+            place(name, p0, row, col)
+        d = np.arange(n, dtype=np.int64)
+        place("diag", 2 * (bptr[:-1] + bptr[:-1] + nlow), d, d)
         del lo, hi, pairs
         # per element block: the pair of every local corner pair i < j (in sorted (i, j)
         # order, so that the sums do not depend on how ``local`` was built) and whether the
@@ -339,8 +337,7 @@ class Assembler:
         d11 = np.zeros(nv)
         for el, comp, keys, pid, lo_first in zip(self.blocks, comp_blocks, self._ij, self._pair_of, self._i_is_lo):
             c00, c01, c11 = comp[(0, 0)], comp[(0, 1)], comp[(1, 1)]
-            m, k = el.shape
-            corner = np.arange(k)
+            corner = np.arange(el.shape[1])
             elT = el.T.ravel()
             d00 += np.bincount(elT, weights=c00[corner, corner].ravel(), minlength=nv)
             d01 += np.bincount(elT, weights=c01[corner, corner].ravel(), minlength=nv)

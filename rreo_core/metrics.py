@@ -183,19 +183,28 @@ def element_strains(mesh: SurfaceMesh, uv, rest_blocks):
     return area, major, minor
 
 
-def _edge_length_errors(v, uv, edges):
-    """(e,) 3D edge lengths and squared relative flat length errors (NaN/inf where 0)."""
-    l3, r2 = np.empty(len(edges)), np.empty(len(edges))
-    V, UV = _columns(v), _columns(uv)
+def edge_lengths(x, edges):
+    """(e,) lengths of the ``edges`` (e, 2) in the (n, d) coordinates ``x``, one coordinate at a
+    time and in chunks (no (e, d) temporaries)."""
+    out = np.empty(len(edges))
+    cols = _columns(np.asarray(x, dtype=float))
     for s in _chunks(len(edges)):
         a, b = edges[s, 0], edges[s, 1]
-        dx, dy, dz = (c[a] - c[b] for c in V)
-        l3s = np.sqrt(dx * dx + dy * dy + dz * dz)
-        du, dv = (c[a] - c[b] for c in UV)
-        l2s = np.sqrt(du * du + dv * dv)
-        l3[s] = l3s
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r2[s] = ((l2s - l3s) / l3s) ** 2
+        acc = None
+        for c in cols:  # over the d coordinates
+            t = c[a] - c[b]
+            t *= t
+            acc = t if acc is None else acc + t
+        out[s] = np.sqrt(acc)
+    return out
+
+
+def _edge_length_errors(v, uv, edges):
+    """(e,) 3D edge lengths and squared relative flat length errors (NaN/inf where 0)."""
+    l3 = edge_lengths(v, edges)
+    l2 = edge_lengths(uv, edges)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r2 = ((l2 - l3) / l3) ** 2
     return l3, r2
 
 

@@ -404,7 +404,8 @@ class _Solver:
         for this block (huge-page faults on fresh memory were the slow case here).  Measured
         on the 1e6 mixed cap, fresh processes alternating: factorisation 5.0-5.5 -> 4.2-4.4 s.
         """
-        size = sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks)
+        blocks = sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks)
+        size = blocks
         if self.n >= REGION_MIN_VERTICES and linalg.backend_name() == "cholmod":
             dofs = 2.0 * self.n
             size = max(size, int(FACTOR_ENTRIES_PER_NLOGN * dofs * np.log2(dofs)))
@@ -412,7 +413,7 @@ class _Solver:
             try:
                 return np.empty(size)
             except MemoryError:  # address space refused (strict overcommit): the blocks only
-                return np.empty(sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks))
+                return np.empty(blocks)
 
     def _element_step(self, b, sl, Px, Py, out, stiffness_on, fx, fy):
         """Forces of the elements ``sl`` of block ``b`` into ``fx``, ``fy`` (and their stiffness
@@ -601,21 +602,6 @@ def _anderson_coefficients(dF, f):
     return gs / d
 
 
-def _mean_edge_length(mesh: SurfaceMesh) -> float:
-    """Mean 3D edge length, one coordinate at a time (no (e, 3) temporaries: at 1e6
-    elements the row-wise norm of gathered rows took 0.3 s, this 0.1 s)."""
-    edges, _, _ = mesh.edge_table
-    a, b = edges[:, 0], edges[:, 1]
-    s = np.zeros(len(edges))
-    for d in range(3):  # x, y, z
-        c = np.ascontiguousarray(mesh.vertices[:, d])
-        t = c[a]
-        t -= c[b]
-        t *= t
-        s += t
-    return float(np.sqrt(s, out=s).mean()) if len(s) else 0.0
-
-
 def _remove_rigid(q, P):
     """Project the (n, 2) step ``q`` onto the complement of the rigid modes about ``P``."""
     n = len(q)
@@ -647,7 +633,7 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
 def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     theta, tol, max_iter, mode = opts["theta"], opts["tol"], opts["max_iter"], opts["mode"]
     warnings = []
-    h = _mean_edge_length(mesh)
+    h = float(np.mean(metrics.edge_lengths(mesh.vertices, mesh.edge_table[0])))
     size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size
     h_rel = h / size  # the mean edge length in those units (for the heuristics below)
     t = time.perf_counter()
