@@ -491,3 +491,126 @@ def test_mesh_errors_are_prefixed_with_the_file_name(tmp_path):
 def test_supported_extensions_cover_every_reader():
     assert set(SUPPORTED_EXTENSIONS.values()) == {"obj", "off", "stl", "ply", "abaqus", "nastran", "lsdyna"}
     assert issubclass(FileFormatError, InputError)
+
+
+# ----------------------------------------------------------------------------- vectorised line helpers
+def _random_lines(rng, n, alphabet=b"0123456789 .,-+eE$*\tGRIDxyz"):
+    lines = []
+    same = rng.random() < 0.4
+    length = int(rng.integers(0, 90))
+    for _ in range(n):
+        k = length if same else int(rng.integers(0, 90))
+        lines.append(bytes(rng.choice(np.frombuffer(alphabet, dtype=np.uint8), k)))
+    return lines
+
+
+def test_padded_spans_match_python_ljust_and_cut():
+    """Every line, blank-padded or cut to the width: the strided fast path (lines of one
+    length), the chunked gather (any lengths, chunks of 5 lines here) and spans that skip lines."""
+    from rreo_core.readers import _common as C
+
+    rng = np.random.default_rng(7)
+    chunk = C.PAD_CHUNK_LINES
+    C.PAD_CHUNK_LINES = 5
+    try:
+        for _ in range(300):
+            lines = _random_lines(rng, int(rng.integers(0, 30)))
+            text = b"\n".join(lines) + (b"\n" if rng.random() < 0.3 else b"")
+            width = int(rng.integers(1, 100))
+            expect = [ln[:width].ljust(width) for ln in text.split(b"\n")]
+            got = C.padded_lines(text, width)
+            assert [bytes(r) for r in got] == expect
+            b = np.frombuffer(text, dtype=np.uint8)
+            starts, ends, numbers = C.nonblank_line_spans(text, 10)
+            all_lines = text.split(b"\n")
+            keep = [i for i, ln in enumerate(all_lines) if ln.strip(b" \t\x0b\x0c")]
+            assert list(numbers) == [10 + i for i in keep]
+            assert [bytes(b[s:e]) for s, e in zip(starts, ends)] == [all_lines[i] for i in keep]
+            assert [bytes(r) for r in C.padded_spans(b, starts, ends, width)] == [
+                all_lines[i][:width].ljust(width) for i in keep]
+            assert C.spans_text(b, starts, ends) == b"\n".join(all_lines[i] for i in keep)
+            has = C.any_in_spans(b == ord(","), starts, ends)
+            assert list(has) == [b"," in all_lines[i] for i in keep]
+    finally:
+        C.PAD_CHUNK_LINES = chunk
+
+
+def test_fixed_field_values_equal_the_token_path_or_decline():
+    """Direct conversion of fixed-width fields gives the numbers of the tokenising path
+    bit for bit, blank fields 0, and declines (None) on anything but one plain number per field."""
+    from rreo_core.readers import _common as C
+
+    rng = np.random.default_rng(3)
+    vals = rng.normal(scale=10.0 ** rng.integers(-6, 7, 400), size=400)
+    cells = [("%16.9g" % v).encode() for v in vals[:200]] + [("%16.6e" % v).encode() for v in vals[200:]]
+    cells[5] = b" " * 16
+    text = b"\n".join(b"".join(cells[i : i + 4]) for i in range(0, 400, 4))
+    mat = C.padded_lines(text, 64)
+    got = C.fixed_field_values(mat, [16] * 4)
+    src = C.Source("t", text)
+    ref, counts = C.numbers_per_line(src, C.fixed_fields_text(mat, [16] * 4))
+    assert (counts == 4).all()
+    np.testing.assert_array_equal(got, ref.reshape(-1, 4))
+    assert got[1, 1] == 0.0  # the blank field
+    for bad in (b"   1.5 2.5      ", b"        1_000.0 ", b"         1.5D+03", b"      abc       ", b"1.5\x00"):
+        m = C.padded_lines(bad.ljust(16), 16)
+        assert C.fixed_field_values(m, [16]) is None, bad
+
+
+def test_nastran_free_fields_match_python_split():
+    """The vectorised free-field split equals splitting each line at '$' and ',' in Python,
+    each field stripped and cut to 16 bytes (field 0: the card name, then 8 data fields)."""
+    from rreo_core.readers import fe
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        lines = _random_lines(rng, int(rng.integers(1, 40)), alphabet=b"0123456789 .,,,-+eE$*\tGRIDxyz")
+        body = b"\n".join(lines)
+        b = np.frombuffer(body, dtype=np.uint8)
+        starts = np.concatenate(([0], np.cumsum([len(x) + 1 for x in lines])[:-1])).astype(np.int64)
+        ends = starts + np.array([len(x) for x in lines], dtype=np.int64)
+        got = fe._free_fields(b, starts, ends)
+        for row, ln in enumerate(lines):
+            parts = [p.strip()[:16] for p in ln.split(b"$")[0].split(b",")][:9]
+            parts += [b""] * (9 - len(parts))
+            assert list(got[row]) == [p.rstrip(b"\x00") for p in parts], ln
+
+
+def test_large_fe_decks_read_back_exactly(tmp_path):
+    """A 20k-element mixed deck in LS-DYNA fixed and free format and Nastran small, large
+    and free field: every file reads back to the same mesh, exactly (values printed with 17
+    significant digits; coordinates that fit in 8 characters)."""
+    rng = np.random.default_rng(5)
+    n = 100
+    xs, ys = np.meshgrid(np.arange(n + 1) * 1.25, np.arange(n + 1) * 0.75)
+    V = np.column_stack([xs.ravel(), ys.ravel(), rng.integers(-4000, 4000, xs.size) / 8.0])
+    g = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
+    Q = np.column_stack([g, g + 1, g + n + 2, g + n + 1])
+    split = rng.random(len(Q)) < 0.5
+    T = np.concatenate([Q[split][:, [0, 1, 2]], Q[split][:, [0, 2, 3]]])
+    Q = Q[~split]
+    ids = np.arange(1, len(V) + 1)
+    el = [(i + 1, list(t)) for i, t in enumerate((T + 1).tolist())]
+    el += [(len(T) + i + 1, list(q)) for i, q in enumerate((Q + 1).tolist())]
+    files = {}
+    files["fixed.k"] = "*KEYWORD\n*NODE\n" + "".join(
+        "%8d%16s%16s%16s\n" % (i, *("%.10g" % c for c in v)) for i, v in zip(ids, V)) + "*ELEMENT_SHELL\n" + "".join(
+        "%8d%8d" % (e, 1) + "".join("%8d" % x for x in (c + [c[-1]] if len(c) == 3 else c)) + "\n" for e, c in el) + "*END\n"
+    files["free.k"] = "*KEYWORD\n*NODE\n" + "".join(
+        "%d,%r,%r,%r\n" % (i, *v) for i, v in zip(ids, V.tolist())) + "*ELEMENT_SHELL\n" + "".join(
+        "%d,1,%s\n" % (e, ",".join(map(str, c + [c[-1]] if len(c) == 3 else c))) for e, c in el) + "*END\n"
+    card = lambda e, c: ("CTRIA3" if len(c) == 3 else "CQUAD4")
+    files["small.bdf"] = "BEGIN BULK\n" + "".join(
+        "GRID    %8d        %8s%8s%8s\n" % (i, *("%.8g" % c for c in v)) for i, v in zip(ids, V)) + "".join(
+        "%-8s%8d%8d" % (card(e, c), e, 1) + "".join("%8d" % x for x in c) + "\n" for e, c in el) + "ENDDATA\n"
+    files["large.bdf"] = "BEGIN BULK\n" + "".join(
+        "GRID*   %16d                %16s%16s\n*       %16s\n" % (i, *("%.10g" % c for c in v)) for i, v in zip(ids, V)) + "".join(
+        "%-8s%8d%8d" % (card(e, c), e, 1) + "".join("%8d" % x for x in c) + "\n" for e, c in el) + "ENDDATA\n"
+    files["free.bdf"] = "BEGIN BULK\n" + "".join(
+        "GRID,%d,,%r,%r,%r\n" % (i, *v) for i, v in zip(ids, V.tolist())) + "".join(
+        "%s,%d,1,%s $ shell\n" % (card(e, c), e, ",".join(map(str, c))) for e, c in el) + "ENDDATA\n"
+    for name, text in files.items():
+        m = read_mesh(_write(tmp_path / name, text))
+        np.testing.assert_array_equal(m.vertices, V, err_msg=name)
+        np.testing.assert_array_equal(m.triangles, T, err_msg=name)
+        np.testing.assert_array_equal(m.quads, Q, err_msg=name)

@@ -284,6 +284,102 @@ def collapse_degenerate_quads(quads: np.ndarray, triangles: np.ndarray):
     return tris, quads[~one]
 
 
+#: Lines per chunk in :func:`padded_spans` (its (lines, width) index temporaries stay a few MB
+#: instead of 1 GB for the 1.7 M lines of a 10^6-element LS-DYNA deck).
+PAD_CHUNK_LINES = 8192
+#: ... or as many lines as make this many bytes, for narrow matrices.
+PAD_CHUNK_BYTES = 1 << 20
+
+#: What a line holds besides blanks to count as non-blank (the readers' blank set).
+_BLANK = np.zeros(256, dtype=bool)
+_BLANK[list(b" \t\x0b\x0c\n")] = True
+
+
+def nonblank_line_spans(data: bytes, first_line: int = 1):
+    """Byte spans of the lines of ``data`` that hold more than blanks (space, tab, VT, FF).
+
+    Returns
+    -------
+    starts, ends : (k,) int64
+        ``data[starts[i]:ends[i]]`` is the i-th non-blank line, without its newline.
+    numbers : (k,) int64
+        Their line numbers, ``first_line`` for the first line of ``data``.
+    """
+    b = np.frombuffer(data, dtype=np.uint8)
+    starts = line_starts(data)
+    ends = np.concatenate((starts[1:] - 1, [b.size]))
+    keep = any_in_spans(~_BLANK[b], starts, ends)
+    return starts[keep], ends[keep], first_line + np.flatnonzero(keep).astype(np.int64)
+
+
+def any_in_spans(mask: np.ndarray, starts, ends) -> np.ndarray:
+    """(k,) bool: whether ``mask[starts[i]:ends[i]]`` has a True (one ``reduceat``, no per-byte
+    counts: a cumulative count over a 10^6-element deck was 640 MB of fresh memory)."""
+    starts = np.asarray(starts, dtype=np.int64)
+    ends = np.asarray(ends, dtype=np.int64)
+    if starts.size == 0:
+        return np.zeros(0, dtype=bool)
+    ext = np.concatenate((mask, [False]))  # an index equal to the size is valid
+    pairs = np.empty(2 * starts.size, dtype=np.int64)
+    pairs[0::2] = starts
+    pairs[1::2] = ends
+    out = np.logical_or.reduceat(ext, pairs)[0::2]
+    return out & (ends > starts)  # reduceat gives mask[start] for an empty span
+
+
+def spans_text(b: np.ndarray, starts, ends) -> bytes:
+    """The spans joined by newlines, as one ``bytes`` (gathered in chunks of lines, no
+    per-line objects)."""
+    n = len(starts)
+    if n == 0:
+        return b""
+    lengths = (ends - starts) + 1  # each span and the byte after it, a newline
+    out = np.empty(int(lengths.sum()), dtype=np.uint8)
+    ext = np.concatenate((b, [ord("\n")])).astype(np.uint8)  # the last span may end the data
+    at = 0
+    for lo in range(0, n, PAD_CHUNK_LINES):  # over chunks of lines, not lines
+        hi = min(lo + PAD_CHUNK_LINES, n)
+        ln = lengths[lo:hi]
+        first = np.concatenate(([0], np.cumsum(ln)[:-1]))
+        idx = np.arange(int(ln.sum()), dtype=np.int64) + np.repeat(starts[lo:hi] - first, ln)
+        out[at : at + idx.size] = ext[idx]
+        at += idx.size
+    out[np.cumsum(lengths) - 1] = ord("\n")
+    return out.tobytes()[:-1]
+
+
+def padded_spans(b: np.ndarray, starts, ends, width: int) -> np.ndarray:
+    """(k, width) uint8 matrix of the spans ``b[starts[i]:ends[i]]``, space-padded / truncated.
+
+    Spans of one length that follow each other line by line (what fixed-format writers
+    produce) are a strided view of the data; others are gathered in chunks of
+    :data:`PAD_CHUNK_LINES`.  Measured on a 10^6-element LS-DYNA deck (1.7 M lines): 8.9 s
+    -> 0.3 s (the former one-shot gather built 1 GB of indices).
+    """
+    n = len(starts)
+    lengths = ends - starts
+    out = np.full((n, width), ord(" "), dtype=np.uint8)
+    if n == 0 or b.size == 0:
+        return out
+    ell = int(lengths[0])
+    if (lengths == ell).all() and (np.diff(starts) == ell + 1).all():
+        w = min(ell, width)
+        if w:
+            out[:, :w] = np.lib.stride_tricks.as_strided(
+                b[int(starts[0]) :], shape=(n, w), strides=(ell + 1, 1), writeable=False
+            )
+        return out
+    ext = np.concatenate((b, [ord(" ")])).astype(np.uint8)  # index b.size: a space
+    cols = np.arange(width, dtype=np.int64)
+    chunk = max(PAD_CHUNK_LINES, PAD_CHUNK_BYTES // max(width, 1))
+    for lo in range(0, n, chunk):  # over chunks of lines, not lines
+        hi = min(lo + chunk, n)
+        idx = starts[lo:hi, None] + cols[None, :]
+        np.copyto(idx, b.size, where=cols[None, :] >= lengths[lo:hi, None])
+        out[lo:hi] = ext[idx]
+    return out
+
+
 def padded_lines(text: bytes, width: int) -> np.ndarray:
     """(L, width) uint8 matrix of the lines of ``text``, space-padded / truncated.
 
@@ -291,14 +387,35 @@ def padded_lines(text: bytes, width: int) -> np.ndarray:
     """
     b = np.frombuffer(text, dtype=np.uint8)
     starts = line_starts(text)
-    ends = np.concatenate((starts[1:] - 1, [b.size]))
-    lengths = ends - starts
-    cols = np.arange(width)
-    idx = starts[:, None] + cols[None, :]
-    inside = cols[None, :] < lengths[:, None]
-    out = np.full((starts.size, width), ord(" "), dtype=np.uint8)
-    if b.size:
-        out[inside] = b[np.minimum(idx[inside], b.size - 1)]
+    return padded_spans(b, starts, np.concatenate((starts[1:] - 1, [b.size])), width)
+
+
+#: Bytes of a fixed-column field that :func:`fixed_field_values` converts directly: digits,
+#: sign, point, exponent, blanks, and the letters of nan / inf / infinity.
+_NUMBER_BYTES = np.zeros(256, dtype=bool)
+_NUMBER_BYTES[list(b"0123456789+-.eE \t\x0b\x0cnaiftyNAIFTY")] = True
+
+
+def fixed_field_values(matrix: np.ndarray, widths):
+    """The fixed-width fields of padded lines as numbers, (L, len(widths)); blank fields 0.
+
+    Each field is converted at once as a column of byte strings (about 3x faster than
+    joining the fields into text and tokenising it at 10^6 elements).  Returns None when a
+    field is anything but one plain number; the caller then takes the token path
+    (:func:`fixed_fields_text` + :func:`numbers_per_line`), which names the bad field.
+    """
+    out = np.empty((matrix.shape[0], len(widths)))
+    col = 0
+    for k, w in enumerate(widths):  # over the few fields of a card
+        f = np.array(matrix[:, col : col + w], dtype=np.uint8, order="C", copy=True)
+        col += w
+        if not _NUMBER_BYTES[f].all():
+            return None
+        f[_WS[f].all(axis=1), w - 1] = ord("0")  # a blank field is 0
+        try:
+            out[:, k] = f.view(f"S{w}").ravel().astype(np.float64)
+        except ValueError:  # e.g. two numbers in one field
+            return None
     return out
 
 

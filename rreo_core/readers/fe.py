@@ -3,8 +3,10 @@
 Only what describes a shell surface is read (nodes and shell / membrane / plane
 elements); every other keyword or card is skipped.  Node ids are arbitrary integers,
 mapped to 0..n-1 in file order.  Work is vectorised per keyword block: the Python-level
-loops run over keywords, element types and coordinate systems, never over nodes or
-elements (except the free-field Nastran lines, split one by one).
+loops run over keywords, element types, coordinate systems and chunks of lines, never
+over nodes or elements.  LS-DYNA and Nastran lines are byte spans of the file (no
+per-line objects); fixed-column fields are converted a column at a time, free-field
+Nastran lines split at their commas all at once.
 """
 
 from __future__ import annotations
@@ -18,11 +20,16 @@ from ._common import (
     Source,
     as_indices,
     check_finite,
+    _WS,
     collapse_degenerate_quads,
+    any_in_spans,
+    fixed_field_values,
     fixed_fields_text,
+    nonblank_line_spans,
     normalise_newlines,
     numbers_per_line,
-    padded_lines,
+    padded_spans,
+    spans_text,
 )
 
 log = logging.getLogger(__name__)
@@ -330,26 +337,30 @@ def read_lsdyna(src: Source):
     return _assemble(src, [part])
 
 
-def _dyna_table(src, lines, numbers, widths, what):
-    """Numbers of LS-DYNA card lines: fixed columns, or comma free format per line.
+def _dyna_table(src, b, starts, ends, numbers, widths, what):
+    """Numbers of LS-DYNA card lines (the spans ``b[starts:ends]``): fixed columns, or comma
+    free format per line.
 
     Returns (m, len(widths)) float; blank or missing fields are 0.
     """
-    if not lines:
-        return np.zeros((0, len(widths)))
-    arr = np.array(lines, dtype=object)
-    free = np.fromiter((b"," in ln for ln in lines), dtype=bool, count=len(lines))
-    out = np.zeros((len(lines), len(widths)))
-    if (~free).any():
-        text = b"\n".join(arr[~free])
-        mat = padded_lines(text, sum(widths))
-        vals, counts = numbers_per_line(src, fixed_fields_text(mat, widths), numbers[~free], what)
-        if (counts != len(widths)).any():
-            i = int(np.flatnonzero(counts != len(widths))[0])
-            raise src.error(f"cannot split the fixed-column fields (a {what} has a space inside?)", numbers[~free][i])
-        out[~free] = vals.reshape(-1, len(widths))
+    out = np.zeros((len(starts), len(widths)))
+    if len(starts) == 0:
+        return out
+    free = any_in_spans(b == ord(","), starts, ends)
+    fixed = ~free
+    if fixed.any():
+        mat = padded_spans(b, starts[fixed], ends[fixed], sum(widths))
+        vals = fixed_field_values(mat, widths)
+        if vals is None:  # not all plain numbers: the token path finds and names the bad one
+            vals, counts = numbers_per_line(src, fixed_fields_text(mat, widths), numbers[fixed], what)
+            if (counts != len(widths)).any():
+                i = int(np.flatnonzero(counts != len(widths))[0])
+                raise src.error(f"cannot split the fixed-column fields (a {what} has a space inside?)",
+                                numbers[fixed][i])
+            vals = vals.reshape(-1, len(widths))
+        out[fixed] = vals
     if free.any():
-        text = b"\n".join(arr[free])
+        text = spans_text(b, starts[free], ends[free])
         text = re.sub(rb"(?m)(^|,)[ \t]*(?=,|$)", rb"\g<1>0", text).replace(b",", b" ")
         vals, counts = numbers_per_line(src, text, numbers[free], what)
         out[free] = _take_padded(vals, _row_starts(counts), counts, 0, len(widths))
@@ -357,9 +368,10 @@ def _dyna_table(src, lines, numbers, widths, what):
 
 
 def _dyna_nodes(src, block, first_line, wide):
-    lines, numbers = _nonempty_lines(block, first_line)
+    starts, ends, numbers = nonblank_line_spans(block, first_line)
+    b = np.frombuffer(block, dtype=np.uint8)
     widths = [10 if wide else 8, 16, 16, 16]
-    table = _dyna_table(src, lines, numbers, widths, "number in a *NODE line")
+    table = _dyna_table(src, b, starts, ends, numbers, widths, "number in a *NODE line")
     ids = as_indices(src, table[:, 0], "node id", lambda i: int(numbers[i]))
     xyz = table[:, 1:4]
     check_finite(src, xyz, lambda i: int(numbers[i]))
@@ -367,15 +379,16 @@ def _dyna_nodes(src, block, first_line, wide):
 
 
 def _dyna_shells(src, block, first_line, extra, wide):
-    lines, numbers = _nonempty_lines(block, first_line)
+    starts, ends, numbers = nonblank_line_spans(block, first_line)
     per = 1 + extra
-    if len(lines) % per:
+    if len(starts) % per:
         raise src.error(
-            f"*ELEMENT_SHELL with this option needs {per} lines per element; the block has {len(lines)}",
+            f"*ELEMENT_SHELL with this option needs {per} lines per element; the block has {len(starts)}",
             int(numbers[-1]),
         )
-    lines, numbers = lines[::per], numbers[::per]
-    table = _dyna_table(src, lines, numbers, [10 if wide else 8] * 10, "number in an *ELEMENT_SHELL line")
+    starts, ends, numbers = starts[::per], ends[::per], numbers[::per]
+    b = np.frombuffer(block, dtype=np.uint8)
+    table = _dyna_table(src, b, starts, ends, numbers, [10 if wide else 8] * 10, "number in an *ELEMENT_SHELL line")
     refs = as_indices(src, table[:, 2:6], "node id", lambda p: int(numbers[p // 4]))
     refs[:, 3] = np.where(refs[:, 3] == 0, refs[:, 2], refs[:, 3])  # n4 = 0: a triangle
     tri = refs[:, 2] == refs[:, 3]
@@ -464,38 +477,103 @@ def _nas_lines(src, data):
     body = data[first : first + stop.start()] if stop else data[first:]
     first_line = data.count(b"\n", 0, first) + 1
     body = re.sub(rb"(?m)^[ \t]*\$[^\n]*", b"", body).expandtabs(8)
-    lines, numbers = _nonempty_lines(body, first_line)
-    if not lines:
+    starts, ends, numbers = nonblank_line_spans(body, first_line)
+    if not len(starts):
         raise src.error("no Nastran bulk data found")
-    arr = np.array(lines, dtype=object)
-    free = np.fromiter((b"," in ln[:80] for ln in lines), dtype=bool, count=len(lines))
-    mat = padded_lines(b"\n".join(lines), 80)
-    f0 = mat[:, :8]
+    b = np.frombuffer(body, dtype=np.uint8)
+    free = any_in_spans(b == ord(","), starts, np.minimum(ends, starts + 80))
+    f0 = padded_spans(b, starts, ends, 8)  # the name field of every line
     large = (f0 == ord("*")).any(axis=1)
-    fields = np.zeros((len(lines), 8), dtype="S16")
+    fields = np.zeros((len(starts), 8), dtype="S16")
     nf = np.where(large, 4, 8)
-    small = ~large & ~free
-    fields[small] = np.ascontiguousarray(mat[small, 8:72]).view("S8").reshape(-1, 8)
-    big = large & ~free
-    fields[big, :4] = np.ascontiguousarray(mat[big, 8:72]).view("S16").reshape(-1, 4)
+    fx = np.flatnonzero(~free)
+    mat = padded_spans(b, starts[fx], ends[fx], 80)  # fixed-field lines: columns 9-72
+    lg = large[fx]
+    fields[fx[~lg]] = np.ascontiguousarray(mat[~lg, 8:72]).view("S8").reshape(-1, 8)
+    fields[fx[lg], :4] = np.ascontiguousarray(mat[lg, 8:72]).view("S16").reshape(-1, 4)
+    del mat
     first_field = np.ascontiguousarray(f0).view("S8").ravel()
     if free.any():
         fi = np.flatnonzero(free)
-        split = [ln.split(b"$")[0].split(b",") for ln in arr[fi]]
-        heads = [s[0].strip()[:16] for s in split]
-        first_field[fi] = [h[:8] for h in heads]
-        lg = np.array([b"*" in h for h in heads], dtype=bool)
+        split = _free_fields(b, starts[fi], ends[fi])  # (k, 9) S16: the name, 8 fields
+        first_field[fi] = split[:, 0]  # its first 8 bytes
+        lg = (split[:, 0:1].view(np.uint8).reshape(len(fi), 16) == ord("*")).any(axis=1)
         nf[fi] = np.where(lg, 4, 8)
-        for row, s, is_large in zip(fi, split, lg):  # free-field lines only
-            vals = [v.strip()[:16] for v in s[1 : 1 + (4 if is_large else 8)]]
-            fields[row, : len(vals)] = vals
-    c0 = mat[:, 0]
+        fields[fi[~lg]] = split[~lg, 1:9]
+        fields[fi[lg], :4] = split[lg, 1:5]
+    c0 = f0[:, 0]
     head = np.char.strip(first_field)
     cont = (c0 == ord("+")) | (c0 == ord("*")) | (c0 == ord(",")) | (head == b"")
     if cont[0]:
         raise src.error("continuation line without a card before it", numbers[0])
     names = np.char.upper(np.char.rstrip(head, b"*"))
     return names, ~cont, fields, nf, numbers
+
+
+#: Fields kept of a free-field line: the card name and eight data fields.
+_FREE_FIELDS = 9
+
+
+def _free_fields(b, starts, ends):
+    """Comma-separated fields of free-field lines, each stripped and cut to 16 bytes.
+
+    Text from a ``$`` on is a comment.  Works on all the lines' bytes at once: a byte's
+    field is the number of commas before it in its line; each field keeps the bytes from
+    its first to its last non-blank one.
+
+    Returns
+    -------
+    (k, 9) S16
+        Field 0 is the card name, fields 1-8 its data fields (``b""`` where absent).
+    """
+    k = len(starts)
+    out = np.zeros((k, _FREE_FIELDS, 16), dtype=np.uint8)
+    for lo in range(0, k, FREE_CHUNK_LINES):  # over chunks of lines: per-byte temporaries stay small
+        hi = min(lo + FREE_CHUNK_LINES, k)
+        _free_fields_into(out[lo:hi], b, starts[lo:hi], ends[lo:hi])
+    return out.view("S16").reshape(k, _FREE_FIELDS)
+
+
+#: Lines per chunk of :func:`_free_fields` (at 10^6 elements one pass over all lines built
+#: gigabytes of per-byte index arrays).
+FREE_CHUNK_LINES = 16384
+
+
+def _free_fields_into(out, b, starts, ends):
+    """:func:`_free_fields` of one chunk of lines into ``out`` ((k, 9, 16) uint8, zeros)."""
+    k = len(starts)
+    lengths = ends - starts
+    total = int(lengths.sum())
+    if total == 0:
+        return
+    row = np.repeat(np.arange(k, dtype=np.int64), lengths)
+    row_first = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+    rf = row_first[row]  # index of the first byte of each byte's line
+    pos = np.arange(total, dtype=np.int64) - rf  # position in the line
+    byte = b[starts[row] + pos]
+
+    def before_in_line(mask):  # how many bytes of ``mask`` precede each byte in its line
+        c = np.cumsum(mask, dtype=np.int64) - mask
+        return c - c[rf]
+
+    keep = (before_in_line(byte == ord("$")) == 0) & (byte != ord("$"))
+    field = before_in_line(byte == ord(","))
+    keep &= (byte != ord(",")) & (field < _FREE_FIELDS)
+    solid = keep & ~_WS[byte]
+    group = row * _FREE_FIELDS + np.minimum(field, _FREE_FIELDS - 1)  # (later fields are not kept)
+    g_solid = group[solid]  # non-decreasing: bytes in line order, fields in order
+    p_solid = pos[solid]
+    first = np.full(k * _FREE_FIELDS, -1, dtype=np.int64)
+    last = np.full(k * _FREE_FIELDS, -2, dtype=np.int64)
+    if g_solid.size:  # the first and last non-blank byte of each field
+        change = np.flatnonzero(g_solid[1:] != g_solid[:-1])
+        heads = np.concatenate(([0], change + 1))
+        tails = np.concatenate((change, [g_solid.size - 1]))
+        first[g_solid[heads]] = p_solid[heads]
+        last[g_solid[tails]] = p_solid[tails]
+    off = pos - first[group]
+    inside = keep & (off >= 0) & (pos <= last[group]) & (off < 16)
+    out.reshape(-1, 16)[group[inside], off[inside]] = byte[inside]
 
 
 def _nas_int(src, arr, lines, what, default=0):
