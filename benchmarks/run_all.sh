@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Run every benchmark once and write benchmarks/RESULTS.md (and docs/nu_tradeoff.png/.md).
 #
-#   benchmarks/run_all.sh           # full run, about 30-45 min on the 2-core machine (1e6 runs included)
+#   benchmarks/run_all.sh           # full run, about 40-55 min on the 2-core machine (1e6 runs included)
 #   benchmarks/run_all.sh --quick   # small subset, ~1-2 min, writes /tmp/rreo-results-quick.md only
 #
 # Run it on an otherwise idle machine (it warns when the load average is high): timings are
@@ -48,6 +48,14 @@ section() { local t0=$(date +%s); "$@"; echo; echo "_(section took $(( $(date +%
   echo "## Scale: 1e4 - 1e6 elements (\`benchmarks/scale.py ${scale_args[*]:-}\`)"
   echo
   section $PY benchmarks/scale.py "${scale_args[@]}"
+  echo
+  echo "## Where a 1e5-element flatten's time goes (\`benchmarks/floor.py\`)"
+  echo
+  section $PY benchmarks/floor.py $( [[ -n "$quick" ]] && echo --elements 1e4 --repeat 2 --prim 2 )
+  echo
+  echo "## Reading FE decks at scale (\`benchmarks/readers.py\`)"
+  echo
+  section $PY benchmarks/readers.py $( [[ -n "$quick" ]] && echo --sizes 1e4 --repeat 1 )
   echo
   section $PY benchmarks/freecad_command.py $( [[ -n "$quick" ]] && echo --repeat 1 )
 } > "$tmp"
