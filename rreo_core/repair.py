@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 
 from .errors import EmptyMeshError, MeshError, OrientationError
 from .mesh import SurfaceMesh
+from .metrics import edge_lengths
 
 #: Default weld distance relative to the bounding-box diagonal of the part (dimensionless).
 #: Tessellators produce bit-identical or ~1e-12-relative duplicates; 1e-9 stays far below any
@@ -130,6 +131,22 @@ def _drop_duplicate_elements(tris: np.ndarray, quads: np.ndarray):
     return out[0], out[1], n_dup
 
 
+def _unique_rows(x):
+    """``np.unique(x, axis=0, return_inverse=True)`` for a float (n, d) array, by a lexsort of
+    its columns (0.15 s instead of 0.49 s for 667k points: ``unique(axis=0)`` sorts the rows
+    as structured records)."""
+    if len(x) == 0:
+        return x[:0], np.zeros(0, dtype=np.int64)
+    order = np.lexsort(x.T[::-1])  # by the first column, then the next, ...
+    s = x[order]
+    new = np.empty(len(s), dtype=bool)
+    new[0] = True
+    np.any(s[1:] != s[:-1], axis=1, out=new[1:])
+    inv = np.empty(len(x), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return s[new], inv
+
+
 def _weld(mesh: SurfaceMesh, tol=None):
     v = mesh.vertices
     n = mesh.n_vertices
@@ -145,8 +162,7 @@ def _weld(mesh: SurfaceMesh, tol=None):
     centre = 0.5 * (v_used.min(axis=0) + v_used.max(axis=0))
     local = v - centre
     # exact duplicates first (always merged, also with tol = 0)
-    uniq, inv = np.unique(local, axis=0, return_inverse=True)
-    inv = inv.ravel()
+    uniq, inv = _unique_rows(local)
     pairs = np.zeros((0, 2), dtype=np.int64)
     if tol > 0 and len(uniq) > 1:
         pairs = cKDTree(uniq).query_pairs(tol, output_type="ndarray")
@@ -312,7 +328,12 @@ def orient(mesh: SurfaceMesh):
 
 # ---------------------------------------------------------------------------------- degenerate
 def _edge_lengths(v, el):
-    return np.linalg.norm(v[np.roll(el, -1, axis=1)] - v[el], axis=2)
+    """(m, k) lengths of the k edges of each element (corner i to i + 1), by
+    :func:`rreo_core.metrics.edge_lengths` (one coordinate at a time: the (m, k, 3) temporaries
+    of a norm over gathered corners took 0.76 s of a 1e6-element repair)."""
+    m, k = el.shape
+    edges = np.stack([el, np.roll(el, -1, axis=1)], axis=2).reshape(-1, 2)
+    return edge_lengths(v, edges).reshape(m, k)
 
 
 def _degenerate_masks(mesh: SurfaceMesh, rel_area: float):
