@@ -34,18 +34,12 @@ from ._common import (
 
 log = logging.getLogger(__name__)
 
-_NONEMPTY = rb"(?m)^[ \t\x0b\x0c]*[^ \t\x0b\x0c\n][^\n]*"
 
-
-def _nonempty_lines(block: bytes, first_line: int):
-    """Non-blank lines of ``block`` and their file line numbers."""
-    lines, numbers = [], []
-    pos = [m.start() for m in re.finditer(_NONEMPTY, block)]
-    if pos:
-        lines = re.findall(_NONEMPTY, block)
-        nl = np.flatnonzero(np.frombuffer(block, dtype=np.uint8) == 10)
-        numbers = first_line + np.searchsorted(nl, np.asarray(pos))
-    return lines, np.asarray(numbers, dtype=np.int64)
+def _abaqus_data(block: bytes, first_line: int):
+    """The non-blank lines of a keyword's data block with commas as blanks, and their line numbers."""
+    starts, ends, numbers = nonblank_line_spans(block, first_line)
+    text = spans_text(np.frombuffer(block, dtype=np.uint8), starts, ends).replace(b",", b" ")
+    return text, numbers
 
 
 def _row_starts(counts):
@@ -214,14 +208,16 @@ def _rotate(xyz, a, b, angle):
 
 
 def _instance_transform(src, block, first_line):
-    lines, numbers = _nonempty_lines(block, first_line)
+    spans, ends, numbers = nonblank_line_spans(block, first_line)
     shift, rot = np.zeros(3), None
-    if lines:
-        vals, counts = numbers_per_line(src, b"\n".join(lines[:2]).replace(b",", b" "), numbers, "number")
+    if len(spans):
+        b = np.frombuffer(block, dtype=np.uint8)
+        text = spans_text(b, spans[:2], ends[:2]).replace(b",", b" ")
+        vals, counts = numbers_per_line(src, text, numbers, "number")
         starts = _row_starts(counts)
         if counts[0] >= 3:
             shift = vals[:3]
-        if len(lines) > 1:
+        if len(spans) > 1:
             if counts[1] < 7:
                 raise src.error("instance rotation needs 7 values: point a, point b, angle", numbers[1])
             r = vals[starts[1] : starts[1] + 7]
@@ -245,10 +241,10 @@ def _scope_arrays(scs):
 
 def _abaqus_nodes(src, block, first_line):
     """(ids (n,), xyz (n, 3)) of a *NODE block; missing coordinates are 0."""
-    lines, numbers = _nonempty_lines(block, first_line)
-    if not lines:
+    text, numbers = _abaqus_data(block, first_line)
+    if not len(numbers):
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-    vals, counts = numbers_per_line(src, b"\n".join(lines).replace(b",", b" "), numbers, "node number")
+    vals, counts = numbers_per_line(src, text, numbers, "node number")
     starts = _row_starts(counts)
     if (counts < 2).any():
         i = int(np.flatnonzero(counts < 2)[0])
@@ -261,10 +257,10 @@ def _abaqus_nodes(src, block, first_line):
 
 def _abaqus_elements(src, block, first_line, n_nodes, etype):
     """(node ids (m, n_nodes), line of each element) of an *ELEMENT block."""
-    lines, numbers = _nonempty_lines(block, first_line)
-    if not lines:
+    text, numbers = _abaqus_data(block, first_line)
+    if not len(numbers):
         return np.zeros((0, n_nodes), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    vals, counts = numbers_per_line(src, b"\n".join(lines).replace(b",", b" "), numbers, "node number")
+    vals, counts = numbers_per_line(src, text, numbers, "node number")
     per = n_nodes + 1
     if vals.size % per:
         # locate the first line where the element data stops lining up
