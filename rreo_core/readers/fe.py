@@ -4,9 +4,9 @@ Only what describes a shell surface is read (nodes and shell / membrane / plane
 elements); every other keyword or card is skipped.  Node ids are arbitrary integers,
 mapped to 0..n-1 in file order.  Work is vectorised per keyword block: the Python-level
 loops run over keywords, element types, coordinate systems and chunks of lines, never
-over nodes or elements.  LS-DYNA and Nastran lines are byte spans of the file (no
-per-line objects); fixed-column fields are converted a column at a time, free-field
-Nastran lines split at their commas all at once.
+over nodes or elements.  Data lines are byte spans of the file (no per-line objects);
+fixed-column fields are converted a column at a time, free-field Nastran lines split at
+their commas all at once.
 """
 
 from __future__ import annotations
