@@ -518,9 +518,9 @@ def test_padded_spans_match_python_ljust_and_cut():
             text = b"\n".join(lines) + (b"\n" if rng.random() < 0.3 else b"")
             width = int(rng.integers(1, 100))
             expect = [ln[:width].ljust(width) for ln in text.split(b"\n")]
-            got = C.padded_lines(text, width)
-            assert [bytes(r) for r in got] == expect
             b = np.frombuffer(text, dtype=np.uint8)
+            got = C.padded_spans(b, *C.line_spans(text), width)
+            assert [bytes(r) for r in got] == expect
             starts, ends, numbers = C.nonblank_line_spans(text, 10)
             all_lines = text.split(b"\n")
             keep = [i for i, ln in enumerate(all_lines) if ln.strip(b" \t\x0b\x0c")]
@@ -545,7 +545,7 @@ def test_fixed_field_values_equal_the_token_path_or_decline():
     cells = [("%16.9g" % v).encode() for v in vals[:200]] + [("%16.6e" % v).encode() for v in vals[200:]]
     cells[5] = b" " * 16
     text = b"\n".join(b"".join(cells[i : i + 4]) for i in range(0, 400, 4))
-    mat = C.padded_lines(text, 64)
+    mat = C.padded_spans(np.frombuffer(text, dtype=np.uint8), *C.line_spans(text), 64)
     got = C.fixed_field_values(mat, [16] * 4)
     src = C.Source("t", text)
     ref, counts = C.numbers_per_line(src, C.fixed_fields_text(mat, [16] * 4))
@@ -553,7 +553,8 @@ def test_fixed_field_values_equal_the_token_path_or_decline():
     np.testing.assert_array_equal(got, ref.reshape(-1, 4))
     assert got[1, 1] == 0.0  # the blank field
     for bad in (b"   1.5 2.5      ", b"        1_000.0 ", b"         1.5D+03", b"      abc       ", b"1.5\x00"):
-        m = C.padded_lines(bad.ljust(16), 16)
+        text = bad.ljust(16)
+        m = C.padded_spans(np.frombuffer(text, dtype=np.uint8), *C.line_spans(text), 16)
         assert C.fixed_field_values(m, [16]) is None, bad
 
 

@@ -295,6 +295,12 @@ _BLANK = np.zeros(256, dtype=bool)
 _BLANK[list(b" \t\x0b\x0c\n")] = True
 
 
+def line_spans(data: bytes):
+    """(L,) int64 start and end byte offsets of every line of ``data`` (without its newline)."""
+    starts = line_starts(data)
+    return starts, np.concatenate((starts[1:] - 1, [len(data)])).astype(np.int64)
+
+
 def nonblank_line_spans(data: bytes, first_line: int = 1):
     """Byte spans of the lines of ``data`` that hold more than blanks (space, tab, VT, FF).
 
@@ -306,8 +312,7 @@ def nonblank_line_spans(data: bytes, first_line: int = 1):
         Their line numbers, ``first_line`` for the first line of ``data``.
     """
     b = np.frombuffer(data, dtype=np.uint8)
-    starts = line_starts(data)
-    ends = np.concatenate((starts[1:] - 1, [b.size]))
+    starts, ends = line_spans(data)
     keep = any_in_spans(~_BLANK[b], starts, ends)
     return starts[keep], ends[keep], first_line + np.flatnonzero(keep).astype(np.int64)
 
@@ -380,16 +385,6 @@ def padded_spans(b: np.ndarray, starts, ends, width: int) -> np.ndarray:
     return out
 
 
-def padded_lines(text: bytes, width: int) -> np.ndarray:
-    """(L, width) uint8 matrix of the lines of ``text``, space-padded / truncated.
-
-    Used for fixed-column formats (LS-DYNA, Nastran small/large field).
-    """
-    b = np.frombuffer(text, dtype=np.uint8)
-    starts = line_starts(text)
-    return padded_spans(b, starts, np.concatenate((starts[1:] - 1, [b.size])), width)
-
-
 #: Bytes of a fixed-column field that :func:`fixed_field_values` converts directly: digits,
 #: sign, point, exponent, blanks, and the letters of nan / inf / infinity.
 _NUMBER_BYTES = np.zeros(256, dtype=bool)
@@ -425,7 +420,7 @@ def fixed_fields_text(matrix: np.ndarray, widths, blank: bytes = b"0") -> bytes:
     Parameters
     ----------
     matrix : (L, W) uint8
-        Padded lines (:func:`padded_lines`), W >= sum(widths).
+        Padded lines (:func:`padded_spans`), W >= sum(widths).
     widths : sequence of int
         Field widths from column 0.
     blank : bytes

@@ -508,6 +508,9 @@ def _nas_lines(src, data):
 
 #: Fields kept of a free-field line: the card name and eight data fields.
 _FREE_FIELDS = 9
+#: Lines per chunk of :func:`_free_fields` (at 10^6 elements one pass over all lines built
+#: gigabytes of per-byte index arrays).
+FREE_CHUNK_LINES = 16384
 
 
 def _free_fields(b, starts, ends):
@@ -528,11 +531,6 @@ def _free_fields(b, starts, ends):
         hi = min(lo + FREE_CHUNK_LINES, k)
         _free_fields_into(out[lo:hi], b, starts[lo:hi], ends[lo:hi])
     return out.view("S16").reshape(k, _FREE_FIELDS)
-
-
-#: Lines per chunk of :func:`_free_fields` (at 10^6 elements one pass over all lines built
-#: gigabytes of per-byte index arrays).
-FREE_CHUNK_LINES = 16384
 
 
 def _free_fields_into(out, b, starts, ends):
