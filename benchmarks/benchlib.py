@@ -54,7 +54,7 @@ def machina_face1():
 
 
 def read_real(name: str):
-    from rreo_core.meshfiles import read_mesh
+    from rreo_core.formats.meshfiles import read_mesh
 
     return read_mesh(real(name))
 
@@ -97,7 +97,7 @@ def run_rreo(mesh, mode="fast", init="auto", **options):
 
 
 def run_igl_lscm(mesh):
-    from rreo_core import peers
+    import peers
 
     t = time.perf_counter()
     uv = peers.igl_lscm(mesh)
@@ -105,7 +105,7 @@ def run_igl_lscm(mesh):
 
 
 def run_igl_arap(mesh, iterations=ARAP_ITERATIONS):
-    from rreo_core import peers
+    import peers
 
     t = time.perf_counter()
     uv = peers.igl_arap(mesh, iterations)
@@ -113,7 +113,7 @@ def run_igl_arap(mesh, iterations=ARAP_ITERATIONS):
 
 
 def run_flatmesh(mesh):
-    from rreo_core import peers
+    import peers
 
     uv, t_in = peers.freecad_flatmesh(mesh)
     return dict(uv=uv, time_s=t_in, iterations=FLATMESH_STEPS, info={"time_inside_freecad": True})
@@ -128,7 +128,7 @@ def have_igl() -> bool:
 
 
 def have_freecad() -> bool:
-    from rreo_core import peers
+    import peers
 
     return peers.freecadcmd_path() is not None
 
@@ -204,7 +204,7 @@ def versions() -> dict:
     import numpy
     import scipy
 
-    from rreo_core import linalg
+    from rreo_core.numerics import linalg
 
     v = dict(python=sys.version.split()[0], numpy=numpy.__version__, scipy=scipy.__version__,
              backend=linalg.backend_name())

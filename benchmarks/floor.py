@@ -51,7 +51,7 @@ def best_of(fn, n):
 
 
 def machine_rates():
-    from rreo_core import linalg
+    from rreo_core.numerics import linalg
 
     a = np.random.default_rng(0).random((2000, 2000))
     b = np.random.default_rng(1).random((2000, 2000))
@@ -71,8 +71,9 @@ def machine_rates():
 
 
 def measure(surface, kind, n_elements, repeat, n_prim):
-    from rreo_core import linalg, solver
-    from rreo_core.heap import heap_reuse
+    from rreo_core import solver
+    from rreo_core.numerics import linalg
+    from rreo_core.numerics.heap import heap_reuse
 
     mesh = scale.make_mesh(surface, kind, n_elements)
     captured = {}
@@ -151,7 +152,7 @@ def main(argv=None):
     p.add_argument("--prim", type=int, default=7, help="calls per primitive")
     a = p.parse_args(argv)
     n = int(float(a.elements))
-    from rreo_core import linalg
+    from rreo_core.numerics import linalg
 
     if linalg.backend_name() != "cholmod":
         raise SystemExit("floor.py measures the CHOLMOD backend: install scikit-sparse (rreo[fast])")

@@ -80,7 +80,7 @@ def _env():
 
 
 def run(elements=10_000, repeat=3) -> dict:
-    from rreo_core import peers
+    import peers
 
     exe = peers.freecadcmd_path()
     if exe is None:

@@ -47,7 +47,7 @@ def main():
         f"- CPU: {_lscpu('Model name')}, {_lscpu('CPU(s)')} cores ({_lscpu('Thread(s) per core')} thread per core), "
         f"{_lscpu('Hypervisor vendor')} VM; RAM {_ram_gb()}; load average at start {os.getloadavg()[0]:.2f}",
         f"- {platform.platform()}; Python {v['python']}, numpy {v['numpy']}, scipy {v['scipy']}",
-        f"- sparse SPD backend (`rreo_core.linalg.backend_name()`): **{v['backend']}**"
+        f"- sparse SPD backend (`rreo_core.numerics.linalg.backend_name()`): **{v['backend']}**"
         + (f" (forced by RREO_SOLVER={v['RREO_SOLVER']})" if v["RREO_SOLVER"] else "")
         + f"; scikit-sparse {v['scikit-sparse']}",
         f"- peers: libigl {v['libigl']} (pip); FreeCAD flatmesh via `freecadcmd`: {'yes' if fc else 'not installed'}; "

@@ -102,7 +102,7 @@ CHILD = r"""
 import json, statistics, sys, time
 import numpy as np
 sys.path.insert(0, sys.argv[1])
-from rreo_core.meshfiles import read_mesh
+from rreo_core.formats.meshfiles import read_mesh
 path, repeat = sys.argv[2], int(sys.argv[3])
 ts = []
 for _ in range(repeat):

@@ -121,9 +121,9 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
     Returns
     -------
     dict
-        The summary of :func:`rreo_core.dxf.write_dxf` (loops, areas, bounds).
+        The summary of :func:`rreo_core.formats.dxf.write_dxf` (loops, areas, bounds).
     """
-    from rreo_core.dxf import write_dxf
+    from rreo_core.formats.dxf import write_dxf
 
     blanks = _blanks(blank_or_list)
     engine = [b.Proxy.blank(b) for b in blanks]

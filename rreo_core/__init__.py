@@ -4,7 +4,7 @@ Pure numpy + scipy.  The pipeline is plain data::
 
     SurfaceMesh -> flatten() -> FlatResult -> outline() -> Outline -> DXF / Sketch
 
-CAD adapters (``rreo_core.cadquery``) import OCP/CadQuery lazily; nothing here imports
+CAD adapters (``rreo_core.cad.cadquery``) import OCP/CadQuery lazily; nothing here imports
 FreeCAD or Qt.
 """
 

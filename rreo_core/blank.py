@@ -128,7 +128,7 @@ class Blank:
 
     def to_dxf(self, path, version: str = "R2000", tolerance: float = 0.01, labels: bool = False):
         """Write the blank's loops to a DXF (mm, CUT_OUTER / CUT_INNER layers, atomic)."""
-        from .dxf import write_dxf
+        from .formats.dxf import write_dxf
 
         lab = [p.source or f"part {i + 1}" for i, p in enumerate(self.parts)] if labels else None
         return write_dxf(path, [p.outline for p in self.parts], version=version, tolerance=tolerance, labels=lab)

@@ -283,7 +283,7 @@ def _outputs(args):
 
 
 def _check_paths(args):
-    from .atomic import check_output_path
+    from .formats.atomic import check_output_path
 
     if not os.path.exists(args.input):
         raise InputError(f"input file {args.input!r} does not exist")
@@ -321,7 +321,7 @@ def _load(args):
             raise UsageError(f"--{opt.replace('_', '-')} applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
     if args.element != "tri":
         raise UsageError("--element applies to CAD files; a mesh file is flattened with its own elements")
-    from .meshfiles import read_mesh
+    from .formats.meshfiles import read_mesh
 
     mesh = read_mesh(args.input)
     units = args.units or "mm"
@@ -373,7 +373,7 @@ def write_outputs(blank, args, extra):
             _write_meshes(blank, args.mesh_out and stage.path(args.mesh_out),
                           args.surface_out and stage.path(args.surface_out))
         if args.report:
-            from .report import write_blank_report
+            from .formats.report import write_blank_report
 
             write_blank_report(stage.path(args.report), blank, title=os.path.basename(args.input))
         if args.json:
@@ -399,7 +399,7 @@ def _write_meshes(blank, flat_path, surface_path):
     """
     import numpy as np
 
-    from .meshfiles import write_obj
+    from .formats.meshfiles import write_obj
 
     V, T, Q, UV = [], [], [], []
     off = 0

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .keysort import argsort_keys
+from .numerics.keysort import argsort_keys
 
 #: Gauss points of the 2x2 rule on [-1, 1]^2 (weights are all 1).
 _G = 1.0 / np.sqrt(3.0)

@@ -10,7 +10,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
-from . import kernels, linalg
+from . import kernels
+from .numerics import linalg
 from .mesh import QUAD_EDGES, TRI_EDGES, SurfaceMesh
 from .outline import polygon_area, simplify_closed
 

@@ -21,7 +21,7 @@ from .errors import (
     NonManifoldError,
     OrientationError,
 )
-from .keysort import argsort_keys
+from .numerics.keysort import argsort_keys
 
 #: Elements per chunk of the element-wise geometry: the temporaries stay in cache.
 CHUNK = 8192

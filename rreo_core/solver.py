@@ -32,10 +32,11 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from . import fem, initial, kernels, linalg, local, metrics, ordering
+from . import fem, initial, kernels, local, metrics
+from .numerics import linalg, ordering
 from .errors import InputError
 from .mesh import SurfaceMesh
-from .heap import heap_reuse
+from .numerics.heap import heap_reuse
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +86,7 @@ FAST_REGISTERED_MAX_NU = 0.5
 #: run shrinks it by 0.3-0.7 per iteration; strongly non-developable input wanders).
 STALL_WINDOW = 40
 #: From this many vertices on (with CHOLMOD), K is assembled in the nested-dissection order
-#: of the flat positions (``rreo_core.ordering``) and factorised in that order instead of
+#: of the flat positions (``rreo_core.numerics.ordering``) and factorised in that order instead of
 #: CHOLMOD's AMD: on the 1e6-triangle cap 108 M nonzeros in L instead of 137 M; measured faster
 #: from 1e4 elements (5k vertices) up.
 ND_MIN_VERTICES = 2_000

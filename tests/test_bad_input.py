@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 
 from rreo_core.cli import main
-from rreo_core.dxf import read_dxf_loops
-from rreo_core.meshfiles import read_mesh, write_obj
+from dxfread import read_dxf_loops
+from rreo_core.formats.meshfiles import read_mesh, write_obj
 from rreo_core.outline import polygon_area
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real"

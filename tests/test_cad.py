@@ -268,7 +268,7 @@ def test_step_round_trip_and_file_errors(tmp_path):
 # ---------------------------------------------------------------------------------- CadQuery API
 @needs_develop
 def test_flatten_faces_with_selectors_to_cq_and_plugin(tmp_path):
-    import rreo_core.cadquery as rc
+    import rreo_core.cad.cadquery as rc
 
     part = cq.Workplane().box(100, 60, 40).edges("|X and >Z and >Y").fillet(10)
     blank = rc.flatten_faces(part, [">Z", ">Y", "%CYLINDER"])

@@ -14,8 +14,8 @@ else:
     pytest.importorskip("cadquery", reason="CadQuery is not installed (pip install rreo[cad])")
 
 from rreo_core.cad import count_faces, list_faces, load_shape
-from rreo_core.cadquery import flatten_faces
-from rreo_core.dxf import read_dxf_loops
+from rreo_core.cad.cadquery import flatten_faces
+from dxfread import read_dxf_loops
 from rreo_core.outline import polygon_area
 
 pytestmark = pytest.mark.cad

@@ -18,8 +18,8 @@ import pytest
 
 from rreo_core import __version__
 from rreo_core.cli import PROGRESS_DELAY_S, Progress, Staging, main
-from rreo_core.dxf import read_dxf_loops
-from rreo_core.meshfiles import read_mesh, write_obj
+from dxfread import read_dxf_loops
+from rreo_core.formats.meshfiles import read_mesh, write_obj
 from rreo_core.outline import polygon_area
 from surfaces import cone_patch, cylinder_patch, saddle
 from test_bad_input import assert_exact, edge_lengths, one_line, snapshot, subprocess_cli

@@ -13,7 +13,8 @@ import pytest
 
 ezdxf = pytest.importorskip("ezdxf")
 
-from rreo_core.dxf import read_dxf_loops, write_dxf  # noqa: E402
+from dxfread import read_dxf_loops  # noqa: E402
+from rreo_core.formats.dxf import write_dxf  # noqa: E402
 from rreo_core.errors import FileFormatError, InputError, OutputError  # noqa: E402
 from rreo_core.mesh import SurfaceMesh  # noqa: E402
 from rreo_core.outline import Loop, Outline, outline, polygon_area  # noqa: E402
@@ -324,7 +325,7 @@ def test_same_output_with_debian_ezdxf(tmp_path, version):
         "import sys, json; sys.path.insert(0, sys.argv[1])\n"
         "import numpy as np, ezdxf\n"
         "from rreo_core.outline import Loop, Outline\n"
-        "from rreo_core.dxf import write_dxf\n"
+        "from rreo_core.formats.dxf import write_dxf\n"
         "t = 2 * np.pi * np.arange(400) / 400\n"
         "sq = Loop(np.array([[0., 0], [100, 0], [100, 60], [0, 60]]), np.arange(4), True)\n"
         "h = Loop(np.column_stack([25 + 10 * np.cos(-t), 30 + 10 * np.sin(-t)]), np.arange(400), False)\n"
@@ -345,7 +346,7 @@ def test_same_output_with_debian_ezdxf(tmp_path, version):
 
 
 def test_core_import_does_not_pull_ezdxf():
-    code = "import sys, rreo_core.dxf; print('ezdxf' in sys.modules)"
+    code = "import sys, rreo_core.formats.dxf; print('ezdxf' in sys.modules)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"

@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("ezdxf")
 
-from rreo_core.dxf import write_dxf  # noqa: E402
+from rreo_core.formats.dxf import write_dxf  # noqa: E402
 from rreo_core.outline import Loop, Outline  # noqa: E402
 
 #: Seconds allowed for one external program run.

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rreo_core.errors import InputError
-from rreo_core.meshfiles import SUPPORTED_EXTENSIONS, read_mesh
+from rreo_core.formats.meshfiles import SUPPORTED_EXTENSIONS, read_mesh
 from rreo_core.mesh import SurfaceMesh
 
 FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), database=None)

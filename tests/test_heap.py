@@ -1,4 +1,4 @@
-"""rreo_core.heap: large temporaries come from the heap (no mmap) inside heap_reuse, and
+"""rreo_core.numerics.heap: large temporaries come from the heap (no mmap) inside heap_reuse, and
 glibc's behaviour is restored afterwards."""
 
 import ctypes
@@ -7,7 +7,8 @@ import threading
 import numpy as np
 import pytest
 
-from rreo_core import flatten, heap
+from rreo_core import flatten
+from rreo_core.numerics import heap
 from surfaces import spherical_cap
 
 pytestmark = pytest.mark.skipif(not heap.enabled(), reason="glibc mallopt not available here")

@@ -144,7 +144,8 @@ def test_assembler_from_the_mesh_edge_table_equals_the_sorted_pattern():
 
 
 def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatch):
-    from rreo_core import flatten, linalg
+    from rreo_core import flatten
+    from rreo_core.numerics import linalg
     from surfaces import spherical_cap
 
     mesh = spherical_cap(n=20)
@@ -175,7 +176,8 @@ def test_cholmod_openmp_is_serial_only_inside_the_factorisation(monkeypatch):
     """``linalg.serial_openmp`` sets GNU OpenMP's max-active-levels to 0 inside (nested
     blocks too) and restores it afterwards, also after an exception; a blank factorised
     with CHOLMOD's OpenMP team is the same as with the serial loops."""
-    from rreo_core import flatten, linalg
+    from rreo_core import flatten
+    from rreo_core.numerics import linalg
     from surfaces import spherical_cap
 
     if linalg.backend_name() != "cholmod":
@@ -209,7 +211,8 @@ def test_numpy_blas_is_single_threaded_only_inside_flatten(monkeypatch):
     """``linalg.serial_numpy_blas`` puts numpy's own OpenBLAS on one thread inside (nested
     blocks too) and restores its thread count afterwards, also after an exception; flatten
     runs inside it and leaves the count as it found it."""
-    from rreo_core import flatten, linalg
+    from rreo_core import flatten
+    from rreo_core.numerics import linalg
     from surfaces import saddle as saddle_mesh
 
     fns = linalg._numpy_openblas()

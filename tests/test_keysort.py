@@ -1,9 +1,9 @@
-"""rreo_core.keysort: the packed-word argsort equals numpy's stable argsort."""
+"""rreo_core.numerics.keysort: the packed-word argsort equals numpy's stable argsort."""
 
 import numpy as np
 import pytest
 
-from rreo_core.keysort import argsort_keys
+from rreo_core.numerics.keysort import argsort_keys
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rreo_core.errors import FileFormatError, InputError, MeshError, OutputError
-from rreo_core.meshfiles import SUPPORTED_EXTENSIONS, read_mesh, write_obj
+from rreo_core.formats.meshfiles import SUPPORTED_EXTENSIONS, read_mesh, write_obj
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real"
 needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"real test data folder {REAL} is absent")
@@ -507,7 +507,7 @@ def _random_lines(rng, n, alphabet=b"0123456789 .,-+eE$*\tGRIDxyz"):
 def test_padded_spans_match_python_ljust_and_cut():
     """Every line, blank-padded or cut to the width: the strided fast path (lines of one
     length), the chunked gather (any lengths, chunks of 5 lines here) and spans that skip lines."""
-    from rreo_core.readers import _common as C
+    from rreo_core.formats.readers import _common as C
 
     rng = np.random.default_rng(7)
     chunk = C.PAD_CHUNK_LINES
@@ -538,7 +538,7 @@ def test_padded_spans_match_python_ljust_and_cut():
 def test_fixed_field_values_equal_the_token_path_or_decline():
     """Direct conversion of fixed-width fields gives the numbers of the tokenising path
     bit for bit, blank fields 0, and declines (None) on anything but one plain number per field."""
-    from rreo_core.readers import _common as C
+    from rreo_core.formats.readers import _common as C
 
     rng = np.random.default_rng(3)
     vals = rng.normal(scale=10.0 ** rng.integers(-6, 7, 400), size=400)
@@ -561,7 +561,7 @@ def test_fixed_field_values_equal_the_token_path_or_decline():
 def test_nastran_free_fields_match_python_split():
     """The vectorised free-field split equals splitting each line at '$' and ',' in Python,
     each field stripped and cut to 16 bytes (field 0: the card name, then 8 data fields)."""
-    from rreo_core.readers import fe
+    from rreo_core.formats.readers import fe
 
     rng = np.random.default_rng(11)
     for _ in range(200):

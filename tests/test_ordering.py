@@ -1,11 +1,12 @@
-"""Nested-dissection node ordering (rreo_core.ordering) and its use in the solver."""
+"""Nested-dissection node ordering (rreo_core.numerics.ordering) and its use in the solver."""
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from rreo_core import flatten, linalg, solver
-from rreo_core.ordering import nested_dissection
+from rreo_core import flatten, solver
+from rreo_core.numerics import linalg
+from rreo_core.numerics.ordering import nested_dissection
 from surfaces import saddle, spherical_cap
 
 

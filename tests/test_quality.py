@@ -274,7 +274,7 @@ BUNNY = REAL / "common3d__stanford-bunny.obj"
 
 @pytest.mark.skipif(not BUNNY.exists(), reason=f"real test data not found at {BUNNY}")
 def test_flattened_bunny_fails_with_a_clear_message():
-    from rreo_core.meshfiles import read_mesh
+    from rreo_core.formats.meshfiles import read_mesh
     from rreo_core.repair import repair
     from rreo_core.solver import flatten
 

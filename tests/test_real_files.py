@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(not os.path.isdir(REAL), reason=f"real test data
 
 
 def load(name):
-    from rreo_core.meshfiles import read_mesh
+    from rreo_core.formats.meshfiles import read_mesh
 
     return read_mesh(os.path.join(REAL, name))
 
@@ -95,7 +95,7 @@ def test_already_flat_bump_domain_is_an_isometry():
 
 
 def _arap_uv(mesh):
-    from rreo_core import peers
+    import peers
 
     return peers.igl_arap(mesh, iterations=50)
 
@@ -167,7 +167,7 @@ FLATMESH_CASES = [
 
 @pytest.mark.parametrize("name,make", FLATMESH_CASES)
 def test_nu_09_matches_freecad_flatmesh(name, make):
-    from rreo_core import peers
+    import peers
     from rreo_core.metrics import distortion
 
     if peers.freecadcmd_path() is None:

@@ -17,7 +17,7 @@ from rreo_core import flatten  # noqa: E402
 from rreo_core.errors import InputError, OutputError  # noqa: E402
 from rreo_core.mesh import SurfaceMesh  # noqa: E402
 from rreo_core.outline import outline  # noqa: E402
-from rreo_core.report import CMAP, write_blank_report, write_report  # noqa: E402
+from rreo_core.formats.report import CMAP, write_blank_report, write_report  # noqa: E402
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: Colour difference (RGB in [0, 1]) allowed between a pixel and the colour map of its element.

@@ -28,7 +28,7 @@ else:
     cq = pytest.importorskip("cadquery", reason="CadQuery is not installed (pip install rreo[cad])")
 
 from rreo_core.cad import mesh_faces  # noqa: E402
-from rreo_core.cadquery import flatten_faces  # noqa: E402
+from rreo_core.cad.cadquery import flatten_faces  # noqa: E402
 from rreo_core.errors import ClosedSurfaceError  # noqa: E402
 from test_cad import fit_residual  # noqa: E402  (best rigid fit, mirror allowed)
 

@@ -6,7 +6,7 @@ import pytest
 from rreo_core import SurfaceMesh, flatten, outline
 from rreo_core import fem, local
 from rreo_core.errors import InputError
-from rreo_core.linalg import pin
+from rreo_core.numerics.linalg import pin
 from surfaces import bent_strip, cone_patch, cylinder_patch, procrustes_error, saddle, spherical_cap
 
 KINDS = ["tri", "quad", "mixed"]
@@ -331,7 +331,8 @@ def test_stiffness_pattern_in_nested_dissection_order_is_the_sorted_one(monkeypa
     pattern from the mesh's edge table) K equals, to the bit, K assembled with the pattern
     found by sorting the permuted elements' corner pairs, and the factorisation needs no
     fallback (a wrong pattern makes K indefinite, and the LU fallback hides it)."""
-    from rreo_core import linalg, solver
+    from rreo_core import solver
+    from rreo_core.numerics import linalg
 
     mesh = saddle("mixed", n=50)
     assert mesh.n_vertices >= solver.ND_MIN_VERTICES
@@ -416,7 +417,8 @@ def test_stiffness_region_sized_for_the_factor_changes_nothing(monkeypatch):
     """The element stiffness carved out of a factor-sized buffer (``REGION_MIN_VERTICES``
     patched to 0) gives the same blank, to the bit, as the default; numpy's huge-page
     advice is restored afterwards."""
-    from rreo_core import linalg, solver
+    from rreo_core import solver
+    from rreo_core.numerics import linalg
 
     try:
         from numpy._core.multiarray import _set_madvise_hugepage

@@ -171,7 +171,7 @@ def factorize_spd(A: sp.spmatrix, ordering: str = "amd"):
     chol = _cholmod()
     if chol is not None:
         # default AMD: CHOLMOD's METIS / NESDIS give less fill on these 2D-mesh systems but
-        # cost more to order than they save; the solver orders K itself (rreo_core.ordering)
+        # cost more to order than they save; the solver orders K itself (rreo_core.numerics.ordering)
         # and passes "natural"
         try:
             with serial_openmp():

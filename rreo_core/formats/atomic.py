@@ -9,7 +9,7 @@ import contextlib
 import os
 import tempfile
 
-from .errors import OutputError
+from ..errors import OutputError
 
 
 def check_output_path(path, inputs=()):

@@ -1,7 +1,7 @@
 """Mesh files in and OBJ out: :func:`read_mesh` and :func:`write_obj`.
 
 Pure numpy (and scipy for STL welding); no meshio at run time.  The format readers
-live in :mod:`rreo_core.readers`.
+live in :mod:`rreo_core.formats.readers`.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import os
 import numpy as np
 
 from .atomic import atomic_path, check_output_path
-from .errors import FileFormatError, MeshError
-from .heap import heap_reuse
-from .mesh import SurfaceMesh
+from ..errors import FileFormatError, MeshError
+from ..numerics.heap import heap_reuse
+from ..mesh import SurfaceMesh
 from .readers import fe, surface
 from .readers._common import Source
 from .readers.surface import STL_WELD_RELATIVE_TOLERANCE
@@ -55,7 +55,7 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
     - ``.obj`` Wavefront OBJ: ``v`` and ``f`` (``i``, ``i/t``, ``i//n``, ``i/t/n``;
       negative = relative).  Polygons with k > 4 sides become ``(k-2)//2`` quads plus,
       for odd k, one triangle, cut along parallel chords (see
-      :func:`rreo_core.readers._common.split_polygons`).
+      :func:`rreo_core.formats.readers._common.split_polygons`).
     - ``.off`` OFF / COFF / NOFF / CNOFF / STOFF (ASCII).
     - ``.stl`` ASCII or binary (detected from the size; a binary file may start with
       ``solid``).  Duplicated corners are welded: exactly equal ones, then those closer
@@ -131,7 +131,7 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
     if not data.strip():
         raise FileFormatError(f"{name}: the file is empty")
     src = Source(name, data)
-    with heap_reuse():  # the readers' chunked temporaries reuse their memory (rreo_core.heap)
+    with heap_reuse():  # the readers' chunked temporaries reuse their memory (rreo_core.numerics.heap)
         if format == "stl":
             v, t, q = surface.read_stl(src, weld_tolerance)
         else:

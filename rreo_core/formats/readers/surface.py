@@ -1,7 +1,7 @@
 """Readers of surface-mesh formats: Wavefront OBJ, OFF, STL (ASCII/binary), PLY.
 
 Each reader takes a :class:`~._common.Source` and returns ``(vertices (n, 3) float64,
-triangles (t, 3) int64, quads (q, 4) int64)``; :mod:`rreo_core.meshfiles` builds the
+triangles (t, 3) int64, quads (q, 4) int64)``; :mod:`rreo_core.formats.meshfiles` builds the
 :class:`~rreo_core.mesh.SurfaceMesh`.
 """
 

@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import FileFormatError
+from ...errors import FileFormatError
 
 #: ASCII whitespace, the token separator of every text format (what ``bytes.split()`` uses).
 _WS = np.zeros(256, dtype=bool)

@@ -15,7 +15,7 @@ import tempfile
 
 import numpy as np
 
-from .mesh import SurfaceMesh
+from rreo_core.mesh import SurfaceMesh
 
 
 def _igl():

@@ -1,7 +1,7 @@
 """Headless CadQuery API: develop faces of a CadQuery/OCP shape or a CAD file into a blank.
 
 >>> import cadquery as cq                                                  # doctest: +SKIP
->>> import rreo_core.cadquery as rc                                        # doctest: +SKIP
+>>> import rreo_core.cad.cadquery as rc                                        # doctest: +SKIP
 >>> part = cq.Workplane().box(100, 60, 40).edges("|X and >Z and >Y").fillet(10)  # doctest: +SKIP
 >>> blank = rc.flatten_faces(part, [">Z", ">Y", "%CYLINDER"])              # doctest: +SKIP
 >>> sheet = cq.Workplane().add(blank.to_cq()).extrude(1.5)                 # doctest: +SKIP
@@ -16,8 +16,8 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from .blank import Blank, develop
-from .errors import CadError
+from ..blank import Blank, develop
+from ..errors import CadError
 
 #: Keyword options that belong to the tessellation (the rest goes to ``develop``/``flatten``).
 MESH_OPTIONS = ("element", "size", "linear_deflection", "angular_deflection", "seams")
@@ -54,7 +54,7 @@ class CadBlank(Blank):
             either is ready to ``extrude`` to the sheet thickness.
         """
         cq = _cq()
-        from .outline import simplify_closed
+        from ..outline import simplify_closed
 
         faces = []
         by_part = {}
@@ -81,7 +81,7 @@ class CadBlank(Blank):
 def _as_topods(shape):
     """(TopoDS_Shape, cq.Shape or None, pre-selected faces or None) of any accepted input."""
     if isinstance(shape, (str, os.PathLike)):
-        from .cad import load_shape
+        from . import load_shape
 
         return load_shape(shape), None, None
     cq = _cq()
@@ -126,7 +126,7 @@ def _has_solid(wp) -> bool:
 
 def _numbers_of(topo, faces):
     """1-based face numbers of cq.Face / TopoDS_Face objects inside ``topo``."""
-    from .cad.occ import face_map
+    from .occ import face_map
 
     fmap = face_map(topo)
     out = []
@@ -154,7 +154,7 @@ def select_faces(shape, faces=None):
     CadError
         A selector that matches no face, a number out of range.
     """
-    from .cad.occ import parse_face_list
+    from .occ import parse_face_list
 
     topo, cqshape, picked = _as_topods(shape)
     if faces is None:
@@ -218,7 +218,7 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
     QualityError
         The blank fails its quality certificate.
     """
-    from .cad.occ import mesh_faces
+    from .occ import mesh_faces
 
     mesh_opts = {k: options.pop(k) for k in MESH_OPTIONS if k in options}
     topo, numbers = select_faces(shape, faces)

@@ -15,8 +15,8 @@ import os
 import numpy as np
 
 from .atomic import atomic_path, check_output_path
-from .errors import InputError, OutputError
-from .mesh import SurfaceMesh
+from ..errors import InputError, OutputError
+from ..mesh import SurfaceMesh
 
 #: Output formats by file name ending.
 FORMATS = {".png": "png", ".svg": "svg"}

@@ -1,0 +1,1 @@
+"""File formats: mesh readers and writers, DXF, the report picture, atomic output."""

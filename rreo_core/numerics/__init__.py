@@ -1,0 +1,1 @@
+"""Numerical plumbing under the algorithm: sparse factorisation backends, orderings, sorts."""

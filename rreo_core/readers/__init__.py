@@ -1,1 +1,0 @@
-"""Format readers behind :func:`rreo_core.meshfiles.read_mesh` (pure numpy / scipy)."""
