@@ -28,6 +28,7 @@ import warnings
 
 from . import __version__
 from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
+from .formats.atomic import Staging
 
 #: Input length units and their factor to millimetres.
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
@@ -228,74 +229,19 @@ class Progress:
             self.shown = False
 
 
-class Staging:
-    """All-or-nothing output files.
-
-    :meth:`path` gives a hidden temporary file beside each target (same extension, so
-    writers that pick the format from the name still work); :meth:`commit` renames all of
-    them onto their targets (Ctrl-C is ignored during these few renames); :meth:`discard`
-    deletes them.  Used as a context manager, an exception discards everything.
-    """
-
-    def __init__(self):
-        self.items = []
-
-    def path(self, target) -> str:
-        target = os.fspath(target)
-        folder = os.path.dirname(os.path.abspath(target))
-        base = os.path.basename(target)
-        fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=".part" + os.path.splitext(base)[1], dir=folder)
-        os.close(fd)
-        self.items.append((tmp, target))
-        return tmp
-
-    def commit(self):
-        umask = os.umask(0)
-        os.umask(umask)
-        main_thread = threading.current_thread() is threading.main_thread()
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
-        try:
-            for tmp, target in self.items:  # one per output file
-                os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files: give plain open()'s mode
-                os.replace(tmp, target)
-            self.items = []
-        finally:
-            if main_thread:
-                signal.signal(signal.SIGINT, old)
-
-    def discard(self):
-        for tmp, _ in self.items:  # one per output file
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        self.items = []
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.discard()
-        return False
-
-
 def _outputs(args):
     outs = [getattr(args, k) for k in ("output", "json", "mesh_out", "surface_out", "report")]
     return [x for x in outs if x]
 
 
 def _check_paths(args):
-    from .formats.atomic import check_output_path
+    from .formats.atomic import check_input_file, check_outputs
 
-    if not os.path.exists(args.input):
-        raise InputError(f"input file {args.input!r} does not exist")
-    if os.path.isdir(args.input):
-        raise InputError(f"input {args.input!r} is a folder, not a file")
+    check_input_file(args.input)
     outs = _outputs(args)
     if not outs:
         raise UsageError("nothing to write: give -o OUT.dxf (and/or --json, --mesh-out, --surface-out, --report)")
-    for o in outs:
-        check_output_path(o, [args.input])
-    if len({os.path.abspath(o) for o in outs}) != len(outs):
-        raise OutputError("two outputs have the same file name: give each output its own path")
+    check_outputs(outs, [args.input])
     if args.output and not args.output.lower().endswith(".dxf"):
         raise OutputError(f"-o {args.output!r}: the blank is written as DXF, give a name ending in .dxf")
     if args.report and os.path.splitext(args.report)[1].lower() not in (".png", ".svg"):
@@ -363,7 +309,7 @@ def write_outputs(blank, args, extra):
     metrics["ok"] = bool(blank.ok)
     metrics["forced"] = bool(args.force and not blank.ok)
     everything = blank.ok or args.force
-    with Staging() as stage:
+    with Staging(hold_signals=True) as stage:
         if args.output and everything:
             info = _jsonable(blank.to_dxf(stage.path(args.output), version=args.dxf_version,
                                           tolerance=_dxf_tolerance(blank, args), labels=args.labels))
@@ -512,7 +458,7 @@ def _one_line(text) -> str:
 
 def _os_error(exc: OSError) -> str:
     where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-    return f"{where}{exc.strerror or exc}: check the path and its permissions"
+    return f"{where}{exc.strerror or exc}: check the path, its permissions and the free space"
 
 
 def main(argv=None) -> int:
@@ -528,10 +474,39 @@ def main(argv=None) -> int:
             # the failure itself is reported by the quality check
             warnings.simplefilter("ignore")
         try:
-            return _dispatch(argv, debug)
+            with _terminate_as_exception():
+                return _dispatch(argv, debug)
         finally:
             if debug:
                 logging.captureWarnings(False)
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: unwinds like Ctrl-C, so staged outputs are discarded."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _terminate_as_exception():
+    """While the command runs, SIGTERM and SIGHUP raise :class:`Terminated` (the CLI owns its
+    process; the previous handlers are restored, so ``main()`` called in-process leaves none)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def raise_terminated(signum, frame):
+        raise Terminated(signum)
+
+    names = [s for s in ("SIGTERM", "SIGHUP") if hasattr(signal, s)]
+    old = [(getattr(signal, s), signal.signal(getattr(signal, s), raise_terminated)) for s in names]
+    try:
+        yield
+    finally:
+        for s, h in old:
+            signal.signal(s, h)
 
 
 def _say(text):
@@ -550,6 +525,15 @@ def _dispatch(argv, debug) -> int:
     except KeyboardInterrupt:
         _say("rreo: interrupted: no output file was written or changed")
         return EXIT_INTERRUPT
+    except Terminated as exc:
+        _say(f"rreo: stopped by {signal.Signals(exc.signum).name}: no output file was written or changed")
+        return 128 + exc.signum
+    except MemoryError:
+        if debug:
+            raise
+        _say("rreo: error: not enough memory for this input: mesh CAD faces more coarsely "
+             "(--linear-deflection or --size) or flatten fewer faces at a time")
+        return EXIT_INPUT
     except QualityError as exc:
         if debug:
             raise
@@ -570,7 +554,7 @@ def _dispatch(argv, debug) -> int:
         return EXIT_INTERNAL
     except SystemExit as exc:  # --help / --version
         return int(exc.code or 0)
-    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as exc:
+    except OSError as exc:  # the OS refused a read or a write (full disk, read-only, permissions)
         if debug:
             raise
         _say(f"rreo: error: {_os_error(exc)}")

@@ -11,8 +11,8 @@ import os
 
 import numpy as np
 
-from .atomic import atomic_path, check_output_path
-from ..errors import FileFormatError, MeshError
+from .atomic import atomic_path, check_input_file, check_output_path
+from ..errors import FileFormatError, InputError, MeshError
 from ..numerics.heap import heap_reuse
 from ..mesh import SurfaceMesh
 from .readers import fe, surface
@@ -119,6 +119,11 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
             )
     elif format not in _READERS:
         raise FileFormatError(f"unknown mesh format {format!r}; supported: {', '.join(sorted(_READERS))}")
+    if os.path.exists(path) and not os.path.isdir(path):
+        try:  # devices, FIFOs and oversized files are refused before anything is read
+            check_input_file(path)
+        except InputError as exc:
+            raise FileFormatError(f"{name}: {exc}") from None
     try:
         with open(path, "rb") as fh:
             data = fh.read()
