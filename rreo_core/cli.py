@@ -244,6 +244,12 @@ def _check_paths(args):
     check_outputs(outs, [args.input])
     if args.output and not args.output.lower().endswith(".dxf"):
         raise OutputError(f"-o {args.output!r}: the blank is written as DXF, give a name ending in .dxf")
+    from .formats.meshfiles import WRITE_EXTENSIONS
+
+    for flag, name in (("--mesh-out", args.mesh_out), ("--surface-out", args.surface_out)):
+        if name and os.path.splitext(name)[1].lower() not in WRITE_EXTENSIONS:
+            raise OutputError(f"{flag} {name!r}: meshes are written as {', '.join(WRITE_EXTENSIONS)}; "
+                              "give a name with one of these extensions")
     if args.report and os.path.splitext(args.report)[1].lower() not in (".png", ".svg"):
         raise OutputError(f"--report {args.report!r}: give a name ending in .png or .svg")
 
@@ -345,7 +351,7 @@ def _write_meshes(blank, flat_path, surface_path):
     """
     import numpy as np
 
-    from .formats.meshfiles import write_obj
+    from .formats.meshfiles import write_mesh
 
     V, T, Q, UV = [], [], [], []
     off = 0
@@ -361,9 +367,9 @@ def _write_meshes(blank, flat_path, surface_path):
     T = np.vstack(T).reshape(-1, 3)
     Q = np.vstack(Q).reshape(-1, 4)
     if surface_path:
-        write_obj(surface_path, V, T, Q, comment="rreo: the 3D mesh that was flattened (mm)")
+        write_mesh(surface_path, V, T, Q, comment="rreo: the 3D mesh that was flattened (mm)")
     if flat_path:
-        write_obj(flat_path, np.column_stack([UV, np.zeros(len(UV))]), T, Q,
+        write_mesh(flat_path, np.column_stack([UV, np.zeros(len(UV))]), T, Q,
                   comment="rreo: the flat blank mesh (mm, z = 0), same vertex order as the surface mesh")
 
 

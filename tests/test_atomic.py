@@ -301,3 +301,38 @@ def test_staging_discards_everything_on_error(tmp_path):
             raise RuntimeError("writer failed")
     assert (tmp_path / "keep.txt").read_text() == "old"
     assert sorted(os.listdir(tmp_path)) == ["keep.txt"]
+
+
+# -- mesh outputs follow their names (issue 18 item 7) ---------------------------------------
+
+
+@pytest.mark.parametrize("ext", [".obj", ".stl", ".ply"])
+def test_mesh_outputs_are_written_in_the_format_of_their_name(capsys, tmp_path, ext):
+    import numpy as np
+
+    from rreo_core.formats.meshfiles import read_mesh
+
+    src = square_obj(tmp_path)
+    flat, surf = tmp_path / f"flat{ext}", tmp_path / f"surf{ext}"
+    code, _, err = run(capsys, "flatten", src, "-o", tmp_path / "b.dxf", "--mesh-out", flat, "--surface-out", surf)
+    assert code == 0, err
+    head = flat.read_bytes()[:5]
+    assert {".obj": head.startswith(b"#") or head.startswith(b"v"), ".ply": head == b"ply\nf",
+            ".stl": not head.lower().startswith(b"solid")}[ext]
+    original = read_mesh(src)
+    back = read_mesh(surf)
+    # STL holds triangles in float32 and is welded on reading; OBJ and PLY are exact, quads kept
+    if ext == ".stl":
+        assert len(back.triangles) == 2 * len(original.quads)
+        assert np.allclose(np.sort(back.vertices, axis=0), np.sort(original.vertices, axis=0), atol=1e-5)
+    else:
+        assert np.array_equal(back.vertices, original.vertices) and np.array_equal(back.quads, original.quads)
+    fl = read_mesh(flat)
+    assert np.allclose(fl.vertices[:, 2], 0.0)
+
+
+def test_mesh_output_with_another_extension_is_refused_before_running(capsys, tmp_path):
+    src = square_obj(tmp_path)
+    code, _, err = run(capsys, "flatten", src, "-o", tmp_path / "b.dxf", "--mesh-out", tmp_path / "f.vtk")
+    assert code == 2 and ".stl" in err
+    assert sorted(os.listdir(tmp_path)) == ["sq.obj"]

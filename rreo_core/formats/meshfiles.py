@@ -12,7 +12,7 @@ import os
 import numpy as np
 
 from .atomic import atomic_path, check_input_file, check_output_path
-from ..errors import FileFormatError, InputError, MeshError
+from ..errors import FileFormatError, InputError, MeshError, OutputError
 from ..numerics.heap import heap_reuse
 from ..mesh import SurfaceMesh
 from .readers import fe, surface
@@ -149,6 +149,99 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
         raise type(exc)(f"{name}: {exc}") from None
 
 
+#: Mesh writers by extension (``--mesh-out`` / ``--surface-out`` follow the name they are given).
+WRITE_EXTENSIONS = (".obj", ".stl", ".ply")
+
+
+def write_mesh(path, vertices, triangles=None, quads=None, *, comment=None):
+    """Write a mesh in the format its name says: OBJ, STL or PLY, atomically.
+
+    - ``.obj``: :func:`write_obj` (full precision, quads stay quads).
+    - ``.ply``: binary little-endian PLY, ``double`` coordinates (bit-exact) and one face list
+      (quads stay quads).
+    - ``.stl``: binary STL; quads are split along their 0-2 diagonal (STL has triangles only)
+      and coordinates are float32, as the format defines them.
+
+    Raises
+    ------
+    OutputError
+        Another extension: the name would promise a format that is not written.
+    MeshError
+        Invalid arrays.
+    """
+    ext = os.path.splitext(os.fspath(path))[1].lower()
+    if ext not in WRITE_EXTENSIONS:
+        raise OutputError(f"{os.fspath(path)!r}: meshes are written as {', '.join(WRITE_EXTENSIONS)}; "
+                          "give a name with one of these extensions")
+    if ext == ".obj":
+        return write_obj(path, vertices, triangles, quads, comment=comment)
+    v, blocks = _checked_mesh(vertices, triangles, quads)
+    check_output_path(path)
+    if ext == ".ply":
+        data = _ply_bytes(v, blocks, comment)
+    else:
+        data = _stl_bytes(v, blocks, comment)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+
+
+def _ply_bytes(v, blocks, comment) -> bytes:
+    n_faces = sum(len(b) for b in blocks)
+    lines = ["ply", "format binary_little_endian 1.0"]
+    lines += [f"comment {c}" for c in (str(comment).splitlines() if comment else [])]
+    lines += [f"element vertex {len(v)}", "property double x", "property double y", "property double z",
+              f"element face {n_faces}", "property list uchar int vertex_indices", "end_header"]
+    out = [("\n".join(lines) + "\n").encode("ascii"), v.astype("<f8").tobytes()]
+    for b in blocks:  # one per element block (triangles, quads)
+        rec = np.zeros(len(b), dtype=[("k", "u1"), ("ids", "<i4", (b.shape[1],))])
+        rec["k"] = b.shape[1]
+        rec["ids"] = b
+        out.append(rec.tobytes())
+    return b"".join(out)
+
+
+def _stl_bytes(v, blocks, comment) -> bytes:
+    tris = [b for b in blocks if b.shape[1] == 3]
+    tris += [b[:, [0, 1, 2]] for b in blocks if b.shape[1] == 4]
+    tris += [b[:, [0, 2, 3]] for b in blocks if b.shape[1] == 4]
+    t = np.vstack(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    c = v[t]
+    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+    rec = np.zeros(len(t), dtype=[("n", "<f4", 3), ("c", "<f4", (3, 3)), ("attr", "<u2")])
+    rec["n"] = n
+    rec["c"] = c
+    header = (str(comment).splitlines()[0] if comment else "rreo mesh").encode("ascii", "replace")[:80]
+    # an ASCII STL starts with "solid": a binary header must not, or readers take it for ASCII
+    if header.lower().startswith(b"solid"):
+        header = b"rreo " + header
+    return header[:80].ljust(80, b" ") + np.uint32(len(t)).tobytes() + rec.tobytes()
+
+
+def _checked_mesh(vertices, triangles, quads):
+    """Validated (n, 3) float64 vertices and the non-empty element blocks, 0-based int64."""
+    v = np.asarray(vertices, dtype=np.float64)
+    if v.ndim != 2 or v.shape[1] not in (2, 3):
+        raise MeshError(f"vertices must be (n, 3) or (n, 2) float, got shape {v.shape}")
+    if not np.isfinite(v).all():
+        raise MeshError("vertices hold NaN or infinite values: refusing to write them")
+    if v.shape[1] == 2:
+        v = np.column_stack([v, np.zeros(len(v))])
+    blocks = []
+    for arr, width, what in ((triangles, 3, "triangles"), (quads, 4, "quads")):
+        if arr is None or np.size(arr) == 0:
+            continue
+        a = np.asarray(arr)
+        if a.ndim != 2 or a.shape[1] != width or not np.issubdtype(a.dtype, np.integer):
+            raise MeshError(f"{what} must be (k, {width}) int, got {a.dtype} shape {a.shape}")
+        if a.min() < 0 or a.max() >= len(v):
+            raise MeshError(f"{what} refer to vertices outside 0..{len(v) - 1}")
+        blocks.append(a.astype(np.int64))
+    return v, blocks
+
+
 def write_obj(path, vertices, triangles=None, quads=None, *, comment=None):
     """Write a mesh as Wavefront OBJ, atomically, with full float precision.
 
@@ -174,23 +267,8 @@ def write_obj(path, vertices, triangles=None, quads=None, *, comment=None):
     OutputError
         The output folder does not exist or the path is a folder.
     """
-    v = np.asarray(vertices, dtype=np.float64)
-    if v.ndim != 2 or v.shape[1] not in (2, 3):
-        raise MeshError(f"vertices must be (n, 3) or (n, 2) float, got shape {v.shape}")
-    if not np.isfinite(v).all():
-        raise MeshError("vertices hold NaN or infinite values: refusing to write them")
-    if v.shape[1] == 2:
-        v = np.column_stack([v, np.zeros(len(v))])
-    blocks = []
-    for arr, width, what in ((triangles, 3, "triangles"), (quads, 4, "quads")):
-        if arr is None or np.size(arr) == 0:
-            continue
-        a = np.asarray(arr)
-        if a.ndim != 2 or a.shape[1] != width or not np.issubdtype(a.dtype, np.integer):
-            raise MeshError(f"{what} must be (k, {width}) int, got {a.dtype} shape {a.shape}")
-        if a.min() < 0 or a.max() >= len(v):
-            raise MeshError(f"{what} refer to vertices outside 0..{len(v) - 1}")
-        blocks.append(a.astype(np.int64) + 1)
+    v, blocks = _checked_mesh(vertices, triangles, quads)
+    blocks = [b + 1 for b in blocks]
     check_output_path(path)
     buf = io.StringIO()
     if comment:
