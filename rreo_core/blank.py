@@ -262,12 +262,12 @@ def develop(
             from .errors import Cancelled
 
             raise Cancelled("flattening was cancelled")
-        ol = outline(sub, r.uv)
+        ol = outline(sub, r.uv, allow_folded=True)
         cert = _certify(sub, r.uv, ol, r)
         if not cert.ok and _recovery_is_sound(sub, r):
             for alt in _recoveries(flatten_options, r):
                 r2 = _attempt(sub, alt, progress)
-                ol2 = outline(sub, r2.uv)
+                ol2 = outline(sub, r2.uv, allow_folded=True)
                 c2 = _certify(sub, r2.uv, ol2, r2)
                 if len(c2.failures) < len(cert.failures) or c2.ok:
                     r, ol, cert = r2, ol2, c2

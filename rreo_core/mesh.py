@@ -37,11 +37,26 @@ TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
 
 
+def _as_array(x, name) -> np.ndarray:
+    """``np.asarray`` that reports ragged or unconvertible input as a :class:`MeshError`."""
+    try:
+        return np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged nested lists, objects without a length
+        raise MeshError(f"{name} must be a rectangular array of numbers, got {type(x).__name__}: {exc}") from None
+
+
+def _dtype_name(a) -> str:
+    return {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes", "O": "Python objects"}.get(
+        a.dtype.kind, f"dtype {a.dtype}")
+
+
 def _as_index_block(arr, width, name, n_vertices):
     """Normalise an element block to a read-only (k, width) int64 array, validating it."""
     if arr is None:
         return np.zeros((0, width), dtype=np.int64)
-    a = np.asarray(arr)
+    a = _as_array(arr, name)
+    if a.dtype.kind in "bc" or (a.size and a.dtype.kind not in "iuf"):
+        raise MeshError(f"{name} must hold integer vertex indices, got {_dtype_name(a)}")
     if a.size == 0:
         return np.zeros((0, width), dtype=np.int64)
     if a.ndim != 2 or a.shape[1] != width:
@@ -97,7 +112,11 @@ class SurfaceMesh:
     quads: np.ndarray = None
 
     def __post_init__(self):
-        v = np.asarray(self.vertices)
+        v = _as_array(self.vertices, "vertices")
+        if v.dtype.kind not in "iuf":
+            # booleans, complex numbers, strings and objects are not coordinates: converting
+            # them would drop an imaginary part or turn text into numbers without a word
+            raise MeshError(f"vertices must be real numbers, got {_dtype_name(v)}")
         if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] == 0:
             if v.size == 0:
                 raise EmptyMeshError("the mesh has no vertices")

@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 
+from .errors import InputError
 from .mesh import SurfaceMesh
 
 #: Default chord deviation allowed when simplifying loops for output, in mm.
@@ -89,7 +90,7 @@ def polygon_length(p) -> float:
     return float(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1).sum())
 
 
-def outline(mesh: SurfaceMesh, uv) -> Outline:
+def outline(mesh: SurfaceMesh, uv, *, allow_folded: bool = False) -> Outline:
     """The boundary loops of the flat mesh ``uv``, in order: per part the outer loop, then holes.
 
     Parameters
@@ -97,7 +98,16 @@ def outline(mesh: SurfaceMesh, uv) -> Outline:
     mesh : SurfaceMesh
         The (manifold, oriented) surface mesh.
     uv : (n, 2) float
-        Flat coordinates in the mesh's vertex order.
+        Flat coordinates in the mesh's vertex order (NaN only at vertices no element uses).
+    allow_folded : bool
+        Give the loops of a map with flipped elements too.  The engine does, to certify and
+        report a failed blank; a caller who takes the loops as a blank's outline should not.
+
+    Raises
+    ------
+    InputError
+        ``uv`` is not (n, 2) real numbers, is not finite at a used vertex, or (unless
+        ``allow_folded``) turns an element over: the loops of a folded map are no outline.
 
     Returns
     -------
@@ -111,7 +121,7 @@ def outline(mesh: SurfaceMesh, uv) -> Outline:
     >>> round(o.area, 6), len(o.loops)
     (1.0, 1)
     """
-    uv = np.asarray(uv, dtype=float)
+    uv = _checked_uv(mesh, uv, allow_folded)
     loops = mesh.boundary_loops()
     _, lab = mesh.components
     # part of each loop: the component of any element on it; look up via the vertex
@@ -132,6 +142,29 @@ def outline(mesh: SurfaceMesh, uv) -> Outline:
                 ids, pts = ids[::-1], pts[::-1]
             out.append(Loop(np.ascontiguousarray(pts), np.ascontiguousarray(ids), is_outer, part))
     return Outline(tuple(out))
+
+
+def _checked_uv(mesh, uv, allow_folded):
+    try:
+        a = np.asarray(uv)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"uv must be an (n, 2) array of numbers: {exc}") from None
+    if a.dtype.kind not in "iuf":
+        raise InputError(f"uv must be real numbers, got dtype {a.dtype}")
+    if a.shape != (mesh.n_vertices, 2):
+        raise InputError(f"uv must be ({mesh.n_vertices}, 2), one flat point per vertex of the mesh; got shape {a.shape}")
+    a = a.astype(float)
+    bad = mesh.used_vertices & ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        raise InputError(f"uv is not finite at {int(bad.sum())} vertices used by elements (first: vertex {int(np.flatnonzero(bad)[0])})")
+    if not allow_folded:
+        from .metrics import flipped_elements
+
+        flipped = flipped_elements(mesh, a)
+        if flipped.any():
+            raise InputError(f"uv turns {int(flipped.sum())} of {mesh.n_elements} elements over (first: element "
+                             f"{int(np.flatnonzero(flipped)[0])}): a folded map has no outline; pass allow_folded=True to get its loops anyway")
+    return a
 
 
 def simplify_closed(points, tolerance: float) -> np.ndarray:

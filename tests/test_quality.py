@@ -41,7 +41,7 @@ def signed_tri_areas(mesh, uv):
 def test_planar_mesh_with_uv_equal_xy_passes(quads):
     m = plane_grid(quads=quads, hole=(3, 5, 2, 4))
     uv = m.vertices[:, :2].copy()
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert c.ok, c.failures
     assert c.failures == []
     assert set(c.checks) == {
@@ -58,9 +58,9 @@ def test_unused_vertex_with_nan_uv_is_fine_but_used_nan_fails():
     m0 = plane_grid(3, 3)
     m = SurfaceMesh(np.concatenate([m0.vertices, [[9, 9, 9]]]), m0.triangles)
     uv = np.concatenate([m0.vertices[:, :2], [[np.nan, np.nan]]])
-    assert certify(m, uv, outline(m, uv)).ok
+    assert certify(m, uv, outline(m, uv, allow_folded=True)).ok
     uv[4] = np.nan
-    c = certify(m, uv, outline(m, np.nan_to_num(uv)))
+    c = certify(m, uv, outline(m, np.nan_to_num(uv), allow_folded=True))
     assert not c.ok
     assert c.failures == [
         "the flat positions of 1 vertices are NaN or infinite (first: vertex 4): the solver failed; "
@@ -77,7 +77,7 @@ def test_planted_flip_is_counted_exactly():
     uv[k] += [0.2, 0.17]  # pushed past its neighbours (grid step 0.125)
     expected = int((signed_tri_areas(m, uv) <= 0).sum())
     assert expected >= 2
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert not c.ok
     assert not c.checks["no_flipped_elements"][0]
     msg = c.checks["no_flipped_elements"][1]
@@ -94,7 +94,7 @@ def test_mirrored_blank_flips_every_element():
     uv = m.vertices[:, :2] * [1, -1]
     flip = flipped_elements(m, uv)
     assert flip.all()
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert "12 of 12 elements are flipped (the flat pattern is mirrored)" in c.checks["no_flipped_elements"][1]
 
 
@@ -108,7 +108,7 @@ def test_concave_flat_quad_counts_as_flipped():
     assert flip.sum() == 1
     q = m.quads[np.flatnonzero(flip)[0]]
     assert q[0] == k
-    assert not certify(m, uv, outline(m, uv)).ok
+    assert not certify(m, uv, outline(m, uv, allow_folded=True)).ok
 
 
 # ------------------------------------------------------------------------------ loops
@@ -126,7 +126,7 @@ def bent_strip(turn=1.15, n=120, w=0.1):
 def test_self_overlapping_outline_fails_with_place():
     m, uv = bent_strip()
     assert not flipped_elements(m, uv).any()  # every element is fine on its own
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert not c.ok
     assert not c.checks["loops_do_not_self_intersect"][0]
     assert c.checks["no_flipped_elements"][0]
@@ -139,13 +139,13 @@ def test_self_overlapping_outline_fails_with_place():
     assert (ang < 0.15 * 2 * np.pi + 0.05).all()
     # a ring of 0.9 turns does not overlap itself
     m2, uv2 = bent_strip(turn=0.9)
-    assert certify(m2, uv2, outline(m2, uv2)).ok
+    assert certify(m2, uv2, outline(m2, uv2, allow_folded=True)).ok
 
 
 def test_hole_outside_and_hole_crossing_outer():
     m = plane_grid(6, 6, hole=(2, 4, 2, 4))
     uv = m.vertices[:, :2].copy()
-    ol = outline(m, uv)
+    ol = outline(m, uv, allow_folded=True)
     outer, hole = ol.outer[0], ol.holes[0]
     moved = dataclasses.replace(hole, points=hole.points + [2.0, 0.0])  # outside, not crossing
     c = certify(m, uv, Outline((outer, moved)))
@@ -181,7 +181,7 @@ def two_squares(offset):
 )
 def test_parts_of_one_mesh_must_not_overlap(offset, ok, text):
     m, uv = two_squares(offset)
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert c.checks["parts_do_not_overlap"][0] is ok
     assert text in c.checks["parts_do_not_overlap"][1]
 
@@ -209,7 +209,7 @@ def test_certify_layout_apart_crossing_nested():
 def test_area_ratio_bound():
     m = plane_grid(4, 4)
     uv = m.vertices[:, :2] * 1.5
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert [k for k, (p, _) in c.checks.items() if not p] == ["loop_lengths", "area_ratio"]
     assert c.checks["area_ratio"][1] == "blank area 2.25 = 2.25 x surface area 1 (allowed 1 +- 0.2)"
     assert c.failures[-1:] == [
@@ -217,7 +217,7 @@ def test_area_ratio_bound():
         "the surface is strongly non-developable: cut it into patches"
     ]
     s = np.sqrt(1 + AREA_RATIO_BOUND) * 0.99
-    assert certify(m, m.vertices[:, :2] * s, outline(m, m.vertices[:, :2] * s)).ok
+    assert certify(m, m.vertices[:, :2] * s, outline(m, m.vertices[:, :2] * s, allow_folded=True)).ok
 
 
 def test_tube_opened_into_a_ring_fails_on_loop_lengths():
@@ -233,7 +233,7 @@ def test_tube_opened_into_a_ring_fails_on_loop_lengths():
     r = 1.4 - z.ravel()
     uv = np.stack([r * np.cos(th.ravel()), r * np.sin(th.ravel())], axis=1)
     assert not flipped_elements(m, uv).any()
-    c = certify(m, uv, outline(m, uv))
+    c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert [name for name, (p, _) in c.checks.items() if not p] == ["loop_lengths"]
     assert c.failures == [
         "boundary loop 1 (hole of part 1) is 0.4 times its length on the surface (2 loops change length by "
@@ -256,12 +256,12 @@ def test_real_flatten_of_developable_patch_passes_and_unconverged_run_fails():
     m = cylinder_patch()
     r = flatten(m)
     assert r.converged
-    c = certify(m, r.uv, outline(m, r.uv), r)
+    c = certify(m, r.uv, outline(m, r.uv, allow_folded=True), r)
     assert c.ok, c.failures
     assert c.checks["converged"] == (True, f"converged after {r.iterations} iterations")
     r1 = flatten(m, max_iter=1, tol=1e-300)
     assert not r1.converged
-    c1 = certify(m, r1.uv, outline(m, r1.uv), r1)
+    c1 = certify(m, r1.uv, outline(m, r1.uv, allow_folded=True), r1)
     assert not c1.checks["converged"][0]
     assert c1.checks["converged"][1] == (
         f"the solver did not converge ({r1.stop_reason} after {r1.iterations} iterations): "
@@ -282,7 +282,7 @@ def test_flattened_bunny_fails_with_a_clear_message():
     mesh.check_topology()
     # one iteration suffices: it folds from the start (a full run takes over a minute)
     r = flatten(mesh, max_iter=1)
-    c = certify(mesh, r.uv, outline(mesh, r.uv), r)
+    c = certify(mesh, r.uv, outline(mesh, r.uv, allow_folded=True), r)
     assert not c.ok
     assert not c.checks["no_flipped_elements"][0]
     assert c.failures[0].startswith("the blank folds over itself: ")
