@@ -22,6 +22,9 @@ from .solver import FlatResult, flatten
 
 #: Gap between parts laid side by side, in output units (mm).
 PART_GAP_MM = 10.0
+#: A part whose diagonal is outside this range (mm) is probably in another unit: a sheet-metal part
+#: under 1 mm or over 100 m is warned about with the --units hint.
+PLAUSIBLE_SIZE_MM = (1.0, 1e5)
 
 
 @dataclasses.dataclass(eq=False)
@@ -240,14 +243,28 @@ def develop(
     sources = list(sources) if sources is not None else [""] * len(meshes)
     warnings = []
     patches = []
+    for k, mesh in enumerate(meshes):
+        if not isinstance(mesh, SurfaceMesh):
+            raise InputError(f"item {k} of meshes is {type(mesh).__name__}, not a SurfaceMesh")
     for mesh, src in zip(meshes, sources):  # one per input mesh
+        where = f"{src}: " if src else ""
         if units_scale != 1.0:
             mesh = SurfaceMesh(mesh.vertices * float(units_scale), mesh.triangles, mesh.quads)
+        size = float(np.linalg.norm(np.ptp(mesh.vertices[mesh.used_vertices], axis=0)))
+        if not (PLAUSIBLE_SIZE_MM[0] <= size <= PLAUSIBLE_SIZE_MM[1]):
+            warnings.append(f"{where}the part is {size:.3g} mm across: if the file is not in millimetres, "
+                            "say its unit (--units m / in / ...)")
         if repair:
             from .repair import repair as repair_mesh
 
             mesh, w, *_ = repair_mesh(mesh)
-            warnings += [f"{src}: {x}" if src else x for x in w]
+            warnings += [f"{where}{x}" for x in w]
+        from .repair import split_pinched_vertices
+
+        mesh, n_split, _ = split_pinched_vertices(mesh)
+        if n_split:
+            warnings.append(f"{where}split {n_split} vertex(es) where separate fans of elements touch "
+                            "(a hole touching the boundary, or parts touching at a corner)")
         mesh.check_topology()
         comps = mesh.split_components()
         if len(comps) > 1:

@@ -433,8 +433,23 @@ class SurfaceMesh:
                     "select fewer faces or add a cut"
                 )
 
+    @property
+    def consistently_oriented(self) -> bool:
+        """True when the two elements of every interior edge traverse it in opposite directions."""
+        return not self._misoriented_pairs.any()
+
     def fans_per_vertex(self) -> np.ndarray:
         """(n,) int: the number of edge-connected element fans around each vertex (1 if manifold)."""
+        he, _, _ = self.halfedges
+        rep = self.corner_fans()
+        return np.bincount(he[rep == np.arange(len(rep)), 0], minlength=self.n_vertices)
+
+    def corner_fans(self) -> np.ndarray:
+        """(h,) int: per element corner (in half-edge order), one corner of its fan around its vertex.
+
+        Two corners of a vertex have the same value iff their elements are connected around that
+        vertex through shared edges.  Meaningful on an edge-manifold, consistently oriented mesh.
+        """
         he, _, _ = self.halfedges
         h = len(he)
         # corner id per half-edge: (elem, from-vertex) == half-edge index itself.  Half-edge
@@ -461,8 +476,7 @@ class SurfaceMesh:
         for _ in range(max(1, longest - 1).bit_length()):  # log2(corners per vertex) rounds
             np.minimum(low, low[p], out=low)
             p = p[p]
-        rep = np.where(end[p], p, low)  # one corner per fan: a chain's end, a cycle's smallest
-        return np.bincount(he[rep == idx, 0], minlength=self.n_vertices)
+        return np.where(end[p], p, low)  # one corner per fan: a chain's end, a cycle's smallest
 
     def _next_halfedge(self) -> np.ndarray:
         """(h,) int: the next half-edge inside the same element."""

@@ -544,6 +544,58 @@ def remove_degenerate(mesh: SurfaceMesh, rel_area: float = DEGENERATE_REL_AREA):
 
 
 # ---------------------------------------------------------------------------------- repair
+def split_pinched_vertices(mesh: SurfaceMesh):
+    """Give every fan of elements around a vertex its own copy of that vertex.
+
+    A vertex where separate fans meet is legal geometry, not a mesh defect: a hole that touches
+    the outer boundary of a B-rep face at one point, two patches that touch at a corner.  After
+    the split the surface is manifold there: a touching hole becomes a notch of the outline, two
+    touching patches become two parts.  Needs an edge-manifold, consistently oriented mesh (it
+    returns the mesh unchanged otherwise, for :meth:`SurfaceMesh.check_topology` to report).
+
+    Returns
+    -------
+    mesh : SurfaceMesh
+    n_split : int
+        Vertices that were split.
+    source : (n_out,) int
+        The input vertex of each output vertex (new copies are appended at the end).
+
+    Examples
+    --------
+    >>> bowtie = SurfaceMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]],
+    ...                      [[0, 1, 2], [0, 3, 4]])
+    >>> m, n, src = split_pinched_vertices(bowtie)
+    >>> n, m.n_vertices, src.tolist()
+    (1, 6, [0, 1, 2, 3, 4, 0])
+    """
+    identity = np.arange(mesh.n_vertices)
+    _, _, count = mesh.edge_table
+    if (count > 2).any() or not mesh.consistently_oriented:
+        return mesh, 0, identity
+    fans = mesh.fans_per_vertex()
+    if (fans <= 1).all():
+        return mesh, 0, identity
+    he, _, _ = mesh.halfedges
+    rep = mesh.corner_fans()
+    reps = np.flatnonzero(rep == np.arange(len(rep)))  # one corner per fan
+    fan_vertex = he[reps, 0]
+    order = np.lexsort((reps, fan_vertex))
+    first = np.ones(len(reps), dtype=bool)
+    first[order[1:]] = fan_vertex[order[1:]] != fan_vertex[order[:-1]]  # a vertex's first fan keeps its id
+    new_id = fan_vertex.copy()
+    extra = np.flatnonzero(~first)
+    new_id[extra] = mesh.n_vertices + np.arange(len(extra))
+    corner_id = new_id[np.searchsorted(reps, rep)]
+    nt = mesh.triangles.size
+    out = SurfaceMesh(
+        np.concatenate([mesh.vertices, mesh.vertices[fan_vertex[extra]]]),
+        corner_id[:nt].reshape(-1, 3),
+        corner_id[nt:].reshape(-1, 4),
+    )
+    return out, int((fans > 1).sum()), np.concatenate([identity, fan_vertex[extra]])
+
+
 def repair(mesh: SurfaceMesh, weld_tol=None, rel_area: float = DEGENERATE_REL_AREA) -> Repaired:
     """Weld, orient and remove degenerate elements, saying what was done.
 

@@ -233,10 +233,14 @@ def test_non_manifold_edge_names_the_two_vertices(capsys, tmp_path):
     expect_refused(capsys, tmp_path, p, "non-manifold edge", "vertices 0 and 1")
 
 
-def test_non_manifold_vertex_bow_tie(capsys, tmp_path):
-    v = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [-1, 0, 0], [-1, -1, 0]]
+def test_bow_tie_vertex_is_split_into_two_parts(capsys, tmp_path):
+    """Two patches touching at a corner are valid geometry (issue 18): each becomes its own part."""
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [-1, 0, 0], [-1, -1, 0]]) * 10.0
     p = put(tmp_path / "bowtie.obj", obj_text(v, tris=[[0, 1, 2], [0, 3, 4]]))
-    expect_refused(capsys, tmp_path, p, "non-manifold vertex", "0")
+    code, err = run(capsys, "flatten", p, "-o", tmp_path / "b.dxf", "--json", tmp_path / "m.json")
+    assert code == 0, err
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["n_parts"] == 2 and any("split 1 vertex" in w for w in m["warnings"])
 
 
 def test_closed_tetrahedron(capsys, tmp_path):

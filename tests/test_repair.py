@@ -357,3 +357,42 @@ def test_weld_unique_rows_is_numpys_unique_rows():
         u, inv = _unique_rows(x)
         np.testing.assert_array_equal(u, u_ref)
         np.testing.assert_array_equal(inv, inv_ref.ravel())
+
+
+# ----------------------------------------------------------------- pinched vertices (issue 18 item 9)
+def _grid_squares(keep):
+    """Unit squares (i, j) of a 3 x 3 grid, those in ``keep``, scaled to 10 mm."""
+    ids = np.arange(16).reshape(4, 4)
+    x, y = np.meshgrid(np.arange(4.0), np.arange(4.0))
+    V = np.column_stack([x.ravel(), y.ravel(), np.zeros(16)]) * 10.0
+    Q = [[ids[j, i], ids[j, i + 1], ids[j + 1, i + 1], ids[j + 1, i]] for i, j in keep]
+    return SurfaceMesh(V, quads=np.array(Q))
+
+
+def test_hole_touching_the_outer_boundary_is_developed_as_one_part():
+    from rreo_core.blank import develop
+
+    keep = [(i, j) for i in range(3) for j in range(3) if (i, j) not in {(0, 0), (1, 1)}]
+    m = _grid_squares(keep)
+    assert m.fans_per_vertex().max() == 2  # vertex (1, 1): the hole meets the corner notch there
+    b = develop([m])
+    assert len(b.parts) == 1 and b.ok
+    assert [lp.is_outer for lp in b.outline.loops] == [True]  # the hole is now part of the outline
+    assert b.outline.area == pytest.approx(700.0, rel=1e-9)
+
+
+def test_patches_touching_at_a_corner_become_two_parts():
+    from rreo_core.blank import develop
+
+    m = _grid_squares([(0, 0), (1, 1)])
+    b = develop([m])
+    assert len(b.parts) == 2 and b.ok
+    assert sorted(round(p.outline.area, 9) for p in b.parts) == [100.0, 100.0]
+
+
+def test_split_pinched_vertices_leaves_manifold_meshes_alone():
+    from rreo_core.repair import split_pinched_vertices
+
+    m = _grid_squares([(i, j) for i in range(3) for j in range(3)])
+    out, n, src = split_pinched_vertices(m)
+    assert out is m and n == 0 and np.array_equal(src, np.arange(16))
