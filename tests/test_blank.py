@@ -13,7 +13,7 @@ from surfaces import bent_strip, cone_patch, cylinder_patch, procrustes_error, s
 
 #: Distance of a converged development from the exact one, relative to the part's size: the
 #: solver stops at its tolerance, far below what a cut blank can show.
-DEVELOPMENT_REL_TOL = 1e-4
+DEVELOPMENT_REL_TOL = 1e-6
 
 
 @pytest.fixture(scope="module")
