@@ -96,9 +96,10 @@ def test_cylinder_seam_is_cut_and_its_rim_welded_to_the_disc():
     assert len(pairs) > 0
     seam = m.vertices[pairs[:, 0]]
     np.testing.assert_allclose(seam[:, :2], np.tile([R, 0.0], (len(seam), 1)), atol=1e-9)
-    # the bottom rim (z = 0, r = R) appears once per position apart from the seam point
+    # the bottom rim (z = 0, r = R) is interior, welded to the disc: one node per position, the
+    # seam's cut ends there
     rim = m.vertices[(np.abs(m.vertices[:, 2]) < 1e-9) & (np.abs(np.hypot(m.vertices[:, 0], m.vertices[:, 1]) - R) < 1e-9)]
-    assert len(_coincident(rim)) == 1
+    assert len(rim) > 0 and len(_coincident(rim)) == 0
 
 
 def test_welded_seam_leaves_a_tube_and_a_whole_solid_is_refused():
