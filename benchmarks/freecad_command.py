@@ -58,8 +58,9 @@ os._exit(0)
 #: Sphere zone area (mm^2) and the deflection -> element count model used to aim at a size:
 #: a chord deflection d on radius R gives an edge of about sqrt(8 R d).
 ZONE_RADIUS = 100.0
-#: OCC's tessellation of the zone came out 1.9x denser than the equilateral model (measured:
-#: 3802 triangles asked 2000), so the deflection is scaled by this to hit the target.
+#: OCC's tessellation of the zone is denser than the equilateral model by this factor
+#: (benchmarks/RESULTS.md, facts behind the code), so the deflection is scaled by it to hit
+#: the target size.
 TESSELLATION_DENSITY_FACTOR = 1.9
 
 

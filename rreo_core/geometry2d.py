@@ -123,8 +123,8 @@ def segments_intersect_any(loops):
     Neighbouring segments share a vertex, which is not a crossing; they are reported only if
     they overlap collinearly beyond that vertex (the loop turns back on itself).
     Broad phase: a multi-level uniform grid (cells of the median segment size and
-    coarser levels for longer segments), so ``1e5`` segments take
-    well under a second; the narrow phase is exact up to ``ORIENT_REL_TOL``.
+    coarser levels for longer segments), so the work grows with the number of segments and
+    of nearby pairs, not with its square; the narrow phase is exact up to ``ORIENT_REL_TOL``.
 
     Parameters
     ----------

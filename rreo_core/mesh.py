@@ -226,8 +226,9 @@ class SurfaceMesh:
         inv[order] = rank
         del rank
         count = np.diff(starts, append=len(ks))
-        # the edges from their sorted keys (no gather of the half-edges in sort order:
-        # measured 0.48-0.96 s -> 0.11-0.16 s for the whole table at 1e6 mixed elements)
+        # the edges decoded from their sorted keys: two integer divisions over the edges
+        # instead of a random-access gather of the half-edges in sort order, which is the
+        # expensive part at large sizes (benchmarks/RESULTS.md, facts behind the code)
         uk = ks[starts]
         edges = np.empty((len(starts), 2), dtype=np.int64)
         np.floor_divide(uk, n, out=edges[:, 0])

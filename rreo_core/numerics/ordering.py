@@ -6,9 +6,9 @@ each cut (the separator) after both halves gives the O(n log n) fill of nested d
 (George 1973; the geometric variant of Miller, Teng, Thurston and Vavasis).  Here the cuts
 halve the bounding box's cells, always across their longest side, so a vertex's place in
 the dissection tree is a bit code of its coordinates and the whole ordering is a few
-vectorised passes, without a sort per level (a median-split version measured 1.3-1.7 s at
-1e6 vertices, this one 0.1-0.2 s).  On the 1e6-triangle cap of ``benchmarks/scale.py`` the
-factor has 108 M nonzeros in this order instead of 137 M in CHOLMOD's AMD order.
+vectorised passes, without a sort per level (a median split needs one).  Its fill is lower
+than that of CHOLMOD's AMD order on large meshes (the numbers are in benchmarks/RESULTS.md,
+"Facts behind the code").
 
 The separator of a cut is the set of vertices on the low side with a neighbour on the high
 side: removing it leaves no edge between the two halves.

@@ -284,8 +284,9 @@ def collapse_degenerate_quads(quads: np.ndarray, triangles: np.ndarray):
     return tris, quads[~one]
 
 
-#: Lines per chunk in :func:`padded_spans` (its (lines, width) index temporaries stay a few MB
-#: instead of 1 GB for the 1.7 M lines of a 10^6-element LS-DYNA deck).
+#: Lines per chunk in :func:`padded_spans`: its (lines, width) int64 index temporaries stay a
+#: few MB whatever the file's length (one gather of all lines needs 8 * width bytes per line,
+#: about 1 GB for the 1.7 M lines of a 10^6-element LS-DYNA deck).
 PAD_CHUNK_LINES = 4096
 #: ... or as many lines as make this many bytes, for narrow matrices.
 PAD_CHUNK_BYTES = 1 << 20
@@ -318,8 +319,8 @@ def nonblank_line_spans(data: bytes, first_line: int = 1):
 
 
 def any_in_spans(mask: np.ndarray, starts, ends) -> np.ndarray:
-    """(k,) bool: whether ``mask[starts[i]:ends[i]]`` has a True (one ``reduceat``, no per-byte
-    counts: a cumulative count over a 10^6-element deck was 640 MB of fresh memory)."""
+    """(k,) bool: whether ``mask[starts[i]:ends[i]]`` has a True (one ``reduceat``: a cumulative
+    count would allocate 8 bytes per input byte, hundreds of MB for a large deck)."""
     starts = np.asarray(starts, dtype=np.int64)
     ends = np.asarray(ends, dtype=np.int64)
     if starts.size == 0:
@@ -358,8 +359,8 @@ def padded_spans(b: np.ndarray, starts, ends, width: int) -> np.ndarray:
 
     Spans of one length that follow each other line by line (what fixed-format writers
     produce) are a strided view of the data; others are gathered in chunks of
-    :data:`PAD_CHUNK_LINES`.  Measured on a 10^6-element LS-DYNA deck (1.7 M lines): 8.9 s
-    -> 0.3 s (the former one-shot gather built 1 GB of indices).
+    :data:`PAD_CHUNK_LINES`, so the index temporaries stay small and in cache instead of one
+    gather over the whole file.
     """
     n = len(starts)
     lengths = ends - starts
@@ -381,7 +382,7 @@ def padded_spans(b: np.ndarray, starts, ends, width: int) -> np.ndarray:
         hi = min(lo + chunk, n)
         idx = starts[lo:hi, None] + cols[None, :]
         np.copyto(idx, b.size, where=cols[None, :] >= lengths[lo:hi, None])
-        np.take(ext, idx, out=out[lo:hi])  # (5x faster than ext[idx] here)
+        np.take(ext, idx, out=out[lo:hi])  # in place: no temporary, unlike ext[idx]
     return out
 
 
@@ -394,8 +395,8 @@ _NUMBER_BYTES[list(b"0123456789+-.eE \t\x0b\x0cnaiftyNAIFTY")] = True
 def fixed_field_values(matrix: np.ndarray, widths):
     """The fixed-width fields of padded lines as numbers, (L, len(widths)); blank fields 0.
 
-    Each field is converted at once as a column of byte strings (about 3x faster than
-    joining the fields into text and tokenising it at 10^6 elements).  Returns None when a
+    Each field is converted at once as a column of byte strings (one conversion per column,
+    no text to join and tokenise first).  Returns None when a
     field is anything but one plain number; the caller then takes the token path
     (:func:`fixed_fields_text` + :func:`numbers_per_line`), which names the bad field.
     """

@@ -508,8 +508,8 @@ def _nas_lines(src, data):
 
 #: Fields kept of a free-field line: the card name and eight data fields.
 _FREE_FIELDS = 9
-#: Lines per chunk of :func:`_free_fields` (at 10^6 elements one pass over all lines built
-#: gigabytes of per-byte index arrays).
+#: Lines per chunk of :func:`_free_fields`: its per-byte index arrays grow with the chunk,
+#: and one pass over all lines of a 10^6-element deck would need gigabytes of them.
 FREE_CHUNK_LINES = 16384
 
 
