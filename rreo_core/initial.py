@@ -1,7 +1,8 @@
-"""Initial flat maps: Floater's shape-preserving map (paper 2.2) and LSCM (Levy 2002).
+"""Initial flat maps: Floater's shape-preserving map (paper 2.2), LSCM (Levy 2002) and the
+orthogonal projection on the average plane.
 
-Both return ``(n, 2)`` positions, counter-clockwise oriented like the mesh, for a
-connected mesh with at least one boundary loop; both work on triangles and quads natively.
+Each returns ``(n, 2)`` positions, counter-clockwise oriented like the mesh, for a
+connected mesh with at least one boundary loop; all work on triangles and quads natively.
 """
 
 from __future__ import annotations
@@ -226,8 +227,8 @@ def lscm(mesh: SurfaceMesh, loops=None) -> np.ndarray:
 
     Energy ``E = E_Dirichlet(u, v) - A(u, v)`` with the cotangent Laplacian and the signed
     image area written as a sum over boundary edges, minimised with the two boundary
-    vertices farthest apart pinned at their 3D distance.  The result is scaled to the
-    surface area.
+    vertices farthest apart pinned at their 3D distance.  The pins fix the scale, so the
+    map is not rescaled afterwards: a planar mesh comes out as an isometric copy.
 
     Returns
     -------

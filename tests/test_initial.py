@@ -94,11 +94,11 @@ def test_floater_of_a_disc_is_injective_with_a_convex_boundary(kind):
             assert np.all(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0] > 0)
     (loop,) = m.boundary_loops()
     _assert_convex_ccw(uv[loop])
-    # the boundary's length is the 3D loop's length (placed by arc length on a polygon of that perimeter)
+    # the boundary's length is the 3D loop's length: its vertices are placed by arc length on a
+    # polygon of that perimeter whose corners are loop vertices
     l3 = np.linalg.norm(np.roll(m.vertices[loop], -1, axis=0) - m.vertices[loop], axis=1).sum()
     l2 = np.linalg.norm(np.roll(uv[loop], -1, axis=0) - uv[loop], axis=1).sum()
-    assert l2 <= l3 * (1 + 1e-12)
-    assert l2 > 0.9 * l3
+    assert l2 == pytest.approx(l3, rel=1e-12)
 
 
 def test_floater_of_an_annulus_is_injective():
