@@ -160,10 +160,18 @@ def _checked_uv(mesh, uv, allow_folded):
     if not allow_folded:
         from .metrics import flipped_elements
 
+        # a part whose elements are all turned over is a mirror image, which has an outline; a
+        # part with some elements turned over and some not is folded
         flipped = flipped_elements(mesh, a)
-        if flipped.any():
-            raise InputError(f"uv turns {int(flipped.sum())} of {mesh.n_elements} elements over (first: element "
-                             f"{int(np.flatnonzero(flipped)[0])}): a folded map has no outline; pass allow_folded=True to get its loops anyway")
+        _, part = mesh.components
+        n_flipped = np.bincount(part, weights=flipped, minlength=part.max() + 1)
+        n_all = np.bincount(part, minlength=part.max() + 1)
+        folded = (n_flipped > 0) & (n_flipped < n_all)
+        if folded.any():
+            bad = flipped & (folded[part] & (n_flipped[part] <= n_all[part] / 2))
+            bad = bad | (~flipped & folded[part] & (n_flipped[part] > n_all[part] / 2))
+            raise InputError(f"uv folds {int(bad.sum())} of {mesh.n_elements} elements over the others (first: element "
+                             f"{int(np.flatnonzero(bad)[0])}): a folded map has no outline; pass allow_folded=True to get its loops anyway")
     return a
 
 

@@ -56,7 +56,6 @@ def square_mesh():
         (np.zeros((4, 3)), r"must be \(4, 2\)"),
         (np.array(SQUARE)[:, :2] * (1 + 0j), "real numbers"),
         (np.where(np.eye(4, 2, dtype=bool), np.nan, np.array(SQUARE)[:, :2]), "not finite"),
-        (np.array(SQUARE)[:, :2] * [-1, 1], "turns 1 of 1 elements over"),
     ],
 )
 def test_outline_refuses_bad_or_folded_uv(uv, match):
@@ -64,11 +63,25 @@ def test_outline_refuses_bad_or_folded_uv(uv, match):
         rr.outline(square_mesh(), uv)
 
 
-def test_outline_of_a_folded_map_on_request():
-    m = square_mesh()
-    uv = np.array(SQUARE, dtype=float)[:, :2] * [-1, 1]
+def two_squares():
+    V = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0]]
+    return rr.SurfaceMesh(V, quads=[[0, 1, 4, 3], [1, 2, 5, 4]])
+
+
+def test_outline_refuses_a_folded_map_and_gives_it_on_request():
+    m = two_squares()
+    uv = m.vertices[:, :2].copy()
+    uv[[2, 5], 0] = 0.5  # the second square folds back over the first
+    with pytest.raises(InputError, match="folds 1 of 2 elements"):
+        rr.outline(m, uv)
     loops = rr.outline(m, uv, allow_folded=True)
-    assert len(loops.loops) == 1 and abs(loops.area) == pytest.approx(1.0)
+    assert len(loops.loops) == 1
+
+
+def test_outline_of_a_mirror_image_is_its_outline():
+    m = two_squares()
+    o = rr.outline(m, m.vertices[:, :2] * [-1, 1])
+    assert o.area == pytest.approx(2.0) and o.loops[0].signed_area > 0
 
 
 def test_outline_allows_nan_at_unused_vertices():
