@@ -1,0 +1,68 @@
+"""The add-on as FreeCAD users install it, on FreeCAD 0.20 (Debian 12) and 1.0 (Debian 13 chroot).
+
+Installed as a user Mod (``$HOME/.local/share/FreeCAD/Mod/rreo`` -> the checkout), FreeCAD runs
+``Init.py``, which registers ``TestRreo``; ``freecadcmd -t TestRreo`` then runs the add-on's own
+FreeCAD tests and must report OK.  On 1.0 the GUI test also runs under Xvfb and leaves a
+screenshot.  Skipped with a reason where FreeCAD (or the 1.0 chroot, built by
+``bash tools/freecad1.sh build``) is absent; mandatory under ``CI=true``.
+"""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CHROOT = os.environ.get("RREO_FREECAD1_ROOT", "/var/cache/rreo/freecad1-trixie")
+
+pytestmark = pytest.mark.freecad
+
+
+def _absent(msg):
+    if os.environ.get("CI") == "true":
+        pytest.fail(msg + " (CI=true: these tests are mandatory)")
+    pytest.skip(msg)
+
+
+def _unittest_ok(text):
+    """unittest's verdict in FreeCAD's output: 'Ran N tests' with N > 0, then 'OK'."""
+    ran = re.findall(r"^Ran (\d+) tests? in", text, flags=re.M)
+    return bool(ran) and int(ran[-1]) > 0 and re.search(r"^OK\b", text, flags=re.M) is not None
+
+
+def test_freecad_0_20_runs_TestRreo_as_a_user_mod(tmp_path):
+    exe = shutil.which("freecadcmd")
+    if exe is None:
+        _absent("freecadcmd not found: apt-get install freecad")
+    mod = tmp_path / "home" / ".local" / "share" / "FreeCAD" / "Mod"
+    mod.mkdir(parents=True)
+    os.symlink(REPO, mod / "rreo")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    env["HOME"] = str(tmp_path / "home")
+    proc = subprocess.run([exe, "-t", "TestRreo"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert _unittest_ok(out), out[-4000:]
+
+
+def test_freecad_1_0_headless_and_gui_in_its_chroot(tmp_path):
+    if os.geteuid() != 0:
+        _absent("the FreeCAD 1.0 chroot needs root")
+    if not os.access(os.path.join(CHROOT, "usr", "bin", "freecadcmd"), os.X_OK):
+        _absent(f"no FreeCAD 1.0 chroot at {CHROOT}: run 'bash tools/freecad1.sh build'")
+    out = tmp_path / "fc1"
+    subprocess.run(["bash", os.path.join(REPO, "tools", "freecad1.sh"), "test", str(out)], check=True, timeout=1200)
+    version = (out / "version.txt").read_text()
+    assert version.startswith("FreeCAD 1."), version
+    headless = (out / "headless.txt").read_text(errors="replace")
+    assert _unittest_ok(headless), headless[-4000:]
+    assert (out / "gui.json").exists(), (out / "gui.txt").read_text(errors="replace")[-3000:]
+    report = json.loads((out / "gui.json").read_text())
+    assert report["ok"], json.dumps(report, indent=1)
+    shot = (out / "screenshot.png").read_bytes()
+    assert shot[:8] == b"\x89PNG\r\n\x1a\n" and len(shot) > 10000
+    keep = os.environ.get("RREO_FREECAD1_SHOT")
+    if keep:  # CI keeps the screenshot for a person to look at
+        shutil.copy(out / "screenshot.png", keep)
