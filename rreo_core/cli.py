@@ -92,6 +92,39 @@ exit status:
 """
 
 
+def add_flatten_arguments(parser):
+    """Add the options of a flatten (solver, units and output, CAD input) to ``parser``.
+
+    Shared by ``rreo flatten`` and ``rreo batch``, so a batch takes exactly the flatten's options.
+    """
+    g = parser.add_argument_group("solver")
+    g.add_argument("--theta", type=_theta, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
+    g.add_argument("--nu", type=_poisson, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
+                   "towards 1 keeps areas (default 0.3, sheet steel)")
+    g.add_argument("--tol", type=_positive(float), default=None, help="step tolerance relative to the part size (default 1e-9)")
+    g.add_argument("--max-iter", type=_count, default=None, help="iteration cap (default 300)")
+    g.add_argument("--init", choices=("auto", "lscm", "floater"), default="auto", help="initial map (default auto)")
+    g.add_argument("--mode", choices=("fast", "paper"), default="fast",
+                   help="fast (default) or paper-faithful re-factorisation every iteration; same answer")
+    o = parser.add_argument_group("units and output")
+    o.add_argument("--units", choices=sorted(UNITS), default=None,
+                   help="length unit of a mesh file (default mm); CAD files carry their own units")
+    o.add_argument("--tolerance", type=_nonneg_float, default=None, metavar="MM",
+                   help=f"chord deviation allowed when simplifying DXF loops (default {DXF_TOLERANCE_MM} mm, "
+                   f"or {DXF_TOLERANCE_REL:g} x the blank's size for parts smaller than that allows)")
+    o.add_argument("--dxf-version", choices=("R2000", "R12"), default="R2000", help="DXF version (default R2000)")
+    o.add_argument("--labels", action="store_true", help="write part labels on layer MARK")
+    o.add_argument("--force", action="store_true",
+                   help="write the DXF (and meshes) even if the blank fails its quality check; exit status still 3")
+    o.add_argument("--quiet", action="store_true", help="no progress bar and no summary (errors are still printed)")
+    c = parser.add_argument_group("CAD input (STEP / IGES / BREP)")
+    c.add_argument("--faces", metavar="LIST", help="faces to flatten, FreeCAD numbering, e.g. 1,3,5-7 (default all)")
+    c.add_argument("--element", choices=("tri", "quad"), default="tri", help="element type (quad needs gmsh)")
+    c.add_argument("--size", type=_positive(float), metavar="MM", help="target element size in mm")
+    c.add_argument("--linear-deflection", type=_positive(float), metavar="MM", help="chord deflection in mm")
+    c.add_argument("--angular-deflection", type=_positive(float), metavar="RAD", help="angular deflection in rad")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="rreo",
@@ -120,33 +153,33 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--mesh-out", metavar="FLAT.obj", help="write the flat mesh (z = 0) as OBJ")
     f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
     f.add_argument("--report", metavar="REPORT.png", help="write a strain-map report (PNG, or SVG by extension)")
-    g = f.add_argument_group("solver")
-    g.add_argument("--theta", type=_theta, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
-    g.add_argument("--nu", type=_poisson, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
-                   "towards 1 keeps areas (default 0.3, sheet steel)")
-    g.add_argument("--tol", type=_positive(float), default=None, help="step tolerance relative to the part size (default 1e-9)")
-    g.add_argument("--max-iter", type=_count, default=None, help="iteration cap (default 300)")
-    g.add_argument("--init", choices=("auto", "lscm", "floater"), default="auto", help="initial map (default auto)")
-    g.add_argument("--mode", choices=("fast", "paper"), default="fast",
-                   help="fast (default) or paper-faithful re-factorisation every iteration; same answer")
-    o = f.add_argument_group("units and output")
-    o.add_argument("--units", choices=sorted(UNITS), default=None,
-                   help="length unit of a mesh file (default mm); CAD files carry their own units")
-    o.add_argument("--tolerance", type=_nonneg_float, default=None, metavar="MM",
-                   help=f"chord deviation allowed when simplifying DXF loops (default {DXF_TOLERANCE_MM} mm, "
-                   f"or {DXF_TOLERANCE_REL:g} x the blank's size for parts smaller than that allows)")
-    o.add_argument("--dxf-version", choices=("R2000", "R12"), default="R2000", help="DXF version (default R2000)")
-    o.add_argument("--labels", action="store_true", help="write part labels on layer MARK")
-    o.add_argument("--force", action="store_true",
-                   help="write the DXF (and meshes) even if the blank fails its quality check; exit status still 3")
-    o.add_argument("--quiet", action="store_true", help="no progress bar and no summary (errors are still printed)")
-    c = f.add_argument_group("CAD input (STEP / IGES / BREP)")
-    c.add_argument("--faces", metavar="LIST", help="faces to flatten, FreeCAD numbering, e.g. 1,3,5-7 (default all)")
-    c.add_argument("--element", choices=("tri", "quad"), default="tri", help="element type (quad needs gmsh)")
-    c.add_argument("--size", type=_positive(float), metavar="MM", help="target element size in mm")
-    c.add_argument("--linear-deflection", type=_positive(float), metavar="MM", help="chord deflection in mm")
-    c.add_argument("--angular-deflection", type=_positive(float), metavar="RAD", help="angular deflection in rad")
+    add_flatten_arguments(f)
     f.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+
+    b = sub.add_parser(
+        "batch",
+        help="flatten many files (or every body of a CAD file) into a folder of DXF blanks",
+        description="Develop every input (mesh or CAD file; a folder means the mesh and CAD files in it; "
+        "a CAD file with several solids or shells gives one blank per body) into OUTDIR/<name>.dxf and "
+        "OUTDIR/<name>.json, exactly as 'rreo flatten' would, plus OUTDIR/summary.csv and summary.json. "
+        "A bad or refused part never stops the others.",
+        epilog="exit status:\n  0    every part ok\n  1    internal error of the batch itself\n"
+        "  2    some part had bad input (and none was refused or failed)\n"
+        "  3    some part was refused by its quality check or failed (see summary.csv)\n"
+        "  130  interrupted (Ctrl-C): finished parts are kept, the summary lists what was done",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    b.add_argument("inputs", nargs="+", metavar="INPUT", help="mesh or CAD files, or folders of them")
+    b.add_argument("-o", "--output-dir", required=True, metavar="OUTDIR", help="folder of the blanks (created)")
+    b.add_argument("--jobs", type=_positive(int), default=None, metavar="N",
+                   help="parts developed at the same time (default: the CPUs available)")
+    b.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on a Dask scheduler: tcp://HOST:PORT, or 'local' for a local Dask cluster of --jobs "
+                   "workers (needs rreo[dask]); default: local processes")
+    b.add_argument("--resume", action="store_true",
+                   help="skip parts whose outputs are newer than their input and were made with the same options")
+    add_flatten_arguments(b)
+    b.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
 
     fa = sub.add_parser("faces", help="list the faces of a CAD file", description="List the faces of a STEP/IGES/BREP "
                         "file: number, surface type, area, doubly curved, holes, neighbours.")
@@ -472,6 +505,22 @@ def _summary(m, args):
     sys.stderr.write("\n".join(lines) + "\n")
 
 
+def cmd_batch(args):
+    from .batch import run_batch, summary_line
+    # the workers import the flatten by module name: `python -m rreo_core.cli` names this module __main__
+    from .cli import cmd_flatten as flatten
+
+    defaults = _Parser(add_help=False)
+    add_flatten_arguments(defaults)
+    defaults = vars(defaults.parse_args([]))
+    options = {k: getattr(args, k) for k in defaults}
+    code, rows = run_batch(args.inputs, args.output_dir, flatten=flatten, options=options, defaults=defaults,
+                           jobs=args.jobs, scheduler=args.scheduler, resume=args.resume, quiet=args.quiet)
+    if not args.quiet:
+        _say(summary_line(rows, code) + f"; summary in {os.path.join(args.output_dir, 'summary.csv')}")
+    return code
+
+
 def cmd_faces(args):
     if not os.path.exists(args.input):
         raise InputError(f"input file {args.input!r} does not exist")
@@ -544,9 +593,9 @@ def _dispatch(argv, debug) -> int:
         args = build_parser().parse_args(argv)
         if args.command is None:
             build_parser().print_usage(sys.stderr)
-            _say("rreo: error: give a command: flatten, faces or demo (see 'rreo --help')")
+            _say("rreo: error: give a command: flatten, batch, faces or demo (see 'rreo --help')")
             return EXIT_INPUT
-        return {"flatten": cmd_flatten, "faces": cmd_faces, "demo": cmd_demo}[args.command](args)
+        return {"flatten": cmd_flatten, "batch": cmd_batch, "faces": cmd_faces, "demo": cmd_demo}[args.command](args)
     except KeyboardInterrupt:
         _say("rreo: interrupted: no output file was written or changed")
         return EXIT_INTERRUPT
