@@ -336,7 +336,7 @@ class LocalRunner:
         self.jobs = max(int(jobs), 1)
         self.ctx = multiprocessing.get_context("forkserver")
         self.ctx.set_forkserver_preload(PRELOAD + (PRELOAD_CAD if cad else []))
-        self.running = {}
+        self.running, self.drained = {}, []
 
     def run(self, tasks):
         """Yield (key, ("ok", value) | ("raised", text) | ("died", text)) as tasks end."""
@@ -367,6 +367,11 @@ class LocalRunner:
             self.cancel()
 
     def cancel(self):
+        """Stop the running tasks; the answers of those that had already finished go to ``drained``."""
+        for rd, (key, _) in list(self.running.items()):  # one per running part
+            with contextlib.suppress(EOFError, OSError):
+                if rd.poll():
+                    self.drained.append((key, rd.recv()))
         procs = [proc for _, proc in self.running.values()]
         for proc in procs:  # one per running part
             proc.terminate()
@@ -403,7 +408,7 @@ class DaskRunner:
             if self.cluster is not None:
                 self.cluster.close()
             raise InputError(f"cannot reach the Dask scheduler {address!r}: {exc}") from None
-        self.futures = []
+        self.futures, self.keys, self.drained = [], {}, []
 
     def run(self, tasks):
         from distributed import as_completed
@@ -412,10 +417,11 @@ class DaskRunner:
         for key, fn, args in tasks:
             fut = self.client.submit(fn, *args, pure=False, retries=DASK_RETRIES)
             by_future[fut] = key
-        self.futures = list(by_future)
+        self.futures, self.keys = list(by_future), by_future
         try:
             for fut in as_completed(self.futures):
                 key = by_future[fut]
+                self.futures.remove(fut)
                 try:
                     out = ("ok", fut.result())
                 except Exception as exc:  # KilledWorker after the retries, or the task raised
@@ -426,6 +432,10 @@ class DaskRunner:
             self.cancel()
 
     def cancel(self):
+        for fut in self.futures:  # answers that arrived before the cancel count
+            if fut.status == "finished":
+                with contextlib.suppress(Exception):
+                    self.drained.append((self.keys[fut], ("ok", fut.result())))
         if self.futures:
             with contextlib.suppress(Exception):
                 self.client.cancel(self.futures)
@@ -582,6 +592,9 @@ def run_batch(inputs, outdir, *, flatten, options: dict, defaults: dict, jobs=No
     finally:
         runner.close()
         progress.close()
+    for name, out in runner.drained:  # parts that had finished when the batch was interrupted
+        if out[0] == "ok" and name in byname:
+            rows[name] = out[1]
     if interrupted:
         for name in order:
             if name not in rows:

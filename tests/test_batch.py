@@ -233,8 +233,10 @@ def test_ctrl_c_keeps_finished_parts_and_writes_the_summary(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "rreo_core.cli", "batch", str(d), "-o", str(out), "--jobs", "1"],
                             env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
-    while proc.poll() is None and not (out / "a_small.json").exists() and time.monotonic() < deadline:
-        time.sleep(0.02)
+    done = out / "a_small.json"
+    while proc.poll() is None and time.monotonic() < deadline and not (done.exists() and "batch" in done.read_text()):
+        time.sleep(0.02)  # until the part's last step, the batch record in its JSON
+    time.sleep(0.2)
     assert proc.poll() is None
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
