@@ -34,7 +34,7 @@ def make_parts(folder: Path, n: int):
         if k % 2:
             m = saddle("tri", size=80.0 + k, k=0.003, n=34 + k % 16)
         else:
-            m = spherical_cap(R=100.0 + k, deg=30.0 + k % 20, n=30 + k % 12, seed=k)
+            m = spherical_cap(R=100.0 + k, deg=30.0 + k % 20, n=20 + k % 9, seed=k)
         write_obj(folder / f"part{k:03d}.obj", m.vertices, m.triangles)
 
 

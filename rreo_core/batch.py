@@ -64,6 +64,8 @@ CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 #: How often a Dask task whose worker died is re-run, and how often a part raising an
 #: exception that is not a part's answer (a lost connection, a worker restart) is retried.
 DASK_RETRIES = 2
+#: Seconds to wait for a Dask scheduler to answer.
+DASK_CONNECT_TIMEOUT_S = 30
 #: Redraw the progress line at most this often (seconds).
 PROGRESS_INTERVAL_S = 0.25
 #: Seconds to wait for a cancelled local part process to end after SIGTERM before SIGKILL.
@@ -403,8 +405,8 @@ class DaskRunner:
                                         host="127.0.0.1", dashboard_address=None)
             address = self.cluster
         try:
-            self.client = Client(address, timeout=30)
-        except OSError as exc:
+            self.client = Client(address, timeout=DASK_CONNECT_TIMEOUT_S)
+        except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), or not an address
             if self.cluster is not None:
                 self.cluster.close()
             raise InputError(f"cannot reach the Dask scheduler {address!r}: {exc}") from None

@@ -2,6 +2,7 @@
 real Dask scheduler, compared part by part with single ``rreo flatten`` runs."""
 
 import csv
+import io
 import json
 import math
 import os
@@ -20,7 +21,7 @@ import pytest
 from surfaces import saddle, spherical_cap
 
 from rreo_core import cli
-from rreo_core.batch import SUMMARY_COLUMNS, exit_status
+from rreo_core.batch import SUMMARY_COLUMNS, BatchProgress, exit_status
 from rreo_core.formats.meshfiles import write_obj
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -255,6 +256,29 @@ def test_exit_status_rule():
     assert exit_status([row(2), row(3), row(0)]) == 3
     assert exit_status([row(0), row(1)]) == 3  # a part that crashed was not developed
     assert exit_status([row(0)], interrupted=True) == 130
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_line_on_a_terminal_only():
+    now = [0.0]
+    term = Terminal()
+    bar = BatchProgress(10, stream=term, clock=lambda: now[0])
+    for k, status in enumerate(["ok", "bad input", "ok", "ok"]):
+        now[0] = 2.0 * (k + 1)
+        bar.update({"status": status})
+    line = term.getvalue().split("\r")[-1]
+    assert "4/10 parts, 1 failed" in line and "about 0:12 left" in line  # 2 s a part, 6 to go
+    bar.close()
+    assert term.getvalue().endswith("\r")
+    pipe = io.StringIO()
+    quiet = BatchProgress(10, stream=pipe)
+    quiet.update({"status": "ok"}, force=True)
+    quiet.close()
+    assert pipe.getvalue() == ""
 
 
 def test_batch_usage_errors(tmp_path):
