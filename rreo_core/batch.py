@@ -587,7 +587,9 @@ def run_batch(inputs, outdir, *, flatten, options: dict, defaults: dict, jobs=No
                 rows[name] = out[1]
             else:
                 rows[name] = _failed_row(name, p.input, p.faces, "error", out[1])
-                remove_outputs(outdir, name, finished=True)  # a half-made part leaves nothing behind
+                for path in part_paths(outdir, name):  # a half-made part leaves nothing behind
+                    with contextlib.suppress(OSError):
+                        os.unlink(path)
             progress.update(rows[name])
     except KeyboardInterrupt:
         interrupted = True
@@ -602,27 +604,26 @@ def run_batch(inputs, outdir, *, flatten, options: dict, defaults: dict, jobs=No
             if name not in rows:
                 p = byname.get(name, Part(name, ""))
                 rows[name] = _failed_row(name, p.input, p.faces, "cancelled", "not run: the batch was interrupted")
-                remove_outputs(outdir, name, finished=False)
+    # a worker killed while writing (a retried Dask task, a cancelled or crashed local part)
+    # leaves its temporaries; every local writer of this batch has ended
+    remove_temporaries(outdir, list(order))
     table = sorted(rows.values(), key=lambda r: order.get(r["name"], len(order)))
     code = exit_status(table, interrupted)
     write_summary(outdir, table, code, time.perf_counter() - t0, scheduler or f"local:{jobs}")
     return code, table
 
 
-def remove_outputs(outdir, name, finished: bool):
-    """Delete the temporary files a killed part process left (and its outputs if ``finished``).
+def remove_temporaries(outdir, names):
+    """Delete the hidden temporary files that killed part processes left for ``names``.
 
-    The temporaries are the hidden ``.<name>.dxf.*`` / ``.<name>.json.*`` files of
-    :mod:`rreo_core.formats.atomic` and the command line's staging.
+    They are the ``.<name>.dxf.*.part*`` / ``.<name>.json.*.part*`` files of
+    :mod:`rreo_core.formats.atomic` and of the command line's staging.
     """
-    targets = [os.path.basename(p) for p in part_paths(outdir, name)]
-    doomed = [os.path.join(outdir, n) for n in os.listdir(outdir)
-              if any(n.startswith(f".{t}.") and ".part" in n for t in targets)]
-    if finished:
-        doomed += part_paths(outdir, name)
-    for path in doomed:
-        with contextlib.suppress(OSError):
-            os.unlink(path)
+    prefixes = tuple(f".{n}{ext}." for n in names for ext in (".dxf", ".json"))
+    for entry in os.listdir(outdir):  # one per file of OUTDIR
+        if entry.startswith(prefixes) and ".part" in entry:
+            with contextlib.suppress(OSError):
+                os.unlink(os.path.join(outdir, entry))
 
 
 def _check_names(parts):

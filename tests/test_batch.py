@@ -342,3 +342,4 @@ def test_dask_batch_survives_a_killed_worker_with_the_same_blanks(inputs, local_
             assert dxf_pairs(out / f"{name}.dxf") == dxf_pairs(local / f"{name}.dxf"), name
             assert geometry(out / f"{name}.json") == geometry(local / f"{name}.json"), name
     assert np.isfinite([float(r["area_mm2"]) for r in rows.values() if r["status"] == "ok"]).all()
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # the killed worker's temporaries are gone
