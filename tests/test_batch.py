@@ -25,7 +25,9 @@ from rreo_core.batch import SUMMARY_COLUMNS, BatchProgress, exit_status
 from rreo_core.formats.meshfiles import write_obj
 
 ROOT = Path(__file__).resolve().parents[1]
-REAL = Path("/work/shared/data/real")
+#: The real test files: ../shared/data/real beside the repository (or beside its worktree folder).
+REAL = next((p for p in (ROOT.parent / "shared" / "data" / "real", ROOT.parents[1] / "shared" / "data" / "real")
+             if p.is_dir()), ROOT.parent / "shared" / "data" / "real")
 ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 #: Header variables and comments that change from one write to the next (dates, GUIDs, ezdxf stamp).
 VOLATILE_HEADER = {"$TDCREATE", "$TDUCREATE", "$TDUPDATE", "$TDUUPDATE", "$TDINDWG", "$TDUSRTIMER",
@@ -91,6 +93,8 @@ def two_shell_brep(path):
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
+    if not REAL.is_dir():
+        pytest.skip(f"real test data folder {REAL} is absent")
     d = tmp_path_factory.mktemp("parts")
     for name in ("compas__hypar.obj", "dynaexamples__recliner_bracket.k", "libigl__3holes.off"):
         shutil.copy(REAL / name, d / name)  # 3holes is closed: bad input
