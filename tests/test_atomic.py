@@ -63,12 +63,11 @@ def test_character_device_is_written_in_place_not_replaced(capsys, tmp_path):
     assert (tmp_path / "b.dxf").is_file()
 
 
-def test_same_character_device_may_take_two_outputs(capsys, tmp_path):
-    src = square_obj(tmp_path)
+def test_same_character_device_may_take_two_outputs(tmp_path):
     null = private_null(tmp_path)
-    code, _, err = run(capsys, "flatten", src, "-o", tmp_path / "b.dxf", "--json", null, "--mesh-out", null)
-    assert code == 0, err
-    assert stat.S_ISCHR(os.stat(null).st_mode)
+    atomic.check_outputs([null, tmp_path / "b.dxf", null])
+    with pytest.raises(OutputError, match="same file"):
+        atomic.check_outputs([tmp_path / "b.dxf", tmp_path / "b.dxf"])
 
 
 def test_dash_writes_json_to_stdout(capsys, tmp_path):
