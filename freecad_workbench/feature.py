@@ -11,17 +11,17 @@ keep it stable (or leave a shim) so old documents reopen.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 import FreeCAD as App
 
 from rreo_core.errors import InputError
+from rreo_core.options import FlattenOptions, freecad_fields, spec_of
 
 #: Proxy type tag, stored in files.
 TYPE = "RREO::FlatBlank"
-ELEMENT_TYPES = ["Triangles", "Quads"]
-INIT_CHOICES = ["auto", "lscm", "floater"]
-MODE_CHOICES = ["fast", "paper"]
 OUTLINE_MODES = ["lines", "bsplines"]
 #: Default chord deviation when simplifying the outline for Shape, Sketch and DXF (mm).
 DEFAULT_OUTLINE_TOLERANCE_MM = 0.01
@@ -31,23 +31,53 @@ PROGRESS_DELAY_S = 1.0
 PROGRESS_EVERY_S = 0.25
 #: B-spline mode: a turn sharper than this (degrees) between chords is kept as a corner.
 CORNER_ANGLE_DEG = 30.0
+#: Upper end of an editor field whose option has no upper bound.
+FIELD_MAX = 1e6
 
-# (type, name, group, tooltip, default) of the editable parameters
-PARAMETERS = [
-    ("App::PropertyEnumeration", "ElementType", "Mesh", "Triangles (FreeCAD tessellation) or quads (gmsh)", None),
-    ("App::PropertyLength", "ElementSize", "Mesh", "Target element edge length; 0 keeps the tessellation", 0.0),
-    ("App::PropertyLength", "Deflection", "Mesh", "Chord deflection of the tessellation; 0 = automatic", 0.0),
-    ("App::PropertyFloat", "Theta", "Solver", "Step weight theta of eq. (11), 0.6-0.8 in the paper", 0.7),
-    ("App::PropertyFloat", "PoissonRatio", "Solver", "Poisson's ratio: 0 keeps angles, towards 1 areas", 0.3),
-    ("App::PropertyFloat", "Tolerance", "Solver", "Stop when the relative step is below this", None),
-    ("App::PropertyInteger", "MaxIterations", "Solver", "Iteration cap", None),
-    ("App::PropertyEnumeration", "InitialMap", "Solver", "Initial map: auto, LSCM or Floater", None),
-    ("App::PropertyEnumeration", "SolverMode", "Solver", "fast, or paper (re-factorise every step)", None),
-    ("App::PropertyEnumeration", "OutlineMode", "Outline", "Sketch geometry: lines or B-splines", None),
-    ("App::PropertyLength", "OutlineTolerance", "Outline", "Chord deviation of Shape/Sketch/DXF", DEFAULT_OUTLINE_TOLERANCE_MM),
-    ("App::PropertyBool", "Force", "Solver", "Keep a blank that fails its quality certificate", False),
+
+class Parameter(NamedTuple):
+    """An editable FlatBlank property: how it is stored and the range its editor offers.
+
+    ``field`` is the :class:`rreo_core.FlattenOptions` field it holds (None for FreeCAD-only
+    parameters such as the Sketch's geometry); ``choices`` are an enumeration's labels.
+    """
+
+    type: str
+    name: str
+    group: str
+    tooltip: str
+    default: object
+    choices: tuple = ()
+    low: float | None = None
+    high: float | None = None
+    decimals: int | None = None
+    field: str | None = None
+
+
+def _contract_parameter(field, prop):
+    """The Parameter of a contract field, its editor range from the field's bounds."""
+    spec = spec_of(field)
+    step = 10.0 ** -(prop.decimals or 0)
+    low = prop.none_as if prop.none_as is not None else spec.low
+    if low is not None and spec.low_open and prop.none_as is None:
+        low += step
+    high = spec.high if spec.high is not None else (FIELD_MAX if spec.kind in ("real", "count") else None)
+    if high is not None and spec.high_open:
+        high -= step
+    choices = tuple(prop.to_property(c) for c in spec.choices)
+    unit = f" ({spec.unit}{', 0 = automatic' if prop.none_as is not None else ''})" if spec.unit else ""
+    return Parameter(prop.type, prop.name, prop.group, spec.doc + unit, prop.to_property(field.default), choices,
+                     low, high, prop.decimals, field.name)
+
+
+#: Every editable property: the flatten options from the contract, then FreeCAD's own.
+PARAMETERS = [_contract_parameter(f, prop) for f, prop in freecad_fields()] + [
+    Parameter("App::PropertyEnumeration", "OutlineMode", "Outline", "Sketch geometry: lines or B-splines",
+              OUTLINE_MODES[0], tuple(OUTLINE_MODES)),
+    Parameter("App::PropertyLength", "OutlineTolerance", "Outline", "Chord deviation of Shape/Sketch/DXF (mm)",
+              DEFAULT_OUTLINE_TOLERANCE_MM, low=0.0, high=10.0, decimals=4),
 ]
-ENUMS = {"ElementType": ELEMENT_TYPES, "InitialMap": INIT_CHOICES, "SolverMode": MODE_CHOICES, "OutlineMode": OUTLINE_MODES}
+ENUMS = {p.name: list(p.choices) for p in PARAMETERS if p.choices}
 
 # read-only results: (type, name, tooltip)
 RESULTS = [
@@ -63,12 +93,6 @@ RESULTS = [
     ("App::PropertyInteger", "Elements", "Elements of the mesh"),
     ("App::PropertyStringList", "Warnings", "Warnings of the engine"),
 ]
-
-
-def _solver_defaults():
-    from rreo_core import solver
-
-    return {"Tolerance": solver.DEFAULT_TOL, "MaxIterations": solver.DEFAULT_MAX_ITER}
 
 
 class SolverProgress:
@@ -117,16 +141,17 @@ class FlatBlank:
         have = set(obj.PropertiesList)
         if "Source" not in have:
             obj.addProperty("App::PropertyLinkSubList", "Source", "Blank", "Faces to develop")
-        defaults = _solver_defaults()
-        for typ, name, group, tip, default in PARAMETERS:  # one iteration per property
-            if name in have:
-                continue
-            obj.addProperty(typ, name, group, tip)
-            if name in ENUMS:
-                setattr(obj, name, ENUMS[name])
-                setattr(obj, name, ENUMS[name][0])
-            else:
-                setattr(obj, name, defaults.get(name, default))
+        for p in PARAMETERS:  # one iteration per property
+            if p.name not in have:
+                obj.addProperty(p.type, p.name, p.group, p.tooltip)
+                if p.choices:
+                    setattr(obj, p.name, list(p.choices))
+                setattr(obj, p.name, p.default)
+            elif p.choices and list(obj.getEnumerationsOfProperty(p.name)) != list(p.choices):
+                # a file saved with fewer choices (InitialMap before "projection"): widen, keep the value
+                value = str(getattr(obj, p.name))
+                setattr(obj, p.name, list(p.choices))
+                setattr(obj, p.name, value if value in p.choices else p.default)
         if "Sketch" not in have:
             obj.addProperty("App::PropertyLink", "Sketch", "Blank", "Sketch holding the outline (rebuilt on recompute)")
         for typ, name, tip in RESULTS:  # one iteration per property
@@ -150,36 +175,27 @@ class FlatBlank:
     loads = __setstate__
 
     # ------------------------------------------------------------------ recompute
-    def solver_options(self, obj):
-        """The keyword arguments of :func:`rreo_core.blank.develop` from the properties."""
-        return {
-            "theta": float(obj.Theta),
-            "nu": float(obj.PoissonRatio),
-            "tol": float(obj.Tolerance),
-            "max_iter": int(obj.MaxIterations),
-            "init": str(obj.InitialMap),
-            "mode": str(obj.SolverMode),
-        }
+    def options(self, obj) -> FlattenOptions:
+        """The :class:`rreo_core.FlattenOptions` of the properties (validated there)."""
+        return FlattenOptions(**{f.name: prop.from_property(getattr(obj, prop.name)) for f, prop in freecad_fields()})
 
-    def meshes(self, obj):
+    def meshes(self, obj, options=None):
         from . import adapter
 
-        return adapter.meshes_from_links(
-            obj.Source,
-            element=str(obj.ElementType),
-            size=float(obj.ElementSize),
-            deflection=float(obj.Deflection),
-        )
+        o = options or self.options(obj)
+        element = dict((f.name, prop) for f, prop in freecad_fields())["element"].to_property(o.element)
+        return adapter.meshes_from_links(obj.Source, element=element, size=o.size or 0.0,
+                                         deflection=o.linear_deflection or 0.0, seams=o.seams)
 
     def execute(self, obj):
         """Mesh the source faces, develop them, and rebuild Shape, results and Sketch."""
         from rreo_core.blank import develop
 
-        meshes, sources = self.meshes(obj)
+        opts = self.options(obj)
+        meshes, sources = self.meshes(obj, opts)
         # repair=False: the adapter's mesh is already welded and oriented, and the engine's
         # repair would weld the intentionally cut seams shut again
-        blank = develop(meshes, repair=False, force=bool(obj.Force), sources=sources,
-                        progress=SolverProgress(obj.Label), **self.solver_options(obj))
+        blank = develop(meshes, options=opts, repair=False, sources=sources, progress=SolverProgress(obj.Label))
         self._meshes, self._blank = meshes, blank
         tol = float(obj.OutlineTolerance)
         loops = simplified_loops(blank.outline, tol)
@@ -315,7 +331,7 @@ def create(source, name="FlatBlank", doc=None, with_sketch=True, **params):
     obj.Source = [(o, tuple(s)) for o, s in source]
     for key, value in params.items():  # one iteration per option
         if key not in obj.PropertiesList:
-            raise InputError(f"unknown FlatBlank parameter {key!r}: use one of {[p[1] for p in PARAMETERS]}")
+            raise InputError(f"unknown FlatBlank parameter {key!r}: use one of {[p.name for p in PARAMETERS]}")
         setattr(obj, key, value)
     if with_sketch:
         sk = doc.addObject("Sketcher::SketchObject", name + "Sketch")

@@ -16,21 +16,10 @@ from .commands import report_error
 #: The panel on screen, if any (macros and the GUI test accept it through this).
 ACTIVE = None
 
-# (property, widget kind, minimum, maximum, decimals or None)
-FIELDS = [
-    ("ElementType", "enum", None, None, None),
-    ("ElementSize", "float", 0.0, 1e4, 3),
-    ("Deflection", "float", 0.0, 10.0, 4),
-    ("Theta", "float", 0.05, 1.0, 3),
-    ("PoissonRatio", "float", 0.0, 0.99, 3),
-    ("Tolerance", "float", 1e-12, 1e-2, 10),
-    ("MaxIterations", "int", 1, 100000, None),
-    ("InitialMap", "enum", None, None, None),
-    ("SolverMode", "enum", None, None, None),
-    ("OutlineMode", "enum", None, None, None),
-    ("OutlineTolerance", "float", 0.0, 10.0, 4),
-    ("Force", "bool", None, None, None),
-]
+#: Widget kind of each property type (the rest are number fields).
+WIDGETS = {"App::PropertyEnumeration": "enum", "App::PropertyBool": "bool", "App::PropertyInteger": "int"}
+# (property, widget kind, minimum, maximum, decimals or None), from the FlatBlank's parameters
+FIELDS = [(p.name, WIDGETS.get(p.type, "float"), p.low, p.high, p.decimals) for p in feature.PARAMETERS]
 
 
 def _value(obj, name):
@@ -58,7 +47,7 @@ class FlattenTaskPanel:
                 w.setChecked(bool(getattr(obj, name)))
             elif kind == "int":
                 w = QtWidgets.QSpinBox()
-                w.setRange(lo, hi)
+                w.setRange(int(lo), int(hi))
                 w.setValue(int(getattr(obj, name)))
             else:
                 w = QtWidgets.QDoubleSpinBox()

@@ -27,11 +27,13 @@ from .errors import (  # noqa: F401
     RreoError,
 )
 from .mesh import SurfaceMesh  # noqa: F401
+from .options import FlattenOptions  # noqa: F401
 from .outline import Loop, Outline, outline  # noqa: F401
 from .solver import FlatResult, flatten  # noqa: F401
 
 __all__ = [
     "SurfaceMesh",
+    "FlattenOptions",
     "flatten",
     "FlatResult",
     "outline",

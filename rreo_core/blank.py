@@ -1,6 +1,6 @@
 """From surface meshes to a certified blank: the one engine behind the CLI, CadQuery and FreeCAD.
 
-``develop(meshes, **options)`` repairs each mesh (weld, drop degenerate elements, orient),
+``develop(meshes, options=FlattenOptions(...))`` (or single options as keywords) repairs each mesh (weld, drop degenerate elements, orient),
 splits it into connected patches, flattens every patch with :func:`rreo_core.flatten`,
 turns it to its principal axes, lays the parts side by side without overlap, and issues a
 quality certificate.  A failed certificate triggers a sound recovery (the other initial
@@ -17,6 +17,7 @@ import numpy as np
 
 from .errors import InputError, QualityError
 from .mesh import SurfaceMesh
+from .options import FlattenOptions
 from .outline import Outline, outline
 from .solver import FlatResult, flatten
 
@@ -190,47 +191,44 @@ def _certify(mesh, uv, ol, result):
     return certify(mesh, uv, ol, result)
 
 
-def develop(
-    meshes,
-    *,
-    units_scale: float = 1.0,
-    repair: bool = True,
-    force: bool = False,
-    progress=None,
-    sources=None,
-    **flatten_options,
-) -> Blank:
+def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sources=None, **kwargs) -> Blank:
     """Develop one or more surface meshes into a certified flat blank.
 
     Parameters
     ----------
     meshes : SurfaceMesh or list of SurfaceMesh
         Each may hold several connected patches; every patch becomes a part.
-    units_scale : float
-        Factor from the mesh's length unit to millimetres (1000 for metres).
-    repair : bool
-        Weld duplicated vertices, drop zero-area elements and fix orientation first
-        (each change is reported in ``warnings``).
-    force : bool
-        Return a blank that fails its quality certificate instead of raising.
+    options : FlattenOptions, optional
+        The options (default :class:`FlattenOptions` ``()``); ``kwargs`` override single ones.
+        Used here: the solver group (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``,
+        ``mode`` of :func:`flatten`), ``units`` / ``units_scale`` (factor to millimetres,
+        1000 for metres), ``repair`` (weld duplicated vertices, drop zero-area elements and
+        fix orientation first, each change reported in ``warnings``; None means True here)
+        and ``force`` (return a blank that fails its quality certificate instead of raising).
     progress : callable, optional
         ``progress(iteration, step) -> bool`` passed to the solver (True cancels).
     sources : list of str, optional
         A label per input mesh (file name, face numbers) kept on the parts.
-    **flatten_options
-        ``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``mode`` of :func:`flatten`.
+    **kwargs
+        Fields of :class:`FlattenOptions`, e.g. ``nu=0.45, repair=False``.
 
     Returns
     -------
     Blank
+        ``options`` holds every option used (:meth:`FlattenOptions.to_dict`).
 
     Raises
     ------
     InputError
-        Bad meshes (closed, non-manifold, ...): the message says what to do.
+        Bad meshes (closed, non-manifold, ...) or options: the message says what to do.
     QualityError
         The blank fails its certificate after recovery (``force=False``).
     """
+    opts = FlattenOptions.build(options, **kwargs)
+    flatten_options = opts.solver_kwargs()
+    units_scale = opts.scale
+    repair = opts.repair is not False
+    force = opts.force
     t0 = time.perf_counter()
     if isinstance(meshes, SurfaceMesh):
         meshes = [meshes]
@@ -292,7 +290,7 @@ def develop(
         olp = Outline(tuple(dataclasses.replace(lp, points=lp.points @ R.T + t) for lp in ol.loops))
         placed.append(BlankPart(sub, r, T, olp, src))
     cert = _merge_certificates(certs, placed)
-    blank = Blank(placed, warnings, cert, dict(flatten_options, units_scale=units_scale), time.perf_counter() - t0)
+    blank = Blank(placed, warnings, cert, opts.to_dict(), time.perf_counter() - t0)
     if not blank.ok and not force:
         raise QualityError("the blank failed its quality check: " + "; ".join(cert.failures), cert, blank)
     return blank

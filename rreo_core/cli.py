@@ -28,9 +28,7 @@ import warnings
 
 from . import __version__
 from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
-
-#: Input length units and their factor to millimetres.
-UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
+from .options import UNITS, FlattenOptions, fields_of, spec_of  # noqa: F401  (UNITS: cli.UNITS)
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 #: Default chord deviation of the DXF loops (mm) ...
 DXF_TOLERANCE_MM = 0.01
@@ -51,34 +49,65 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
-def _arg_type(kind, ok, need):
-    """An argparse type: parse with ``kind`` (int or float), then require ``ok(value)``.
+#: Argument-group title of each option group (groups with the same title share one).
+GROUP_TITLES = {"solver": "solver", "input": "units and output", "output": "units and output",
+                "mesh": "CAD input (STEP / IGES / BREP)"}
 
-    ``need`` says in words what is allowed ("positive", "in (0, 1]"); NaN is never allowed.
-    """
 
-    def conv(s):
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _contract_type(spec):
+    """An argparse type of a number option: parse the text, then the contract's own check."""
+    kind = int if spec.kind == "count" else float
+
+    def conv(text):
         try:
-            v = kind(s)
+            value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"expected {'a whole number' if kind is int else 'a number'}, got {s!r}"
+                f"expected {'a whole number' if kind is int else 'a number'}, got {text!r}"
             ) from None
-        if not ok(v):
-            raise argparse.ArgumentTypeError(f"must be {need}, got {s!r}")
-        return v
+        value, why = spec.parse(value)
+        if why:
+            raise argparse.ArgumentTypeError(why)
+        return value
 
     return conv
 
 
-def _positive(kind):
-    return _arg_type(kind, lambda v: v > 0, "positive")
+def add_flatten_arguments(parser, contract=FlattenOptions) -> dict:
+    """Add one flag per field of ``contract`` to ``parser`` (field ``max_iter`` -> ``--max-iter``).
+
+    Help text, choices, metavar (the unit), default and validation come from the field's
+    :class:`rreo_core.options.OptionSpec`: a bad value is the same one-line exit-2 usage error
+    as any other.  Returns the argument groups by title, for the caller's own flags.
+    """
+    groups = {}
+    for f in fields_of(contract):  # one per option
+        spec = spec_of(f)
+        title = GROUP_TITLES.get(spec.group, spec.group)
+        if title not in groups:
+            groups[title] = parser.add_argument_group(title)
+        g = groups[title]
+        shown = f" {spec.unit}" if spec.unit else ""
+        default = "" if f.default is None or spec.kind == "flag" else f" (default {f.default:g}{shown})" if (
+            isinstance(f.default, float)) else f" (default {f.default})"
+        kw = dict(dest=f.name, default=f.default, help=spec.doc + default)
+        if spec.kind == "flag":
+            kw["action"] = argparse.BooleanOptionalAction if spec.optional else "store_true"
+        elif spec.kind == "choice":
+            kw["choices"] = spec.choices
+        else:
+            kw.update(type=_contract_type(spec), metavar=spec.unit.upper() if spec.unit else None)
+        g.add_argument(_flag(f.name), **kw)
+    return groups
 
 
-_nonneg_float = _arg_type(float, lambda v: v >= 0, ">= 0")
-_count = _arg_type(int, lambda v: v >= 0, ">= 0")
-_theta = _arg_type(float, lambda v: 0 < v <= 1, "in (0, 1]")
-_poisson = _arg_type(float, lambda v: 0 <= v < 1, "in [0, 1) (plane stress)")
+def options_from_args(args, contract=FlattenOptions):
+    """The :class:`FlattenOptions` of parsed arguments (flags made by :func:`add_flatten_arguments`)."""
+    return contract(**{f.name: getattr(args, f.name) for f in fields_of(contract)})
 
 
 EPILOG = """\
@@ -120,32 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--mesh-out", metavar="FLAT.obj", help="write the flat mesh (z = 0) as OBJ")
     f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
     f.add_argument("--report", metavar="REPORT.png", help="write a strain-map report (PNG, or SVG by extension)")
-    g = f.add_argument_group("solver")
-    g.add_argument("--theta", type=_theta, default=0.7, help="load weight / damping in (0, 1] (default 0.7)")
-    g.add_argument("--nu", type=_poisson, default=0.3, help="Poisson's ratio in [0, 1): 0 keeps angles (ARAP), "
-                   "towards 1 keeps areas (default 0.3, sheet steel)")
-    g.add_argument("--tol", type=_positive(float), default=None, help="step tolerance relative to the part size (default 1e-9)")
-    g.add_argument("--max-iter", type=_count, default=None, help="iteration cap (default 300)")
-    g.add_argument("--init", choices=("auto", "lscm", "floater"), default="auto", help="initial map (default auto)")
-    g.add_argument("--mode", choices=("fast", "paper"), default="fast",
-                   help="fast (default) or paper-faithful re-factorisation every iteration; same answer")
-    o = f.add_argument_group("units and output")
-    o.add_argument("--units", choices=sorted(UNITS), default=None,
-                   help="length unit of a mesh file (default mm); CAD files carry their own units")
-    o.add_argument("--tolerance", type=_nonneg_float, default=None, metavar="MM",
-                   help=f"chord deviation allowed when simplifying DXF loops (default {DXF_TOLERANCE_MM} mm, "
-                   f"or {DXF_TOLERANCE_REL:g} x the blank's size for parts smaller than that allows)")
-    o.add_argument("--dxf-version", choices=("R2000", "R12"), default="R2000", help="DXF version (default R2000)")
-    o.add_argument("--labels", action="store_true", help="write part labels on layer MARK")
-    o.add_argument("--force", action="store_true",
-                   help="write the DXF (and meshes) even if the blank fails its quality check; exit status still 3")
-    o.add_argument("--quiet", action="store_true", help="no progress bar and no summary (errors are still printed)")
-    c = f.add_argument_group("CAD input (STEP / IGES / BREP)")
-    c.add_argument("--faces", metavar="LIST", help="faces to flatten, FreeCAD numbering, e.g. 1,3,5-7 (default all)")
-    c.add_argument("--element", choices=("tri", "quad"), default="tri", help="element type (quad needs gmsh)")
-    c.add_argument("--size", type=_positive(float), metavar="MM", help="target element size in mm")
-    c.add_argument("--linear-deflection", type=_positive(float), metavar="MM", help="chord deflection in mm")
-    c.add_argument("--angular-deflection", type=_positive(float), metavar="RAD", help="angular deflection in rad")
+    groups = add_flatten_arguments(f)
+    groups[GROUP_TITLES["output"]].add_argument("--quiet", action="store_true",
+                                                help="no progress bar and no summary (errors are still printed)")
+    groups[GROUP_TITLES["mesh"]].add_argument("--faces", metavar="LIST", help="faces to flatten, FreeCAD numbering, "
+                                              "e.g. 1,3,5-7 (default all)")
     f.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
 
     fa = sub.add_parser("faces", help="list the faces of a CAD file", description="List the faces of a STEP/IGES/BREP "
@@ -302,30 +310,28 @@ def _check_paths(args):
         raise OutputError(f"--report {args.report!r}: give a name ending in .png or .svg")
 
 
-def _load(args):
+def _load(args, opts):
     """Read the input: list of SurfaceMesh, their labels, units factor and info."""
     ext = os.path.splitext(args.input)[1].lower()
     name = os.path.basename(args.input)
     if ext in CAD_EXTENSIONS:
-        if args.units not in (None, "mm"):
-            raise UsageError("--units applies to mesh files; CAD files carry their own units (read as mm)")
+        if opts.scale != 1.0:
+            raise UsageError("--units and --units-scale apply to mesh files; CAD files carry their own units (read as mm)")
         from .cad import load_meshes
 
-        opts = dict(element=args.element, size=args.size, linear_deflection=args.linear_deflection,
-                    angular_deflection=args.angular_deflection)
-        meshes, info = load_meshes(args.input, faces=args.faces, **opts)
+        meshes, info = load_meshes(args.input, faces=args.faces, **opts.mesh_kwargs())
         labels = [f"{name} faces {','.join(map(str, g))}" for g in info.get("groups", [[]] * len(meshes))]
-        return meshes, labels, 1.0, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}}
-    for opt in ("faces", "size", "linear_deflection", "angular_deflection"):
-        if getattr(args, opt) is not None:
-            raise UsageError(f"--{opt.replace('_', '-')} applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
-    if args.element != "tri":
-        raise UsageError("--element applies to CAD files; a mesh file is flattened with its own elements")
+        return meshes, labels, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}}
+    if args.faces is not None:
+        raise UsageError(f"--faces applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
+    for f in fields_of(type(opts), "mesh"):  # one per meshing option
+        if getattr(opts, f.name) != f.default:
+            raise UsageError(f"{_flag(f.name)} applies to CAD files (STEP/IGES/BREP); a mesh file "
+                             f"({ext or 'no extension'}) is flattened with its own elements")
     from .formats.meshfiles import read_mesh
 
     mesh = read_mesh(args.input)
-    units = args.units or "mm"
-    return [mesh], [name], UNITS[units], {"input": {"path": args.input, "kind": "mesh", "units": units}}
+    return [mesh], [name], {"input": {"path": args.input, "kind": "mesh", "units": opts.units}}
 
 
 def _jsonable(obj):
@@ -344,15 +350,7 @@ def _jsonable(obj):
     return obj
 
 
-def _solver_options(args):
-    from .solver import DEFAULT_MAX_ITER, DEFAULT_TOL
-
-    return dict(theta=args.theta, nu=args.nu, tol=args.tol or DEFAULT_TOL,
-                max_iter=DEFAULT_MAX_ITER if args.max_iter is None else args.max_iter,
-                init=args.init, mode=args.mode)
-
-
-def write_outputs(blank, args, extra):
+def write_outputs(blank, args, extra, opts):
     """Write every requested output, all or none; returns the metrics dict.
 
     A blank that failed its quality check gets only its ``--json`` and ``--report`` (they
@@ -361,12 +359,12 @@ def write_outputs(blank, args, extra):
     metrics = _jsonable(blank.metrics)
     metrics.update(_jsonable(extra))
     metrics["ok"] = bool(blank.ok)
-    metrics["forced"] = bool(args.force and not blank.ok)
-    everything = blank.ok or args.force
+    metrics["forced"] = bool(opts.force and not blank.ok)
+    everything = blank.ok or opts.force
     with Staging() as stage:
         if args.output and everything:
-            info = _jsonable(blank.to_dxf(stage.path(args.output), version=args.dxf_version,
-                                          tolerance=_dxf_tolerance(blank, args), labels=args.labels))
+            info = _jsonable(blank.to_dxf(stage.path(args.output), version=opts.dxf_version,
+                                          tolerance=_dxf_tolerance(blank, opts), labels=opts.labels))
             info["path"] = args.output
             metrics["dxf"] = info
         if (args.mesh_out or args.surface_out) and everything:
@@ -384,10 +382,10 @@ def write_outputs(blank, args, extra):
     return metrics
 
 
-def _dxf_tolerance(blank, args) -> float:
+def _dxf_tolerance(blank, opts) -> float:
     """``--tolerance``, or the default capped relative to the blank's size (mm)."""
-    if args.tolerance is not None:
-        return args.tolerance
+    if opts.tolerance is not None:
+        return opts.tolerance
     x0, y0, x1, y1 = blank.outline.bounds()
     return min(DXF_TOLERANCE_MM, DXF_TOLERANCE_REL * math.hypot(x1 - x0, y1 - y0))
 
@@ -424,35 +422,39 @@ def _write_meshes(blank, flat_path, surface_path):
 def cmd_flatten(args):
     _check_paths(args)
     t0 = time.perf_counter()
-    meshes, labels, scale, extra = _load(args)
+    opts = options_from_args(args)
+    meshes, labels, extra = _load(args, opts)
     from .blank import develop
 
-    opts = _solver_options(args)
-    prog = Progress(not args.quiet, tol=opts["tol"], max_iter=opts["max_iter"])
+    # the JSON says what the user asked for, before the CLI's own resolutions below
+    extra["options"] = opts.to_dict()
+    prog = Progress(not args.quiet, tol=opts.tol, max_iter=opts.max_iter)
     try:
         # CAD meshes are welded by topology and cut at seams on purpose (info["exact"]): the
         # mesh repair's positional weld would close those cuts again
         exact = bool(extra["input"].get("exact", False))
-        blank = develop(meshes, units_scale=scale, force=True, progress=prog, sources=labels, repair=not exact, **opts)
+        repair = (not exact) if opts.repair is None else opts.repair
+        # force=True: a failing blank is still needed for its --json and --report
+        blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
     finally:
         prog.close()
     blank.time_s = time.perf_counter() - t0
-    metrics = write_outputs(blank, args, extra)
+    metrics = write_outputs(blank, args, extra, opts)
     if not blank.ok:
-        raise QualityError(_quality_message(blank.certificate.failures, args), blank.certificate, blank)
+        raise QualityError(_quality_message(blank.certificate.failures, args, opts), blank.certificate, blank)
     if not args.quiet:
         _summary(metrics, args)
     return EXIT_OK
 
 
-def _quality_message(failures, args) -> str:
+def _quality_message(failures, args, opts) -> str:
     """One line for a failed certificate: the first failure in full, the others counted."""
     first = failures[0] if failures else "unknown failure"
     more = ""
     if len(failures) > 1:
         where = f"listed in {args.json}" if args.json else "give --json to list them"
         more = f" (and {len(failures) - 1} more failed check{'s' if len(failures) > 2 else ''}: {where})"
-    what = "DXF written anyway (--force)" if args.force else "no DXF written (use --force to write it)"
+    what = "DXF written anyway (--force)" if opts.force else "no DXF written (use --force to write it)"
     return f"the blank failed its quality check: {first}{more}; {what}"
 
 

@@ -34,19 +34,12 @@ import scipy.sparse as sp
 
 from . import fem, initial, kernels, local, metrics
 from .numerics import linalg, ordering
-from .errors import InputError
 from .mesh import SurfaceMesh
+from .options import DEFAULTS, FlattenOptions
 from .numerics.heap import heap_reuse
 
 log = logging.getLogger(__name__)
 
-#: Default step tolerance: RMS nodal step / the part size sqrt(surface area) (scale-free and
-#: intrinsic, so invariant under rigid motions; relative to the part size as ALGORITHM.md asks,
-#: so a fine mesh is not held to a tighter absolute accuracy than a coarse one; 1e-9 of a
-#: 1 m part is 1 nm).
-DEFAULT_TOL = 1e-9
-#: Default iteration cap.
-DEFAULT_MAX_ITER = 300
 #: An element whose current flat area is below this fraction of its rest area (or is
 #: inverted) gets the rotated rest-shape stiffness ``R k(E') R^T`` instead of ``k(E_t)``
 #: (zero-area elements of the convex-boundary start would make K singular).
@@ -116,10 +109,6 @@ LOCAL_CHUNK_MIN_RANGE = 8 * LOCAL_CHUNK
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
-INIT_CHOICES = ("auto", "lscm", "floater", "projection")
-MODE_CHOICES = ("fast", "paper")
-
-
 @dataclasses.dataclass(eq=False)
 class FlatResult:
     """Result of :func:`flatten`.
@@ -163,30 +152,15 @@ class FlatResult:
     factorizations: int = 0
 
 
-def _check_options(theta, nu, tol, max_iter, init, mode):
-    if not (0.0 < theta <= 1.0):
-        raise InputError(f"theta must be in (0, 1] (paper: 0.6-0.8), got {theta}")
-    if not (0.0 <= nu < 1.0):
-        raise InputError(f"Poisson's ratio nu must be in [0, 1) for plane stress, got {nu}")
-    if not (tol > 0):
-        raise InputError(f"tol must be positive, got {tol}")
-    if int(max_iter) < 0:
-        raise InputError(f"max_iter must be >= 0, got {max_iter}")
-    if init not in INIT_CHOICES:
-        raise InputError(f"init must be one of {', '.join(INIT_CHOICES)}, got {init!r}")
-    if mode not in MODE_CHOICES:
-        raise InputError(f"mode must be one of {', '.join(MODE_CHOICES)}, got {mode!r}")
-
-
 def flatten(
     mesh: SurfaceMesh,
     *,
-    theta: float = 0.7,
-    nu: float = 0.3,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = DEFAULT_MAX_ITER,
-    init: str = "auto",
-    mode: str = "fast",
+    theta: float = DEFAULTS.theta,
+    nu: float = DEFAULTS.nu,
+    tol: float = DEFAULTS.tol,
+    max_iter: int = DEFAULTS.max_iter,
+    init: str = DEFAULTS.init,
+    mode: str = DEFAULTS.mode,
     progress=None,
 ) -> FlatResult:
     """Flatten a surface mesh by RR/EO.
@@ -206,9 +180,10 @@ def flatten(
         (scale-free: the same part in metres or millimetres takes the same steps).
     max_iter : int
         Iteration cap.
-    init : {"auto", "lscm", "floater"}
-        Initial map: LSCM (free boundary), or the paper's Floater map with the automatic
-        convex boundary.  ``"auto"`` uses LSCM and falls back to Floater if LSCM folds.
+    init : {"auto", "lscm", "floater", "projection"}
+        Initial map: LSCM (free boundary), the paper's Floater map with the automatic
+        convex boundary, or the projection onto the average normal's plane (height fields).
+        ``"auto"`` uses LSCM and falls back to Floater if LSCM folds.
     mode : {"fast", "paper"}
         ``"paper"`` re-factorises K from the current elements every iteration; ``"fast"``
         reaches the same fixed point with fewer factorisations (see module docstring).
@@ -238,12 +213,11 @@ def flatten(
     (True, 1.0)
     """
     t0 = time.perf_counter()
-    _check_options(theta, nu, tol, max_iter, init, mode)
+    opts = FlattenOptions(theta=theta, nu=nu, tol=tol, max_iter=max_iter, init=init, mode=mode).solver_kwargs()
     # large temporaries: reuse freed memory instead of faulting in new; numpy's BLAS on one
     # thread (the solver threads the local step itself)
     with heap_reuse(), linalg.serial_numpy_blas():
         mesh.check_topology()
-        opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
         parts = mesh.split_components()
         if len(parts) == 1:
             res = _flatten_used(mesh, opts, progress)

@@ -18,9 +18,7 @@ import os
 
 from ..blank import Blank, develop
 from ..errors import CadError
-
-#: Keyword options that belong to the tessellation (the rest goes to ``develop``/``flatten``).
-MESH_OPTIONS = ("element", "size", "linear_deflection", "angular_deflection", "seams")
+from ..options import FlattenOptions, cadquery_keywords
 #: Default chord tolerance (mm) when turning outline polylines into CadQuery wires.
 DEFAULT_WIRE_TOLERANCE_MM = 0.01
 
@@ -184,7 +182,7 @@ def select_faces(shape, faces=None):
     return topo, list(dict.fromkeys(numbers))
 
 
-def flatten_faces(shape, faces=None, **options) -> CadBlank:
+def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, progress=None, **kwargs) -> CadBlank:
     """Develop faces of a CAD shape into a flat blank.
 
     Parameters
@@ -193,15 +191,20 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
         The part, in mm.  A path is read with :func:`rreo_core.cad.load_shape`.
     faces : None, int, str or list
         See :func:`select_faces`: 1-based numbers (FreeCAD's ``FaceN``), selector strings.
-    **options
-        Tessellation: ``element`` ("tri" | "quad"), ``size`` (mm), ``linear_deflection``
-        (mm), ``angular_deflection`` (rad), ``seams`` ("auto" (default) | "cut" | "weld")
-        of :func:`rreo_core.cad.mesh_faces`; everything
-        else (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``force``...) goes to
-        :func:`rreo_core.blank.develop`.  ``repair`` defaults to False: the meshes are
-        welded by topology and cut open along the seams of developable faces (a full
-        cylinder face unrolls into its rectangle, a spherical cap stays uncut), and a
-        position weld would close those cuts.
+    options : FlattenOptions, optional
+        All options at once; ``kwargs`` override single ones.
+    progress : callable, optional
+        ``progress(iteration, step) -> bool`` of the solver (True cancels).
+    **kwargs
+        Fields of :class:`rreo_core.FlattenOptions` (not the units, which CAD shapes carry,
+        nor the DXF ones, which are arguments of ``to_dxf``): the tessellation's ``element``
+        ("tri" | "quad"), ``size`` (mm), ``linear_deflection`` (mm), ``angular_deflection``
+        (rad), ``seams`` ("auto" | "cut" | "weld") of :func:`rreo_core.cad.mesh_faces`, and
+        the solver's ``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``mode``, plus
+        ``repair`` and ``force`` of :func:`rreo_core.blank.develop`.  ``repair`` defaults
+        to False here: the meshes are welded by topology and cut open along the seams of
+        developable faces (a full cylinder face unrolls into its rectangle, a spherical cap
+        stays uncut), and a position weld would close those cuts.
 
     Returns
     -------
@@ -211,6 +214,8 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
 
     Raises
     ------
+    InputError
+        An unknown keyword (the message lists the valid ones) or a bad option value.
     CadError
         Bad shape or selection, faces that could not be meshed.
     ClosedSurfaceError
@@ -220,21 +225,21 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
     """
     from .occ import mesh_faces
 
-    mesh_opts = {k: options.pop(k) for k in MESH_OPTIONS if k in options}
+    opts = FlattenOptions.build(options, allowed=cadquery_keywords(), **kwargs)
     topo, numbers = select_faces(shape, faces)
-    meshes, info = mesh_faces(topo, numbers, **mesh_opts)
+    meshes, info = mesh_faces(topo, numbers, **opts.mesh_kwargs())
     sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
     # the CAD meshes are welded by topology with their seams cut (info["exact"]): the
     # engine's position weld would close the seams again
-    options.setdefault("repair", not info.get("exact", False))
-    blank = develop(meshes, sources=sources, **options)
+    repair = (not info.get("exact", False)) if opts.repair is None else opts.repair
+    blank = develop(meshes, options=opts, repair=repair, sources=sources, progress=progress)
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
     out.info = dict(out.info)
     out.info.update(
         {
             "deflection": info["linear_deflection"],
             "angular_deflection": info["angular_deflection"],
-            "repair": bool(options["repair"]),
+            "repair": bool(repair),
             "seam_edges_cut": int(sum(info.get("seam_edges_cut", []))),
             "tessellation": {k: v for k, v in info.items() if k not in ("linear_deflection", "angular_deflection")},
         }
@@ -242,9 +247,9 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
     return out
 
 
-def _workplane_flatten(self, faces=None, **options):
-    """``Workplane.flatten(faces=None, **options)``: :func:`flatten_faces` on this Workplane."""
-    return flatten_faces(self, faces, **options)
+def _workplane_flatten(self, faces=None, **kwargs):
+    """``Workplane.flatten(faces=None, **kwargs)``: :func:`flatten_faces` on this Workplane."""
+    return flatten_faces(self, faces, **kwargs)
 
 
 def register():

@@ -189,6 +189,65 @@ class TestParametric(WorkbenchCase):
         self.assertIn("not a face", str(ctx.exception))
 
 
+class TestOptionContract(WorkbenchCase):
+    """The FlatBlank's parameters are generated from rreo_core.FlattenOptions."""
+
+    def test_properties_are_the_contract_fields_plus_the_outline_ones(self):
+        from freecad_workbench import feature
+        from rreo_core.options import FlattenOptions, freecad_fields
+
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = feature.create([(c, ["Face1"])], doc=self.doc)
+        editable = {n for n in b.PropertiesList if b.getGroupOfProperty(n) in ("Mesh", "Solver", "Outline")}
+        contract = {prop.name: prop for _, prop in freecad_fields()}
+        self.assertEqual(editable, set(contract) | {"OutlineMode", "OutlineTolerance"})
+        for name, prop in contract.items():  # one per contract property
+            self.assertEqual(b.getTypeIdOfProperty(name), prop.type, name)
+            self.assertTrue(b.getDocumentationOfProperty(name), name)
+        self.assertIn("projection", b.getEnumerationsOfProperty("InitialMap"))
+        # a new blank's properties are the contract's defaults
+        self.assertEqual(b.Proxy.options(b), FlattenOptions())
+
+    def test_bad_property_value_is_refused_by_the_contract(self):
+        from rreo_core.errors import InputError
+
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, recompute=False)
+        b.Theta = 1.5
+        with self.assertRaises(InputError) as ctx:
+            b.Proxy.execute(b)
+        self.assertIn("theta", str(ctx.exception))
+
+    def test_projection_initial_map_is_accepted_and_develops_the_exact_cylinder(self):
+        r, h = 10.0, 20.0
+        c = self.cylinder(r, h, 90.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, InitialMap="projection")
+        (w, l), _ = sorted_size(b.Shape)
+        self.assertAlmostEqual(w, math.pi * r / 2, delta=EXACT_MM)
+        self.assertAlmostEqual(l, h, delta=EXACT_MM)
+        self.assertEqual(b.Proxy.blank(b).options["init"], "projection")
+
+    def test_document_saved_before_the_contract_reopens_with_the_new_properties(self):
+        c = self.cylinder(10.0, 20.0, 120.0)
+        b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, InitialMap="floater")
+        area, name = b.Shape.Area, b.Name
+        # the property set of the version before the contract: no Seams, InitialMap without projection
+        b.removeProperty("Seams")
+        b.InitialMap = ["auto", "lscm", "floater"]
+        b.InitialMap = "floater"
+        path = os.path.join(self.tmp, "old.FCStd")
+        self.doc.saveAs(path)
+        App.closeDocument(self.doc.Name)
+        self.doc = App.openDocument(path)
+        b = self.doc.getObject(name)
+        self.assertEqual(b.Seams, "auto")
+        self.assertEqual(b.getEnumerationsOfProperty("InitialMap"), ["auto", "lscm", "floater", "projection"])
+        self.assertEqual(b.InitialMap, "floater")
+        b.touch()
+        self.doc.recompute()
+        self.assertAlmostEqual(b.Shape.Area, area, places=6)
+
+
 class TestDxf(WorkbenchCase):
     def test_export_reads_back_in_mm_with_closed_loops_and_the_blank_area(self):
         import ezdxf

@@ -1,0 +1,319 @@
+"""The option contract of a flatten: one frozen dataclass, every front end generated from it.
+
+:class:`FlattenOptions` holds every option of a flatten (solver, meshing of CAD faces,
+input units, outline output, force) with its default, its one-line doc, its unit, its
+choices and its validation.  The command line's flags (``rreo_core.cli.add_flatten_arguments``),
+the FreeCAD ``FlatBlank`` properties and task-panel fields (``freecad_workbench.feature``)
+and the CadQuery keywords (``rreo_core.cad.cadquery.flatten_faces``) are generated from the
+fields, and all of them validate through :meth:`FlattenOptions.__post_init__`.
+
+Adding an option is one line here (a field made by :func:`option`), plus its use::
+
+    thickness: Optional[float] = option(None, "sheet thickness", group="output", kind="real",
+                                        low=0.0, low_open=True, optional=True, unit="mm")
+
+>>> o = FlattenOptions(nu=0.45, init="projection")
+>>> o.solver_kwargs()["nu"], o.max_iter
+(0.45, 300)
+>>> FlattenOptions(max_iter=2.5)
+Traceback (most recent call last):
+...
+rreo_core.errors.InputError: max_iter must be a whole number >= 0, got 2.5
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import re
+from typing import Optional
+
+import numpy as np
+
+from .errors import InputError
+
+#: Input length units and their factor to millimetres.
+UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
+
+#: The groups of options, in the order front ends show them.
+GROUPS = ("solver", "mesh", "input", "output")
+
+#: Metadata key of a field's :class:`OptionSpec`.
+SPEC_KEY = "rreo"
+
+
+@dataclasses.dataclass(frozen=True)
+class FreeCADProperty:
+    """How a field appears on FreeCAD's ``FlatBlank``.
+
+    ``labels`` maps contract values to the enumeration labels stored in documents (kept
+    for files saved before the contract); ``none_as`` is the property value that stands for
+    the field's ``None`` (automatic), since FreeCAD properties cannot hold None.
+    """
+
+    name: str
+    type: str
+    group: str
+    decimals: Optional[int] = None
+    labels: Optional[dict] = None
+    none_as: Optional[float] = None
+
+    def to_property(self, value):
+        """The property value of a contract value."""
+        if value is None:
+            return self.none_as
+        return self.labels.get(value, value) if self.labels else value
+
+    def from_property(self, value):
+        """The contract value of a property value (Quantity, label, ``none_as``)."""
+        value = getattr(value, "Value", value)  # App::PropertyLength gives a Quantity
+        if self.labels:
+            back = {v: k for k, v in self.labels.items()}
+            return back.get(str(value), str(value))
+        if self.none_as is not None and value == self.none_as:
+            return None
+        return value
+
+
+@dataclasses.dataclass(frozen=True)
+class OptionSpec:
+    """What a field accepts and where it appears.
+
+    Attributes
+    ----------
+    doc : str
+        One line: what the option does (help text, tooltip, docstring).
+    group : str
+        One of :data:`GROUPS`.
+    kind : {"real", "count", "choice", "flag"}
+        A finite real number, a whole number, one of ``choices``, or a bool.
+    choices : tuple of str
+    low, high : float, optional
+        Bounds of a number; ``low_open`` / ``high_open`` exclude them.
+    optional : bool
+        None is accepted and means "automatic" (say what it does in ``doc``).
+    unit : str, optional
+        Unit of a number ("mm", "rad").
+    cadquery : bool
+        Accepted as a keyword by ``flatten_faces`` (CAD shapes carry their own units).
+    freecad : FreeCADProperty, optional
+        The FlatBlank property holding it, if FreeCAD offers it.
+    """
+
+    doc: str
+    group: str
+    kind: str
+    choices: tuple = ()
+    low: Optional[float] = None
+    high: Optional[float] = None
+    low_open: bool = False
+    high_open: bool = False
+    optional: bool = False
+    unit: Optional[str] = None
+    cadquery: bool = True
+    freecad: Optional[FreeCADProperty] = None
+
+    @property
+    def title(self) -> str:
+        """The doc's first clause ("Poisson's ratio (plane stress)"), for error messages."""
+        return re.split(r"[:;]| \(default", self.doc)[0].strip()
+
+    def need(self) -> str:
+        """In words, what a value must be ("a number in (0, 1]", "positive")."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "flag":
+            return "True or False"
+        what = "a whole number" if self.kind == "count" else "a finite number"
+        lo, hi = self.low, self.high
+        if lo is not None and hi is not None:
+            rng = f"{'(' if self.low_open else '['}{lo:g}, {hi:g}{')' if self.high_open else ']'}"
+            return f"{what} in {rng}" + (f" {self.unit}" if self.unit else "")
+        if lo is not None:
+            if lo == 0 and self.low_open:
+                return f"a positive {'whole number' if self.kind == 'count' else 'number'}" + (
+                    f" ({self.unit})" if self.unit else "")
+            return f"{what} {'>' if self.low_open else '>='} {lo:g}" + (f" {self.unit}" if self.unit else "")
+        return what
+
+    def parse(self, value):
+        """``(normalised value, None)``, or ``(None, why)`` when ``value`` is refused."""
+        refused = (None, f"must be {self.need()}, got {value!r}")
+        if value is None:
+            return (None, None) if self.optional else refused
+        if self.kind == "flag":
+            return (bool(value), None) if isinstance(value, (bool, np.bool_)) else refused
+        if self.kind == "choice":
+            return (str(value), None) if isinstance(value, str) and value in self.choices else refused
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            return None, f"must be {self.need()}, got {type(value).__name__} {value!r}"
+        if self.kind == "count":
+            if not isinstance(value, numbers.Integral) and not float(value).is_integer():
+                return refused
+            v = int(value)
+        else:
+            v = float(value)
+            if not math.isfinite(v):
+                return None, f"must be {self.need()} (finite), got {value!r}"
+        lo_bad = self.low is not None and (v <= self.low if self.low_open else v < self.low)
+        hi_bad = self.high is not None and (v >= self.high if self.high_open else v > self.high)
+        return refused if lo_bad or hi_bad else (v, None)
+
+
+def option(default, doc, *, group, kind, **spec):
+    """A field of :class:`FlattenOptions`: its default and its :class:`OptionSpec`."""
+    return dataclasses.field(default=default, metadata={SPEC_KEY: OptionSpec(doc, group, kind, **spec)})
+
+
+def spec_of(field: dataclasses.Field) -> OptionSpec:
+    """The :class:`OptionSpec` of a contract field."""
+    return field.metadata[SPEC_KEY]
+
+
+def fields_of(contract=None, group=None):
+    """The contract's fields (of one group), in declaration order."""
+    return [f for f in dataclasses.fields(contract or FlattenOptions) if group is None or spec_of(f).group == group]
+
+
+def _fc(name, typ, group, **kw):
+    return FreeCADProperty(name, typ, group, **kw)
+
+
+@dataclasses.dataclass(frozen=True)
+class FlattenOptions:
+    """Every option of a flatten, validated on construction (:class:`InputError` naming the option).
+
+    See each field's ``OptionSpec.doc`` (``spec_of(f).doc``) for its meaning; ``None``
+    where allowed means "automatic".
+    """
+
+    # solver: rreo_core.solver.flatten
+    theta: float = option(0.7, "load weight / damping of eq. (11); the paper uses 0.6-0.8", group="solver",
+                          kind="real", low=0.0, high=1.0, low_open=True,
+                          freecad=_fc("Theta", "App::PropertyFloat", "Solver", decimals=3))
+    nu: float = option(0.3, "Poisson's ratio (plane stress): 0 keeps angles (ARAP), towards 1 keeps areas; "
+                       "0.3 is sheet steel", group="solver", kind="real", low=0.0, high=1.0, high_open=True,
+                       freecad=_fc("PoissonRatio", "App::PropertyFloat", "Solver", decimals=3))
+    # relative to the part size sqrt(area): scale-free and invariant under rigid motions, so a fine
+    # mesh is not held to a tighter absolute accuracy than a coarse one; 1e-9 of a 1 m part is 1 nm
+    tol: float = option(1e-9, "step tolerance: stop when the RMS nodal step / sqrt(part area) is below it",
+                        group="solver", kind="real", low=0.0, low_open=True,
+                        freecad=_fc("Tolerance", "App::PropertyFloat", "Solver", decimals=12))
+    max_iter: int = option(300, "iteration cap", group="solver", kind="count", low=0,
+                           freecad=_fc("MaxIterations", "App::PropertyInteger", "Solver"))
+    init: str = option("auto", "initial map: LSCM, the paper's Floater map, a projection onto the best plane; "
+                       "auto = LSCM, Floater if LSCM folds", group="solver", kind="choice",
+                       choices=("auto", "lscm", "floater", "projection"),
+                       freecad=_fc("InitialMap", "App::PropertyEnumeration", "Solver"))
+    mode: str = option("fast", "solver policy: fast, or paper (re-factorise K every iteration); same answer",
+                       group="solver",
+                       kind="choice", choices=("fast", "paper"),
+                       freecad=_fc("SolverMode", "App::PropertyEnumeration", "Solver"))
+    # meshing of CAD faces: rreo_core.cad.mesh_faces and the FreeCAD adapter
+    element: str = option("tri", "element type of CAD faces: tri (OCC tessellation) or quad (needs gmsh)",
+                          group="mesh", kind="choice", choices=("tri", "quad"),
+                          freecad=_fc("ElementType", "App::PropertyEnumeration", "Mesh",
+                                      labels={"tri": "Triangles", "quad": "Quads"}))
+    size: Optional[float] = option(None, "target element size of CAD faces (default: the tessellation's own)",
+                                   group="mesh", kind="real", low=0.0, low_open=True, optional=True, unit="mm",
+                                   freecad=_fc("ElementSize", "App::PropertyLength", "Mesh", decimals=3, none_as=0.0))
+    linear_deflection: Optional[float] = option(None, "chord deflection of the CAD tessellation (default: from "
+                                                "the part's size)", group="mesh", kind="real", low=0.0,
+                                                low_open=True, optional=True, unit="mm",
+                                                freecad=_fc("Deflection", "App::PropertyLength", "Mesh",
+                                                            decimals=4, none_as=0.0))
+    angular_deflection: Optional[float] = option(None, "angular deflection of the CAD tessellation (default: the mesher's own)",
+                                                 group="mesh", kind="real", low=0.0, high=math.pi, low_open=True,
+                                                 high_open=True, optional=True, unit="rad")
+    seams: str = option("auto", "seams of closed CAD faces: auto cuts those of developable faces, cut all, weld "
+                        "none", group="mesh", kind="choice", choices=("auto", "cut", "weld"),
+                        freecad=_fc("Seams", "App::PropertyEnumeration", "Mesh"))
+    # input: rreo_core.blank.develop
+    units: str = option("mm", "length unit of a mesh file's coordinates; CAD files carry their own units",
+                        group="input", kind="choice", choices=tuple(sorted(UNITS)), cadquery=False)
+    units_scale: Optional[float] = option(None, "factor from the input's length unit to mm (default: that of "
+                                          "units)", group="input", kind="real", low=0.0, low_open=True,
+                                          optional=True, cadquery=False)
+    repair: Optional[bool] = option(None, "weld, drop degenerate elements and orient the mesh first (default: "
+                                    "mesh files yes, CAD meshes no, their seams are cut on purpose)",
+                                    group="input", kind="flag", optional=True)
+    # output: rreo_core.blank.Blank.to_dxf and the certificate
+    tolerance: Optional[float] = option(None, "chord deviation allowed when simplifying DXF loops (default "
+                                        "0.01 mm, or 1e-3 x the blank's size for parts smaller than that allows)",
+                                        group="output", kind="real", low=0.0, optional=True, unit="mm",
+                                        cadquery=False)
+    dxf_version: str = option("R2000", "DXF version", group="output", kind="choice", choices=("R2000", "R12"),
+                              cadquery=False)
+    labels: bool = option(False, "write part labels on layer MARK", group="output", kind="flag", cadquery=False)
+    force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
+                         group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):  # one per option
+            value, why = spec_of(f).parse(getattr(self, f.name))
+            if why:
+                raise InputError(f"{f.name} {why} ({f.name}: {spec_of(f).title})")
+            object.__setattr__(self, f.name, value)
+        if self.units_scale is not None and self.units != "mm" and self.units_scale != UNITS[self.units]:
+            raise InputError(f"units={self.units!r} and units_scale={self.units_scale!r} disagree: give one of them")
+
+    @classmethod
+    def build(cls, base=None, *, allowed=None, **changes):
+        """``base`` (a FlattenOptions or None) with ``changes``, validated.
+
+        Parameters
+        ----------
+        allowed : iterable of str, optional
+            The names a front end accepts (default: every field).
+
+        Raises
+        ------
+        InputError
+            An unknown name (the message lists the valid ones) or a bad value.
+        """
+        names = [f.name for f in dataclasses.fields(cls)] if allowed is None else list(allowed)
+        unknown = [k for k in changes if k not in names]
+        if unknown:
+            raise InputError(f"unknown option{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}: "
+                             f"valid options are {', '.join(names)}")
+        if base is None:
+            return cls(**changes)
+        if not isinstance(base, cls):
+            raise InputError(f"options must be a {cls.__name__}, got {type(base).__name__}")
+        return dataclasses.replace(base, **changes)
+
+    def to_dict(self) -> dict:
+        """Every option by name (JSON-ready: numbers, strings, bools, None)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def group(self, name: str) -> dict:
+        """The options of one group (:data:`GROUPS`) by name."""
+        return {f.name: getattr(self, f.name) for f in fields_of(type(self), name)}
+
+    def solver_kwargs(self) -> dict:
+        """The keyword arguments of :func:`rreo_core.solver.flatten`."""
+        return self.group("solver")
+
+    def mesh_kwargs(self) -> dict:
+        """The keyword arguments of :func:`rreo_core.cad.mesh_faces`."""
+        return self.group("mesh")
+
+    @property
+    def scale(self) -> float:
+        """Factor from the input's length unit to millimetres."""
+        return UNITS[self.units] if self.units_scale is None else self.units_scale
+
+
+#: Every default, e.g. ``DEFAULTS.max_iter`` for signatures that spell the solver's keywords.
+DEFAULTS = FlattenOptions()
+
+
+def cadquery_keywords(contract=None):
+    """Names ``rreo_core.cad.cadquery.flatten_faces`` accepts as options."""
+    return [f.name for f in fields_of(contract) if spec_of(f).cadquery]
+
+
+def freecad_fields(contract=None):
+    """[(field, FreeCADProperty)] of the options a FreeCAD ``FlatBlank`` holds."""
+    return [(f, spec_of(f).freecad) for f in fields_of(contract) if spec_of(f).freecad is not None]
