@@ -91,10 +91,12 @@ def add_flatten_arguments(parser, contract=FlattenOptions) -> dict:
         if title not in groups:
             groups[title] = parser.add_argument_group(title)
         g = groups[title]
-        shown = f" {spec.unit}" if spec.unit else ""
-        default = "" if f.default is None or spec.kind == "flag" else f" (default {f.default:g}{shown})" if (
-            isinstance(f.default, float)) else f" (default {f.default})"
-        kw = dict(dest=f.name, default=f.default, help=spec.doc + default)
+        said = []
+        if spec.kind in ("real", "count"):
+            said.append(spec.need() + (f", in {spec.unit}" if spec.unit else ""))
+        if f.default is not None and spec.kind != "flag":
+            said.append(f"default {f.default:g}" if isinstance(f.default, float) else f"default {f.default}")
+        kw = dict(dest=f.name, default=f.default, help=spec.doc + (f" ({'; '.join(said)})" if said else ""))
         if spec.kind == "flag":
             kw["action"] = argparse.BooleanOptionalAction if spec.optional else "store_true"
         elif spec.kind == "choice":

@@ -18,7 +18,7 @@ Adding an option is one line here (a field made by :func:`option`), plus its use
 >>> FlattenOptions(max_iter=2.5)
 Traceback (most recent call last):
 ...
-rreo_core.errors.InputError: max_iter must be a whole number >= 0, got 2.5
+rreo_core.errors.InputError: max_iter must be a whole number >= 0, got 2.5 (max_iter: iteration cap)
 """
 
 from __future__ import annotations
@@ -129,17 +129,17 @@ class OptionSpec:
         lo, hi = self.low, self.high
         if lo is not None and hi is not None:
             rng = f"{'(' if self.low_open else '['}{lo:g}, {hi:g}{')' if self.high_open else ']'}"
-            return f"{what} in {rng}" + (f" {self.unit}" if self.unit else "")
-        if lo is not None:
-            if lo == 0 and self.low_open:
-                return f"a positive {'whole number' if self.kind == 'count' else 'number'}" + (
-                    f" ({self.unit})" if self.unit else "")
-            return f"{what} {'>' if self.low_open else '>='} {lo:g}" + (f" {self.unit}" if self.unit else "")
+            what = f"{what} in {rng}"
+        elif lo is not None and lo == 0 and self.low_open:
+            what = f"a positive {'whole number' if self.kind == 'count' else 'number'}"
+        elif lo is not None:
+            what = f"{what} {'>' if self.low_open else '>='} {lo:g}"
         return what
 
     def parse(self, value):
         """``(normalised value, None)``, or ``(None, why)`` when ``value`` is refused."""
-        refused = (None, f"must be {self.need()}, got {value!r}")
+        need = self.need() + (f" ({self.unit})" if self.unit else "")
+        refused = (None, f"must be {need}, got {value!r}")
         if value is None:
             return (None, None) if self.optional else refused
         if self.kind == "flag":
@@ -147,7 +147,7 @@ class OptionSpec:
         if self.kind == "choice":
             return (str(value), None) if isinstance(value, str) and value in self.choices else refused
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-            return None, f"must be {self.need()}, got {type(value).__name__} {value!r}"
+            return None, f"must be {need}, got {type(value).__name__} {value!r}"
         if self.kind == "count":
             if not isinstance(value, numbers.Integral) and not float(value).is_integer():
                 return refused
@@ -155,7 +155,7 @@ class OptionSpec:
         else:
             v = float(value)
             if not math.isfinite(v):
-                return None, f"must be {self.need()} (finite), got {value!r}"
+                return None, f"must be {need} (finite), got {value!r}"
         lo_bad = self.low is not None and (v <= self.low if self.low_open else v < self.low)
         hi_bad = self.high is not None and (v >= self.high if self.high_open else v > self.high)
         return refused if lo_bad or hi_bad else (v, None)
@@ -202,13 +202,12 @@ class FlattenOptions:
                         freecad=_fc("Tolerance", "App::PropertyFloat", "Solver", decimals=12))
     max_iter: int = option(300, "iteration cap", group="solver", kind="count", low=0,
                            freecad=_fc("MaxIterations", "App::PropertyInteger", "Solver"))
-    init: str = option("auto", "initial map: LSCM, the paper's Floater map, a projection onto the best plane; "
-                       "auto = LSCM, Floater if LSCM folds", group="solver", kind="choice",
+    init: str = option("auto", "initial map: lscm, floater (the paper's), projection (onto the average plane); "
+                       "auto = projection if free of folds, else LSCM, else Floater", group="solver", kind="choice",
                        choices=("auto", "lscm", "floater", "projection"),
                        freecad=_fc("InitialMap", "App::PropertyEnumeration", "Solver"))
     mode: str = option("fast", "solver policy: fast, or paper (re-factorise K every iteration); same answer",
-                       group="solver",
-                       kind="choice", choices=("fast", "paper"),
+                       group="solver", kind="choice", choices=("fast", "paper"),
                        freecad=_fc("SolverMode", "App::PropertyEnumeration", "Solver"))
     # meshing of CAD faces: rreo_core.cad.mesh_faces and the FreeCAD adapter
     element: str = option("tri", "element type of CAD faces: tri (OCC tessellation) or quad (needs gmsh)",

@@ -30,13 +30,9 @@ LEGACY_FREECAD = {"ElementType", "ElementSize", "Deflection", "Theta", "PoissonR
                   "InitialMap", "SolverMode", "Force"}
 
 
-def flatten_parser():
-    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
-    return sub.choices["flatten"]
-
-
-def flags_of(parser):
-    return {s for a in parser._actions for s in a.option_strings}
+def flatten_help(capsys):
+    assert main(["flatten", "--help"]) == 0
+    return " ".join(capsys.readouterr().out.split())
 
 
 # ----------------------------------------------------------------------------- generated front ends
@@ -51,24 +47,24 @@ def test_every_field_has_a_doc_line_a_group_and_a_valid_default(f):
         assert f.default in spec.choices
 
 
-@pytest.mark.parametrize("f", FIELDS, ids=[f.name for f in FIELDS])
-def test_every_field_has_a_cli_flag_with_its_doc_and_default(f):
-    p = flatten_parser()
-    flag = "--" + f.name.replace("_", "-")
-    action = next(a for a in p._actions if flag in a.option_strings)
-    assert action.dest == f.name
-    assert action.default == f.default
-    assert action.help.startswith(spec_of(f).doc)
-    if spec_of(f).kind == "choice":
-        assert tuple(action.choices) == spec_of(f).choices
+def test_every_field_is_a_flag_of_rreo_flatten_with_its_doc_and_default(capsys):
+    text = flatten_help(capsys)
+    parsed = build_parser().parse_args(["flatten", "x.obj"])
+    for f in FIELDS:  # one per option
+        flag = "--" + f.name.replace("_", "-")
+        assert flag in text and " ".join(spec_of(f).doc.split()) in text, f.name
+        assert getattr(parsed, f.name) == f.default
+        if spec_of(f).kind == "choice":
+            assert "{" + ",".join(spec_of(f).choices) + "}" in text
+    assert options_from_args(parsed) == FlattenOptions()
 
 
-def test_existing_flags_keep_their_names():
-    flags = flags_of(flatten_parser())
+def test_existing_flags_keep_their_names(capsys):
+    text = flatten_help(capsys)
     for old in ("--nu", "--theta", "--tol", "--max-iter", "--init", "--mode", "--units", "--tolerance", "--dxf-version",
                 "--labels", "--force", "--element", "--size", "--linear-deflection", "--angular-deflection", "--faces",
                 "-o", "--json", "--mesh-out", "--surface-out", "--report", "--quiet"):
-        assert old in flags
+        assert f"{old} " in text or f"{old}," in text or f"{old}]" in text, old
 
 
 def test_every_solver_and_meshing_option_is_a_cadquery_keyword():
@@ -111,7 +107,7 @@ def test_a_field_added_to_a_subclass_is_a_new_validated_flag(name, value, group)
     p = argparse.ArgumentParser(exit_on_error=False)
     add_flatten_arguments(p, extra)
     flag = "--" + name.replace("_", "-")
-    assert flag in flags_of(p)
+    assert flag in p.format_help()
     o = options_from_args(p.parse_args([flag, repr(value)]), extra)
     assert getattr(o, name) == value and o.theta == DEFAULTS.theta
     assert getattr(options_from_args(p.parse_args([]), extra), name) is None
