@@ -183,7 +183,7 @@ class FlatBlank:
         from . import adapter
 
         o = options or self.options(obj)
-        element = dict((f.name, prop) for f, prop in freecad_fields())["element"].to_property(o.element)
+        element = {f.name: prop for f, prop in freecad_fields()}["element"].to_property(o.element)  # "Triangles"
         return adapter.meshes_from_links(obj.Source, element=element, size=o.size or 0.0,
                                          deflection=o.linear_deflection or 0.0, seams=o.seams)
 

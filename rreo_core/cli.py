@@ -29,6 +29,7 @@ import warnings
 from . import __version__
 from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
 from .options import UNITS, FlattenOptions, fields_of, spec_of  # noqa: F401  (UNITS: cli.UNITS)
+
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 #: Default chord deviation of the DXF loops (mm) ...
 DXF_TOLERANCE_MM = 0.01
@@ -96,7 +97,8 @@ def add_flatten_arguments(parser, contract=FlattenOptions) -> dict:
             said.append(spec.need() + (f", in {spec.unit}" if spec.unit else ""))
         if f.default is not None and spec.kind != "flag":
             said.append(f"default {f.default:g}" if isinstance(f.default, float) else f"default {f.default}")
-        kw = dict(dest=f.name, default=f.default, help=spec.doc + (f" ({'; '.join(said)})" if said else ""))
+        text = spec.doc + (f" ({'; '.join(said)})" if said else "")
+        kw = dict(dest=f.name, default=f.default, help=text.replace("%", "%%"))  # argparse formats help with %
         if spec.kind == "flag":
             kw["action"] = argparse.BooleanOptionalAction if spec.optional else "store_true"
         elif spec.kind == "choice":

@@ -19,6 +19,7 @@ import os
 from ..blank import Blank, develop
 from ..errors import CadError
 from ..options import FlattenOptions, cadquery_keywords
+
 #: Default chord tolerance (mm) when turning outline polylines into CadQuery wires.
 DEFAULT_WIRE_TOLERANCE_MM = 0.01
 
