@@ -59,7 +59,7 @@ BATCH_KEY = "batch"
 #: Flatten options that apply only to CAD inputs / only to mesh inputs; the other kind
 #: gets their default, so one batch may mix both kinds of files.
 CAD_ONLY_OPTIONS = ("faces", "element", "size", "linear_deflection", "angular_deflection")
-MESH_ONLY_OPTIONS = ("units",)
+MESH_ONLY_OPTIONS = ("units", "units_scale")
 CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 #: How often a Dask task whose worker died is re-run, and how often a part raising an
 #: exception that is not a part's answer (a lost connection, a worker restart) is retried.
