@@ -126,6 +126,16 @@ exit status:
 """
 
 
+def _job_count(text):
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number of workers, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1 worker, got {n}")
+    return n
+
+
 def add_command_arguments(parser):
     """The flatten options plus ``--quiet`` and ``--faces``: what ``rreo flatten`` and ``rreo batch`` share."""
     groups = add_flatten_arguments(parser)
@@ -182,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("inputs", nargs="+", metavar="INPUT", help="mesh or CAD files, or folders of them")
     b.add_argument("-o", "--output-dir", required=True, metavar="OUTDIR", help="folder of the blanks (created)")
-    b.add_argument("--jobs", type=_positive(int), default=None, metavar="N",
+    b.add_argument("--jobs", type=_job_count, default=None, metavar="N",
                    help="parts developed at the same time (default: the CPUs available)")
     b.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on a Dask scheduler: tcp://HOST:PORT, or 'local' for a local Dask cluster of --jobs "
