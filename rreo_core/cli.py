@@ -36,6 +36,8 @@ CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 DXF_TOLERANCE_MM = 0.01
 #: ... capped at this fraction of the blank's bounding-box diagonal, so that tiny parts keep their shape.
 DXF_TOLERANCE_REL = 1e-3
+#: File name endings ``-o`` accepts for the blank: DXF or SVG.
+BLANK_SUFFIXES = (".dxf", ".svg")
 #: Show the progress line only for runs longer than this (seconds).
 PROGRESS_DELAY_S = 1.0
 
@@ -296,8 +298,8 @@ def _check_paths(args):
         check_output_path(o, [args.input])
     if len({os.path.abspath(o) for o in outs}) != len(outs):
         raise OutputError("two outputs have the same file name: give each output its own path")
-    if args.output and not args.output.lower().endswith(".dxf"):
-        raise OutputError(f"-o {args.output!r}: the blank is written as DXF, give a name ending in .dxf")
+    if args.output and os.path.splitext(args.output)[1].lower() not in BLANK_SUFFIXES:
+        raise OutputError(f"-o {args.output!r}: the blank is written as DXF or SVG, give a name ending in .dxf or .svg")
     if args.report and os.path.splitext(args.report)[1].lower() not in (".png", ".svg"):
         raise OutputError(f"--report {args.report!r}: give a name ending in .png or .svg")
 
@@ -365,10 +367,18 @@ def write_outputs(blank, args, extra):
     everything = blank.ok or args.force
     with Staging() as stage:
         if args.output and everything:
-            info = _jsonable(blank.to_dxf(stage.path(args.output), version=args.dxf_version,
-                                          tolerance=_dxf_tolerance(blank, args), labels=args.labels))
+            # --geometry arcs|polyline (default arcs), when the parser has the flag
+            geometry = getattr(args, "geometry", None) or "arcs"
+            tol = _dxf_tolerance(blank, args)
+            if args.output.lower().endswith(".svg"):
+                info = _jsonable(blank.to_svg(stage.path(args.output), tolerance=tol, geometry=geometry))
+                key = "svg"
+            else:
+                info = _jsonable(blank.to_dxf(stage.path(args.output), version=args.dxf_version, tolerance=tol,
+                                              labels=args.labels, geometry=geometry))
+                key = "dxf"
             info["path"] = args.output
-            metrics["dxf"] = info
+            metrics[key] = info
         if (args.mesh_out or args.surface_out) and everything:
             _write_meshes(blank, args.mesh_out and stage.path(args.mesh_out),
                           args.surface_out and stage.path(args.surface_out))

@@ -97,7 +97,7 @@ def test_plate_with_holes_reads_back_in_mm_with_layers_and_exact_area(tmp_path):
 
 def test_default_tolerance_keeps_area_and_shape(tmp_path):
     path = tmp_path / "plate.dxf"
-    s = write_dxf(path, plate())
+    s = write_dxf(path, plate(), geometry="polyline")
     loops = read_dxf_loops(path)
     assert [lay for lay, _ in loops] == ["CUT_OUTER", "CUT_INNER", "CUT_INNER"]
     # each dropped point is within 0.01 mm of its chord, so the area moves by at most perimeter * tol
@@ -112,12 +112,36 @@ def test_default_tolerance_keeps_area_and_shape(tmp_path):
         np.testing.assert_allclose(np.hypot(p[:, 0] - cx, p[:, 1] - cy), r, rtol=1e-12)
 
 
+def test_default_geometry_writes_round_holes_as_circles_and_the_plate_as_four_lines(tmp_path):
+    path = tmp_path / "plate.dxf"
+    s = write_dxf(path, plate())
+    doc = ezdxf.readfile(path)
+    ents = list(doc.modelspace())
+    assert [e.dxftype() for e in ents] == ["LWPOLYLINE", "CIRCLE", "CIRCLE"]
+    assert [e.dxf.layer for e in ents] == ["CUT_OUTER", "CUT_INNER", "CUT_INNER"]
+    assert ents[0].closed and len(ents[0]) == 4
+    assert not any(b for *_, b in ents[0].get_points("xyseb"))
+    assert doc.header["$INSUNITS"] == 4 and doc.header["$MEASUREMENT"] == 1
+    for (cx, cy, r), c in zip(HOLES, ents[1:]):
+        # the 400-gon's vertices are on the circle and its chords within 0.0004 mm of it
+        assert np.hypot(c.dxf.center[0] - cx, c.dxf.center[1] - cy) <= 1e-9
+        assert c.dxf.radius == pytest.approx(r, abs=0.01)
+    assert [lp["kind"] for lp in s["loops"]] == ["polyline", "circle", "circle"]
+    assert [lp["n_entities"] for lp in s["loops"]] == [4, 1, 1]
+    assert all(lp["max_deviation"] <= 0.01 for lp in s["loops"])
+    perimeter = 2 * (W + H) + sum(2 * np.pi * r for _, _, r in HOLES)
+    back = read_dxf_loops(path)
+    area = sum(polygon_area(p) for _, p in back)
+    assert abs(area - PLATE_AREA) <= perimeter * 0.01
+    assert area == pytest.approx(s["blank_area"], rel=1e-6)
+
+
 @pytest.mark.parametrize("tol", [0.01, 0.001, 0.1])
 def test_circle_simplified_within_tolerance(tmp_path, tol):
     r, n = 50.0, 2000
     circle = ngon(0, 0, r, n)
     path = tmp_path / "circle.dxf"
-    s = write_dxf(path, Outline((Loop(circle, np.arange(n), True),)), tolerance=tol)
+    s = write_dxf(path, Outline((Loop(circle, np.arange(n), True),)), tolerance=tol, geometry="polyline")
     ((layer, back),) = read_dxf_loops(path)
     assert layer == "CUT_OUTER"
     dev = point_polygon_distance(circle, back)
@@ -240,8 +264,12 @@ def test_bad_outlines_are_refused(tmp_path):
         write_dxf(tmp_path / "x.dxf", Outline((bad,)))
     tiny = Outline((Loop(ngon(0, 0, 1, 100), np.arange(100), True),))
     with pytest.raises(InputError, match="collapses"):
-        write_dxf(tmp_path / "x.dxf", tiny, tolerance=5)
+        write_dxf(tmp_path / "x.dxf", tiny, tolerance=5, geometry="polyline")
+    with pytest.raises(InputError, match="geometry"):
+        write_dxf(tmp_path / "x.dxf", plate(), geometry="spline")
     assert os.listdir(tmp_path) == []
+    # the same tiny loop is one circle within 5 mm
+    assert write_dxf(tmp_path / "x.dxf", tiny, tolerance=5)["loops"][0]["kind"] == "circle"
 
 
 def test_missing_folder_is_an_output_error(tmp_path):
@@ -289,10 +317,13 @@ def test_read_dxf_loops_errors(tmp_path):
         read_dxf_loops(tmp_path / "open.dxf")
     assert read_dxf_loops(tmp_path / "open.dxf", skip_open=True) == []
     doc = ezdxf.new("R2000")
-    doc.modelspace().add_lwpolyline([(0, 0, 0, 0, 0.5), (1, 0), (1, 1)], close=True)
+    # a half disc: bulge -1 from (0, 0) to (2, 0) is the clockwise half circle above the chord
+    doc.modelspace().add_lwpolyline([(0, 0, 0, 0, -1.0), (2, 0)], close=True)
     doc.saveas(tmp_path / "arc.dxf")
-    with pytest.raises(FileFormatError, match="bulge"):
-        read_dxf_loops(tmp_path / "arc.dxf")
+    ((_, p),) = read_dxf_loops(tmp_path / "arc.dxf")
+    assert np.all(p[:, 1] >= -1e-12) and p[:, 1].max() == pytest.approx(1.0, abs=1e-5)
+    np.testing.assert_allclose(np.hypot(p[:, 0] - 1, p[:, 1])[p[:, 1] > 0], 1.0, rtol=1e-12)
+    assert abs(polygon_area(p)) == pytest.approx(np.pi / 2, abs=np.pi * 1e-5)  # chords within 1e-5 of the arc
 
 
 def test_repeated_end_point_counts_as_closed(tmp_path):

@@ -4,9 +4,16 @@ Conventions (what laser, water-jet and punching software expects):
 
 * millimetres: ``$INSUNITS = 4`` and ``$MEASUREMENT = 1`` (R2000 and later; DXF R12 has no
   units header, its coordinates are still millimetres);
-* Z = 0, one closed polyline per loop: ``LWPOLYLINE`` for R2000+, 2D ``POLYLINE`` for R12;
+* Z = 0, one closed entity per loop: a ``LWPOLYLINE`` with bulges (R2000+) or a 2D ``POLYLINE``
+  with bulges (R12), and a loop that is a circle as one ``CIRCLE``.  The lines and arcs come from
+  :func:`rreo_core.arcfit.fit_outlines` (within the tolerance of the dense developed loop, both
+  ways).  One closed polyline per loop rather than a chain of LINE and ARC entities because
+  nesting software (Deepnest, SVGnest) and laser CAM take each closed entity as one contour, while
+  a chain has to be joined end to end by the reader, which some do unreliably; a circle as CIRCLE
+  lets the laser cut it in one motion.  ``geometry="polyline"`` writes the dense loop as straight
+  chords (simplified by Douglas-Peucker within the tolerance), as older rreo did;
 * outer contours on layer ``CUT_OUTER``, holes on ``CUT_INNER``, part labels (TEXT) on ``MARK``;
-* no SPLINE, no arcs: loops are the outline's points, simplified only within a chord tolerance;
+* never SPLINE (unsupported or approximated by many cutters); no duplicate entities;
 * ``audit()`` clean, written atomically (temporary file in the same folder, then rename).
 
 ezdxf is imported inside the functions, so ``import rreo_core`` stays light.  Works with
@@ -17,12 +24,14 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Iterable
 
 import numpy as np
 
 from .atomic import atomic_path, check_output_path
+from ..arcfit import GEOMETRIES, fit_outlines
 from ..errors import InputError, OutputError
-from ..outline import DEFAULT_TOLERANCE_MM, Outline, polygon_area, simplify_closed
+from ..outline import DEFAULT_TOLERANCE_MM, Outline
 
 #: Layer of outer contours, holes and labels, with their ACI colours (7 white/black, 1 red, 3 green).
 LAYER_OUTER = "CUT_OUTER"
@@ -47,64 +56,6 @@ LABEL_GRID = 24
 #: Point-edge pairs evaluated at once when measuring label clearance (bounds memory).
 DISTANCE_CHUNK = 2_000_000
 
-
-
-def _as_outlines(outlines):
-    """Normalise ``outlines`` to a non-empty list of :class:`Outline`."""
-    if isinstance(outlines, Outline):
-        outlines = [outlines]
-    try:
-        outlines = list(outlines)
-    except TypeError:
-        raise InputError(f"outlines must be an Outline or a list of them, got {type(outlines).__name__}") from None
-    for i, o in enumerate(outlines):
-        if not isinstance(o, Outline):
-            raise InputError(f"outlines[{i}] must be an Outline, got {type(o).__name__}")
-    if not any(len(o.loops) for o in outlines):
-        raise InputError("no loops to write: the outline is empty (was the mesh flattened?)")
-    return outlines
-
-
-def _loop_points(lp, where):
-    """Validated (k, 2) float copy of a loop's points."""
-    p = np.asarray(lp.points, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3:
-        raise InputError(f"{where}: points must be (k, 2) with k >= 3, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise InputError(f"{where}: points contain NaN or infinity")
-    return p
-
-
-def _segment_distance(p, a, b):
-    """Distance of points ``p`` (k, 2) to segments ``a``-``b`` (k, 2) each, (k,)."""
-    d = b - a
-    ln2 = np.einsum("ij,ij->i", d, d)
-    t = np.einsum("ij,ij->i", p - a, d) / np.where(ln2 > 0, ln2, 1.0)
-    t = np.clip(np.where(ln2 > 0, t, 0.0), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[:, None] * d), axis=1)
-
-
-def simplification_deviation(points, kept) -> float:
-    """Largest distance of the original points from the simplified closed polygon's chords.
-
-    Parameters
-    ----------
-    points : (k, 2) float
-        Original closed polygon (first point not repeated).
-    kept : (j,) int
-        Sorted indices of the points kept (as from ``simplify_closed``), containing 0.
-
-    Returns
-    -------
-    float
-        Max over every original point of its distance to the chord that replaced it.
-    """
-    p = np.asarray(points, dtype=float)
-    kept = np.asarray(kept, dtype=np.int64)
-    seg = np.searchsorted(kept, np.arange(len(p)), side="right") - 1
-    a = p[kept[seg]]
-    b = p[kept[(seg + 1) % len(kept)]]
-    return float(_segment_distance(p, a, b).max()) if len(p) else 0.0
 
 
 def _min_segment_distance(q, a, b):
@@ -173,7 +124,49 @@ def _layer_setup(doc):
             doc.layers.add(name, color=color)
 
 
-def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=None) -> dict:
+def loop_summary(fl, layer) -> dict:
+    """What a writer reports about one written loop (shared by the DXF and SVG writers)."""
+    return {
+        "layer": layer,
+        "part": fl.part,
+        "kind": "circle" if fl.is_circle else "polyline",
+        "n_points": 0 if fl.is_circle else int(len(fl.points)),
+        "n_entities": fl.n_entities,
+        "n_arcs": 1 if fl.is_circle else int(np.count_nonzero(fl.bulges)),
+        "n_points_original": fl.n_source,
+        "area": fl.area,
+        "closed": True,
+        "max_deviation": fl.deviation,
+        "n_kinks": fl.n_kinks,
+    }
+
+
+def geometry_bounds(fitted):
+    """``(lo, hi)`` (2,) corners of the box around fitted loops, arcs included."""
+    lo, hi = [], []
+    for fl in fitted:  # one iteration per loop
+        if fl.is_circle:
+            lo.append(fl.centre - fl.radius)
+            hi.append(fl.centre + fl.radius)
+            continue
+        s = fl.segments()
+        pts = [fl.points]
+        arc = s["is_arc"]
+        if arc.any():  # the extreme points of an arc: its ends or where it crosses an axis direction
+            c, r = s["centre"][arc], s["radius"][arc]
+            th0 = np.arctan2(s["start"][arc, 1] - c[:, 1], s["start"][arc, 0] - c[:, 0])
+            ang = np.arange(4) * (np.pi / 2)
+            u = np.mod((ang[None] - th0[:, None]) * np.sign(s["sweep"][arc])[:, None], 2 * np.pi)
+            hit = u <= np.abs(s["sweep"][arc])[:, None]
+            ext = c[:, None] + r[:, None, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)[None]
+            pts.append(ext[hit])
+        pts = np.concatenate(pts)
+        lo.append(pts.min(axis=0))
+        hi.append(pts.max(axis=0))
+    return np.min(lo, axis=0), np.max(hi, axis=0)
+
+
+def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=None, geometry="arcs") -> dict:
     """Write the blank's loops to a DXF file in millimetres, atomically.
 
     Parameters
@@ -183,27 +176,32 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     outlines : Outline or list of Outline
         Loops already placed side by side in one plane, coordinates in mm.
     version : {"R2000", "R12", "R2004", "R2007", "R2010", "R2013", "R2018"}
-        DXF version.  R2000+ writes closed ``LWPOLYLINE`` entities, R12 closed 2D ``POLYLINE``.
+        DXF version.  R2000+ writes closed ``LWPOLYLINE`` entities, R12 closed 2D ``POLYLINE``,
+        both with bulges for arcs; circles are ``CIRCLE``.
     tolerance : float
-        Maximum chord deviation when simplifying loops (mm); 0 keeps every point.
+        Largest deviation of the written geometry from the dense loops (mm); 0 keeps every point.
     labels : sequence of str, optional
         One text per part, written as TEXT on layer ``MARK`` well inside the part.  Parts are
         numbered in order of first appearance of ``(outline index, loop.part)``.
+    geometry : {"arcs", "polyline"}
+        Lines, arcs and circles fitted within ``tolerance`` (default), or the dense loops as
+        straight chords simplified within ``tolerance``.
 
     Returns
     -------
     dict
-        ``{"path", "version", "units": "mm", "tolerance", "loops": [{"layer", "part",
-        "n_points", "n_points_original", "area", "closed", "max_deviation"}, ...],
-        "n_outer", "n_inner", "blank_area", "bounds": [xmin, ymin, xmax, ymax], "labels":
-        [{"text", "part", "x", "y", "height"}, ...]}``.  ``area`` is the signed area of the
-        written polygon (outer positive, holes negative), so ``blank_area`` is their sum.
+        ``{"path", "version", "units": "mm", "tolerance", "geometry", "loops": [{"layer",
+        "part", "kind" ("polyline" or "circle"), "n_points", "n_entities", "n_arcs",
+        "n_points_original", "area", "closed", "max_deviation", "n_kinks"}, ...], "n_outer",
+        "n_inner", "blank_area", "bounds": [xmin, ymin, xmax, ymax], "labels": [{"text", "part",
+        "x", "y", "height"}, ...]}``.  ``area`` is the signed area enclosed by the written loop
+        (outer positive, holes negative, arcs counted exactly), so ``blank_area`` is their sum.
 
     Raises
     ------
     InputError
-        Empty outline, malformed loop, unknown version, negative tolerance, a loop that
-        collapses at ``tolerance``, wrong number of labels.
+        Empty outline, malformed loop, unknown version or geometry, negative tolerance, a loop
+        that collapses at ``tolerance``, wrong number of labels.
     OutputError
         The folder is missing, the target is a folder, or writing failed (old file kept).
 
@@ -219,58 +217,24 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     """
     import ezdxf
 
-    outlines = _as_outlines(outlines)
     version = str(version).upper()
     if version not in SUPPORTED_VERSIONS:
         raise InputError(f"DXF version {version!r} is not supported: use one of {', '.join(SUPPORTED_VERSIONS)}")
-    try:
-        tolerance = float(tolerance)
-    except (TypeError, ValueError):
-        raise InputError(f"tolerance must be a number of mm, got {tolerance!r}") from None
-    if not np.isfinite(tolerance) or tolerance < 0:
-        raise InputError(f"tolerance must be >= 0 mm, got {tolerance}")
+    if geometry not in GEOMETRIES:
+        raise InputError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {geometry!r}")
     check_output_path(path)
-
-    # simplify and validate every loop before touching the file system
-    written = []  # (layer, part key, points, summary)
-    part_keys = []
-    for oi, o in enumerate(outlines):
-        for li, lp in enumerate(o.loops):
-            where = f"outline {oi} loop {li}"
-            p = _loop_points(lp, where)
-            kept = simplify_closed(p, tolerance)
-            if len(kept) < 3:
-                raise InputError(
-                    f"{where} collapses to {len(kept)} points at tolerance {tolerance} mm: use a smaller --tolerance"
-                )
-            q = p[kept]
-            key = (oi, int(lp.part))
-            if key not in part_keys:
-                part_keys.append(key)
-            layer = LAYER_OUTER if lp.is_outer else LAYER_INNER
-            written.append(
-                (
-                    layer,
-                    key,
-                    q,
-                    {
-                        "layer": layer,
-                        "part": part_keys.index(key),
-                        "n_points": int(len(q)),
-                        "n_points_original": int(len(p)),
-                        "area": polygon_area(q),
-                        "closed": True,
-                        "max_deviation": simplification_deviation(p, kept),
-                    },
-                )
-            )
+    if isinstance(outlines, Outline):
+        outlines = [outlines]
+    elif isinstance(outlines, Iterable):
+        outlines = list(outlines)  # read twice: fitted here, labelled below
+    # fit and validate every loop before touching the file system
+    fitted = fit_outlines(outlines, tolerance, geometry)
+    n_parts = 1 + max(fl.part for fl in fitted)
     if labels is not None:
         labels = [str(t) for t in labels]
-        if len(labels) != len(part_keys):
-            raise InputError(f"labels: got {len(labels)} texts for {len(part_keys)} parts: give one per part")
-
-    allp = np.concatenate([w[2] for w in written])
-    lo, hi = allp.min(axis=0), allp.max(axis=0)
+        if len(labels) != n_parts:
+            raise InputError(f"labels: got {len(labels)} texts for {n_parts} parts: give one per part")
+    lo, hi = geometry_bounds(fitted)
 
     if version == "R12":
         # R12 has no $INSUNITS / $MEASUREMENT; ezdxf.new() still sets its default units and
@@ -290,19 +254,28 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     doc.header["$EXTMAX"] = (float(hi[0]), float(hi[1]), 0.0)
     _layer_setup(doc)
     msp = doc.modelspace()
-    for layer, _, q, _ in written:  # one iteration per loop
-        pts = [(float(x), float(y)) for x, y in q]
-        if version == "R12":
-            msp.add_polyline2d(pts, close=True, dxfattribs={"layer": layer})
+    loops = []
+    for fl in fitted:  # one iteration per loop
+        layer = LAYER_OUTER if fl.is_outer else LAYER_INNER
+        attribs = {"layer": layer}
+        if fl.is_circle:
+            msp.add_circle((float(fl.centre[0]), float(fl.centre[1])), float(fl.radius), dxfattribs=attribs)
         else:
-            msp.add_lwpolyline(pts, format="xy", close=True, dxfattribs={"layer": layer})
+            pts = [(float(x), float(y), float(b)) for (x, y), b in zip(fl.points, fl.bulges)]
+            if version == "R12":
+                msp.add_polyline2d(pts, format="xyb", close=True, dxfattribs=attribs)
+            else:
+                msp.add_lwpolyline(pts, format="xyb", close=True, dxfattribs=attribs)
+        loops.append(loop_summary(fl, layer))
 
     placed = []
     if labels is not None:
-        for i, key in enumerate(part_keys):  # one iteration per part
-            mine = [w[2] for w in written if w[1] == key and w[0] == LAYER_OUTER]
-            mine += [w[2] for w in written if w[1] == key and w[0] == LAYER_INNER]
-            if not mine or mine[0] is None:
+        # the label's clearance is measured to the dense loops (or to the chords written)
+        dense = [lp.points for o in outlines for lp in o.loops] if geometry == "arcs" else [fl.points for fl in fitted]
+        for i in range(n_parts):  # one iteration per part
+            mine = [np.asarray(d, dtype=float) for d, fl in zip(dense, fitted) if fl.part == i and fl.is_outer]
+            mine += [np.asarray(d, dtype=float) for d, fl in zip(dense, fitted) if fl.part == i and not fl.is_outer]
+            if not mine:
                 continue
             pt, clear = label_point(mine)
             h = min(LABEL_HEIGHT_MAX_MM, LABEL_HEIGHT_FRACTION * clear) or LABEL_HEIGHT_MAX_MM
@@ -325,12 +298,12 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     except OSError as exc:
         raise OutputError(f"cannot write DXF {os.fspath(path)!r}: {exc}") from exc
 
-    loops = [w[3] for w in written]
     return {
         "path": os.fspath(path),
         "version": version,
         "units": "mm",
-        "tolerance": tolerance,
+        "tolerance": float(tolerance),
+        "geometry": geometry,
         "loops": loops,
         "n_outer": sum(lp["layer"] == LAYER_OUTER for lp in loops),
         "n_inner": sum(lp["layer"] == LAYER_INNER for lp in loops),
