@@ -18,7 +18,7 @@ import pytest
 pytest.importorskip("ezdxf")
 
 from rreo_core.formats.dxf import write_dxf  # noqa: E402
-from rreo_core.outline import Loop, Outline  # noqa: E402
+from rreo_core.outline import Loop, Outline, polygon_area, polygon_length  # noqa: E402
 
 #: Seconds allowed for one external program run.
 PROGRAM_TIMEOUT_S = 180
@@ -41,8 +41,28 @@ def _rect(x0, y0, w, h, cw=False):
     return p[::-1].copy() if cw else p
 
 
-def _drawing():
-    plate = [Loop(_rect(0, 0, PLATE_W, PLATE_H), np.arange(4), True, 0)]
+#: Fillet radius of the plate's corners in the drawing written with arcs, and points per fillet.
+FILLET, N_FILLET = 6.0, 40
+#: Tolerance of the drawing written with arcs (mm).
+ARC_TOL = 0.01
+
+
+def _filleted_rect(x0, y0, w, h, r, n):
+    """Counter-clockwise rectangle with its four corners rounded, sampled on the exact arcs."""
+    t = np.linspace(0, np.pi / 2, n)
+    quarter = np.column_stack([np.cos(t), np.sin(t)]) * r
+    centres = [(x0 + w - r, y0 + r, -np.pi / 2), (x0 + w - r, y0 + h - r, 0), (x0 + r, y0 + h - r, np.pi / 2),
+               (x0 + r, y0 + r, np.pi)]
+    parts = []
+    for cx, cy, a in centres:
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        parts.append(quarter @ rot.T + [cx, cy])
+    return np.concatenate(parts)
+
+
+def _drawing(arcs=False):
+    outer = _filleted_rect(0, 0, PLATE_W, PLATE_H, FILLET, N_FILLET) if arcs else _rect(0, 0, PLATE_W, PLATE_H)
+    plate = [Loop(outer, np.arange(len(outer)), True, 0)]
     plate += [Loop(_ngon_cw(cx, cy, r, N_HOLE), np.arange(N_HOLE), False, 0) for cx, cy, r in HOLES]
     c = SQ_X0 + SQ_SIZE / 2
     square = [
@@ -80,10 +100,18 @@ def _clean_env(**extra):
     return env
 
 
-@pytest.fixture(params=["R2000", "R12"])
+@pytest.fixture(params=[("R2000", "polyline"), ("R12", "polyline"), ("R2000", "arcs"), ("R12", "arcs")],
+                ids=lambda p: "-".join(p))
 def dxf_file(request, tmp_path):
-    path = tmp_path / f"blank_{request.param}.dxf"
-    write_dxf(path, _drawing(), version=request.param, tolerance=0, labels=["PLATE", "SQ"])
+    version, geometry = request.param
+    path = tmp_path / f"blank_{version}_{geometry}.dxf"
+    if geometry == "polyline":
+        write_dxf(path, _drawing(), version=version, tolerance=0, labels=["PLATE", "SQ"], geometry="polyline")
+    else:
+        s = write_dxf(path, _drawing(arcs=True), version=version, tolerance=ARC_TOL, labels=["PLATE", "SQ"])
+        # the plate's fillets are arcs of the polyline, the round holes circles
+        assert [lp["kind"] for lp in s["loops"]] == ["polyline", "circle", "circle", "polyline", "polyline"]
+        assert s["loops"][0]["n_arcs"] == 4 and s["loops"][0]["n_entities"] == 8
     return path
 
 
@@ -113,8 +141,10 @@ FREECAD_SCRIPT = textwrap.dedent(
                 w = Part.Wire(group)
                 closed = w.isClosed()
                 bb = w.BoundBox
+                pts = [[v.x, v.y] for v in w.discretize(Deflection=1e-5)]
                 wires.append({"closed": closed, "area": Part.Face(w).Area if closed else 0.0,
-                              "bbox": [bb.XMin, bb.YMin, bb.ZMin, bb.XMax, bb.YMax, bb.ZMax]})
+                              "bbox": [bb.XMin, bb.YMin, bb.ZMin, bb.XMax, bb.YMax, bb.ZMax],
+                              "points": pts, "arcs": sum(e.Curve.TypeId == "Part::GeomCircle" for e in w.Edges)})
             layers[obj.Label] = wires
         res["layers"] = layers
     except Exception:
@@ -150,11 +180,47 @@ def test_freecad_cxx_importer_reads_closed_loops_with_the_right_area(dxf_file, t
     assert all(w["bbox"][2] == 0 and w["bbox"][5] == 0 for w in wires)  # Z = 0
     outer = sum(w["area"] for w in layers["CUT_OUTER"])
     inner = sum(w["area"] for w in layers["CUT_INNER"])
-    assert outer == pytest.approx(AREA_OUTER, rel=1e-6)
-    assert inner == pytest.approx(AREA_INNER, rel=1e-6)
     lo = np.min([w["bbox"][:2] for w in wires], axis=0)
     hi = np.max([w["bbox"][3:5] for w in wires], axis=0)
-    np.testing.assert_allclose([*lo, *hi], BOUNDS, atol=1e-6)
+    if "polyline" in dxf_file.name:
+        assert outer == pytest.approx(AREA_OUTER, rel=1e-6)
+        assert inner == pytest.approx(AREA_INNER, rel=1e-6)
+        assert not any(w["arcs"] for w in wires)
+        np.testing.assert_allclose([*lo, *hi], BOUNDS, atol=1e-6)
+        return
+    # lines and arcs: FreeCAD's curves are within the tolerance of the dense loops, both ways, so
+    # the areas agree to the perimeter times the tolerance
+    dense = {"CUT_OUTER": [], "CUT_INNER": []}
+    for lp in _drawing(arcs=True).loops:
+        dense["CUT_OUTER" if lp.is_outer else "CUT_INNER"].append(lp.points)
+    for layer, loops in dense.items():
+        area = sum(abs(polygon_area(p)) for p in loops)
+        perimeter = sum(polygon_length(p) for p in loops)
+        got = outer if layer == "CUT_OUTER" else inner
+        assert abs(got - area) <= perimeter * ARC_TOL
+        for p in loops:  # each dense loop has a FreeCAD wire within the tolerance of it, both ways
+            d = min(_hausdorff(p, np.asarray(w["points"])) for w in layers[layer])
+            assert d <= ARC_TOL * (1 + 1e-6) + 2e-5
+    # 4 fillets and 2 circles came back as circular edges
+    assert sum(w["arcs"] for w in layers["CUT_OUTER"]) == 4
+    assert sum(w["arcs"] for w in layers["CUT_INNER"]) == 2
+    np.testing.assert_allclose([*lo, *hi], BOUNDS, atol=ARC_TOL)
+
+
+def _distance(q, poly):
+    """Distance of points ``q`` to the closed polygon ``poly``, (len(q),)."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    d = b - a
+    ln2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    rel = q[:, None] - a[None]
+    t = np.clip(np.einsum("pek,ek->pe", rel, d) / ln2, 0, 1)
+    return np.linalg.norm(rel - t[..., None] * d[None], axis=2).min(axis=1)
+
+
+def _hausdorff(p, q):
+    """Both-way distance between closed polygons ``p`` (chord midpoints included) and ``q``."""
+    mid = 0.5 * (p + np.roll(p, -1, axis=0))
+    return max(_distance(np.concatenate([p, mid]), q).max(), _distance(q, p).max())
 
 
 def _render_librecad(dxf, tmp_path):
