@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
 from benchlib import md_table  # noqa: E402
 
-DATA = os.path.join(HERE, "..", "..", "shared", "data", "real")
+DATA = next((d for d in (os.path.join(HERE, "..", "..", "shared", "data", "real"), "/work/shared/data/real") if os.path.isdir(d)), "")
 MESH_EXT = (".obj", ".off", ".stl", ".inp", ".nas", ".bdf", ".k")
 #: CAD parts: (file, faces, linear deflection in mm or None for the default).
 CAD = [

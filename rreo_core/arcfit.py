@@ -97,8 +97,8 @@ class FittedLoop:
     n_source : int
         Number of points of the dense loop.
     n_kinks : int
-        Joints at smooth vertices of the dense loop that could not be made tangent within the
-        tolerance (0 in the usual case).
+        Joints next to an arc, at smooth vertices of the dense loop, that could not be made
+        tangent within the tolerance.
     """
 
     points: np.ndarray
@@ -692,10 +692,12 @@ def fit_loop(points, tol: float, *, is_outer: bool = True, part: int = 0, tangen
     else:
         pieces, dev = [(p[s[0]], s[2]) for s in spans], max(s[3] for s in spans)
     pts, bul = _merge_same_circle(np.array([pc[0] for pc in pieces]), np.array([pc[1] for pc in pieces], dtype=float), tol)
-    # kinks: joints at smooth vertices of the dense loop where the tangents still differ
+    # kinks: joints next to an arc, at smooth vertices of the dense loop, whose tangents differ
+    # (a joint of two lines is a vertex of the dense loop itself, turning as much as it does)
     mism = FittedLoop(pts, bul, None, 0.0, deviation=0.0, **common).tangent_mismatch()
     smooth_joint = ~np.all(pts[:, None] == p[idx][None], axis=2).any(axis=1)
-    kinks = int(np.count_nonzero(smooth_joint & (mism > KINK_ANGLE)))
+    next_to_arc = (bul != 0) | (np.roll(bul, 1) != 0)
+    kinks = int(np.count_nonzero(smooth_joint & next_to_arc & (mism > KINK_ANGLE)))
     return FittedLoop(pts, bul, None, 0.0, deviation=float(dev), n_kinks=kinks, **common)
 
 

@@ -172,3 +172,39 @@ def test_bad_input_and_atomic_failure(tmp_path, monkeypatch):
         write_svg(path, rounded_plate(), tolerance=0.1)
     assert path.read_bytes() == before
     assert sorted(os.listdir(tmp_path)) == ["b.svg"]
+
+
+def test_cli_writes_svg_for_an_svg_output_name_and_refuses_other_endings(tmp_path, capsys):
+    import json
+
+    from rreo_core.cli import main
+    from rreo_core.formats.meshfiles import write_obj
+
+    # a flat square plate with a round hole of radius 12 mm, meshed in quads ring by ring
+    n_around, n_rings, r_hole, half = 96, 8, 12.0, 40.0
+    t = 2 * np.pi * np.arange(n_around) / n_around
+    d = np.column_stack([np.cos(t), np.sin(t)])
+    square = d / np.abs(d).max(axis=1, keepdims=True) * half
+    f = np.linspace(0, 1, n_rings + 1)
+    xy = (d * r_hole)[None] * (1 - f)[:, None, None] + square[None] * f[:, None, None]
+    v = np.column_stack([xy.reshape(-1, 2), np.zeros(xy.shape[0] * xy.shape[1])])
+    i = np.arange(n_rings)[:, None] * n_around + np.arange(n_around)[None]
+    j = np.arange(n_rings)[:, None] * n_around + (np.arange(n_around)[None] + 1) % n_around
+    quads = np.stack([i, j, j + n_around, i + n_around], axis=-1).reshape(-1, 4)
+    inp = tmp_path / "plate.obj"
+    write_obj(inp, v, quads=quads)
+    out, js = tmp_path / "blank.svg", tmp_path / "m.json"
+    assert main(["flatten", str(inp), "-o", str(out), "--json", str(js)]) == 0
+    m = json.loads(js.read_text())
+    assert m["svg"]["path"] == str(out) and "dxf" not in m
+    _, loops = read_svg(out)
+    ((kind, hole),) = loops["CUT_INNER"]
+    assert kind == "circle"
+    centre = hole.mean(axis=0)
+    np.testing.assert_allclose(np.hypot(*(hole - centre).T), r_hole, atol=TOL)
+    ((kind, outer),) = loops["CUT_OUTER"]
+    assert kind == "path" and abs(polygon_area(outer)) == pytest.approx(80.0**2, rel=1e-6)
+    capsys.readouterr()
+    assert main(["flatten", str(inp), "-o", str(tmp_path / "blank.txt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and ".svg" in err[0]
