@@ -80,6 +80,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--tolerance", type=float, default=0.01)
     ap.add_argument("--no-cad", action="store_true")
+    ap.add_argument("--skip", nargs="*", default=[], help="file names not to develop (e.g. meshes too slow here)")
     a = ap.parse_args()
     from rreo_core.blank import develop
     from rreo_core.formats.meshfiles import read_mesh
@@ -88,7 +89,9 @@ def main():
     rows = []
     jobs = [("demo formed_panel.obj", FORMED_PANEL)]
     if os.path.isdir(DATA):
-        jobs += [(n, os.path.join(DATA, n)) for n in sorted(os.listdir(DATA)) if n.lower().endswith(MESH_EXT)]
+        names = [n for n in os.listdir(DATA) if n.lower().endswith(MESH_EXT) and n not in a.skip]
+        # smallest files first, so a run cut short has measured the most parts
+        jobs += [(n, os.path.join(DATA, n)) for n in sorted(names, key=lambda n: os.path.getsize(os.path.join(DATA, n)))]
     for name, path in jobs:
         try:
             t = time.perf_counter()
@@ -102,7 +105,7 @@ def main():
     if not a.no_cad and os.path.isdir(DATA):
         from rreo_core.cad.cadquery import flatten_faces
 
-        for fname, faces, defl in CAD:
+        for fname, faces, defl in [c for c in CAD if c[0] not in a.skip]:
             opts = {} if defl is None else {"linear_deflection": defl}
             t = time.perf_counter()
             try:

@@ -69,7 +69,7 @@ KINK_ANGLE = 1e-4
 #: Two arcs are one circle when centres and radii agree to this fraction of the tolerance.
 SAME_CIRCLE_RTOL = 0.05
 #: Vertices by which a joint may move back along a line so that the arc after it is tangent.
-MAX_JOINT_SHIFT = 4
+MAX_JOINT_SHIFT = 2
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -565,7 +565,9 @@ def _make_tangent(p, spans, corner, tol):
             t0, t1 = _end_tangents(p[i][None], p[k][None], np.array([spans[j][2]]))
             if not (smooth[j] or smooth[jn]):
                 continue
-            for biarc, (s1, s2) in [(bi, sh) for bi in (False, True) for sh in shifts]:  # bounded tries
+            # one arc at every shift, then a biarc at the smallest shifts: at most 25 + 3 tries
+            tries = [(False, sh) for sh in shifts] + [(True, sh) for sh in shifts if abs(sh[0]) + abs(sh[1]) <= 1]
+            for biarc, (s1, s2) in tries:
                 i2, k2 = (i - s1) % n, (k + s2) % n
                 # a line that grows over the arc's old end must still be a line within tol
                 if s1 < 0 and _line_deviation(_span(p, spans[j - 1][0], i2), tol) > tol:
