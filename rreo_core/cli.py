@@ -36,6 +36,8 @@ CAD_EXTENSIONS = (".step", ".stp", ".iges", ".igs", ".brep", ".brp")
 DXF_TOLERANCE_MM = 0.01
 #: ... capped at this fraction of the blank's bounding-box diagonal, so that tiny parts keep their shape.
 DXF_TOLERANCE_REL = 1e-3
+#: File name endings ``-o`` accepts for the blank: DXF or SVG.
+BLANK_SUFFIXES = (".dxf", ".svg")
 #: Show the progress line only for runs longer than this (seconds).
 PROGRESS_DELAY_S = 1.0
 
@@ -169,7 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     f.add_argument("input", metavar="INPUT", help="mesh or CAD file")
-    f.add_argument("-o", "--output", metavar="OUT.dxf", help="DXF blank to write")
+    f.add_argument("-o", "--output", metavar="OUT.dxf", help="the blank to write: DXF, or SVG by extension")
     f.add_argument("--json", metavar="METRICS.json", help="write the metrics as JSON")
     f.add_argument("--mesh-out", metavar="FLAT.obj", help="write the flat mesh (z = 0) as OBJ")
     f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
@@ -295,8 +297,8 @@ def _check_paths(args):
     if not outs:
         raise UsageError("nothing to write: give -o OUT.dxf (and/or --json, --mesh-out, --surface-out, --report)")
     check_outputs(outs, [args.input])
-    if args.output and not args.output.lower().endswith(".dxf"):
-        raise OutputError(f"-o {args.output!r}: the blank is written as DXF, give a name ending in .dxf")
+    if args.output and os.path.splitext(args.output)[1].lower() not in BLANK_SUFFIXES:
+        raise OutputError(f"-o {args.output!r}: the blank is written as DXF or SVG, give a name ending in .dxf or .svg")
     from .formats.meshfiles import WRITE_EXTENSIONS
 
     for flag, name in (("--mesh-out", args.mesh_out), ("--surface-out", args.surface_out)):
@@ -360,10 +362,16 @@ def write_outputs(blank, args, extra, opts):
     everything = blank.ok or opts.force
     with Staging(hold_signals=True) as stage:
         if args.output and everything:
-            info = _jsonable(blank.to_dxf(stage.path(args.output), version=opts.dxf_version,
-                                          tolerance=_dxf_tolerance(blank, opts), labels=opts.labels))
+            tol = _dxf_tolerance(blank, opts)
+            if args.output.lower().endswith(".svg"):
+                info = _jsonable(blank.to_svg(stage.path(args.output), tolerance=tol, geometry=opts.geometry))
+                key = "svg"
+            else:
+                info = _jsonable(blank.to_dxf(stage.path(args.output), version=opts.dxf_version, tolerance=tol,
+                                              labels=opts.labels, geometry=opts.geometry))
+                key = "dxf"
             info["path"] = args.output
-            metrics["dxf"] = info
+            metrics[key] = info
         if (args.mesh_out or args.surface_out) and everything:
             _write_meshes(blank, args.mesh_out and stage.path(args.mesh_out),
                           args.surface_out and stage.path(args.surface_out))

@@ -245,6 +245,9 @@ class FlattenOptions:
     dxf_version: str = option("R2000", "DXF version", group="output", kind="choice", choices=("R2000", "R12"),
                               cadquery=False)
     labels: bool = option(False, "write part labels on layer MARK", group="output", kind="flag", cadquery=False)
+    geometry: str = option("arcs", "loops of the DXF / SVG: lines, arcs and circles within the tolerance, or the "
+                           "dense polyline", group="output", kind="choice", choices=("arcs", "polyline"),
+                           cadquery=False)
     force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
                          group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
 
