@@ -18,11 +18,11 @@ import typing
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from .errors import EmptyMeshError, MeshError, OrientationError
 from .mesh import SurfaceMesh
 from .metrics import edge_lengths
+from .weld import weld_points
 
 #: Default weld distance relative to the bounding-box diagonal of the part (dimensionless).
 #: Tessellators produce bit-identical or ~1e-12-relative duplicates; 1e-9 stays far below any
@@ -84,17 +84,6 @@ def _default_weld_tol(v_used: np.ndarray) -> float:
     return max(WELD_REL_TOL * diag, WELD_ULP_FACTOR * ulp)
 
 
-def _merge_groups(n: int, pairs: np.ndarray) -> np.ndarray:
-    """(n,) int: for each node the smallest node id of its connected component of ``pairs``."""
-    if len(pairs) == 0:
-        return np.arange(n)
-    g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, lab = connected_components(g, directed=False)
-    rep = np.full(lab.max() + 1, n)
-    np.minimum.at(rep, lab, np.arange(n))
-    return rep[lab]
-
-
 def _remap_elements(tris: np.ndarray, quads: np.ndarray, rep: np.ndarray):
     """Apply a vertex map to both blocks; drop collapsed elements, turn quads with one collapsed
     edge into triangles.
@@ -131,50 +120,19 @@ def _drop_duplicate_elements(tris: np.ndarray, quads: np.ndarray):
     return out[0], out[1], n_dup
 
 
-def _unique_rows(x):
-    """``np.unique(x, axis=0, return_inverse=True)`` for a float (n, d) array, by a lexsort of
-    its columns (0.15 s instead of 0.49 s for 667k points: ``unique(axis=0)`` sorts the rows
-    as structured records)."""
-    if len(x) == 0:
-        return x[:0], np.zeros(0, dtype=np.int64)
-    order = np.lexsort(x.T[::-1])  # by the first column, then the next, ...
-    s = x[order]
-    new = np.empty(len(s), dtype=bool)
-    new[0] = True
-    np.any(s[1:] != s[:-1], axis=1, out=new[1:])
-    inv = np.empty(len(x), dtype=np.int64)
-    inv[order] = np.cumsum(new) - 1
-    return s[new], inv
-
-
 def _weld(mesh: SurfaceMesh, tol=None):
     v = mesh.vertices
-    n = mesh.n_vertices
     used = mesh.used_vertices
     v_used = v[used]
     if tol is None:
         tol = _default_weld_tol(v_used)
     tol = float(tol)
-    if not np.isfinite(tol) or tol < 0:
-        raise MeshError(f"the weld tolerance must be a finite number >= 0, got {tol}")
-    # work on coordinates shifted to the bounding-box centre, so that the tree and the distances
+    # coordinates shifted to the bounding-box centre, so that the tree and the distances
     # see the part's own size, not its distance from the origin
     centre = 0.5 * (v_used.min(axis=0) + v_used.max(axis=0))
-    local = v - centre
-    # exact duplicates first (always merged, also with tol = 0)
-    uniq, inv = _unique_rows(local)
-    pairs = np.zeros((0, 2), dtype=np.int64)
-    if tol > 0 and len(uniq) > 1:
-        pairs = cKDTree(uniq).query_pairs(tol, output_type="ndarray")
-    group = _merge_groups(len(uniq), pairs)[inv]  # a unique-point id per input vertex
-    # representative of each group: its smallest input vertex id (deterministic, exact coordinates)
-    rep_of_group = np.full(len(uniq), n)
-    np.minimum.at(rep_of_group, group, np.arange(n))
-    rep = rep_of_group[group]
-    keep_ids = np.unique(rep)
-    compact = np.full(n, -1, dtype=np.int64)
-    compact[keep_ids] = np.arange(len(keep_ids))
-    mapping = compact[rep]
+    w = weld_points(v - centre, tol)  # exact duplicates always merge, also with tol = 0
+    # each node keeps the exact coordinates of its smallest input vertex id
+    keep_ids, mapping = w.first, w.index
     t, q, n_collapsed, n_to_tri = _remap_elements(mesh.triangles, mesh.quads, mapping)
     t, q, n_dup = _drop_duplicate_elements(t, q)
     if len(t) + len(q) == 0:
@@ -361,7 +319,8 @@ def _collapse_needles(mesh, dt, dq, lt, lq):
     pairs = np.concatenate(pairs)
     if len(pairs) == 0:
         return mesh, 0, 0, np.arange(mesh.n_vertices)
-    rep = _merge_groups(mesh.n_vertices, pairs)
+    w = weld_points(mesh.vertices, pairs=pairs, exact=False)
+    rep = w.first[w.index]  # the smallest vertex id of each merged group
     t, q, n_collapsed, n_to_tri = _remap_elements(mesh.triangles, mesh.quads, rep)
     t, q, n_dup = _drop_duplicate_elements(t, q)
     if len(t) + len(q) == 0:

@@ -342,18 +342,3 @@ def test_repair_soup_with_flips_and_needles_is_traceable():
 def test_tolerances_are_named_and_small():
     assert 0 < WELD_REL_TOL <= 1e-6
     assert 0 < DEGENERATE_REL_HEIGHT <= 1e-4
-
-
-def test_weld_unique_rows_is_numpys_unique_rows():
-    """The lexsort behind the exact-duplicate pass groups and orders rows as
-    ``np.unique(axis=0)`` does, signed zeros and repeated rows included."""
-    from rreo_core.repair import _unique_rows
-
-    rng = np.random.default_rng(4)
-    for _ in range(200):
-        x = rng.integers(-3, 3, (int(rng.integers(1, 60)), 3)) * rng.choice([1.0, 0.5, -0.0], 3)
-        x[rng.random(len(x)) < 0.2] = -0.0
-        u_ref, inv_ref = np.unique(x, axis=0, return_inverse=True)
-        u, inv = _unique_rows(x)
-        np.testing.assert_array_equal(u, u_ref)
-        np.testing.assert_array_equal(inv, inv_ref.ravel())

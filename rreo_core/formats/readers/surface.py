@@ -11,10 +11,8 @@ import logging
 import re
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from ...weld import weld_points
 from ._common import (
     Source,
     as_indices,
@@ -356,59 +354,12 @@ def _read_ascii_stl(src):
     return corners
 
 
-def _weld_exact(corners):
-    """Merge exactly equal points (+0 and -0 are equal); keep first-occurrence order.
-
-    Sorting a 64-bit hash of the coordinate bits is several times faster than a
-    lexicographic row sort.  Rows with equal hash but different coordinates (a
-    collision, probability ~1e-7 for a million points) may stay unmerged; the tolerance
-    weld that follows merges them.
-
-    Parameters
-    ----------
-    corners : (m, 3) float64
-
-    Returns
-    -------
-    points : (n, 3) float64
-    index : (m,) int64
-        ``points[index] == corners``.
-    """
-    c = np.ascontiguousarray(corners, dtype=np.float64) + 0.0  # -0.0 -> +0.0
-    bits = c.view(np.uint64).reshape(-1, 3)
-    h = (bits[:, 0] * _H1) ^ (bits[:, 1] * _H2) ^ (bits[:, 2] * _H3)  # wraps modulo 2**64
-    order = np.argsort(h, kind="stable")
-    cs, hs = c[order], h[order]
-    new = np.ones(len(c), dtype=bool)
-    new[1:] = (hs[1:] != hs[:-1]) | (cs[1:] != cs[:-1]).any(axis=1)
-    group = np.cumsum(new) - 1
-    first = order[new]  # smallest original index of each group (stable sort)
-    rank = np.empty(first.size, dtype=np.int64)
-    rank[np.argsort(first, kind="stable")] = np.arange(first.size)
-    index = np.empty(len(c), dtype=np.int64)
-    index[order] = rank[group]
-    return c[np.sort(first)], index
-
-
-_H1, _H2, _H3 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9)
-
-
 def _weld(src, corners, weld_tolerance):
     """Merge equal (then nearly equal) corners; keep first-occurrence order."""
-    pts, idx = _weld_exact(corners)
-    diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))) if len(pts) else 0.0
-    if weld_tolerance and diag > 0 and len(pts) > 1:
-        pairs = cKDTree(pts).query_pairs(weld_tolerance * diag, output_type="ndarray")
-        if len(pairs):
-            g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(pts),) * 2)
-            _, lab = connected_components(g, directed=False)
-            # representative = first point of each group, groups in first-occurrence order
-            _, rep_first = np.unique(lab, return_index=True)
-            grp_order = np.argsort(rep_first, kind="stable")
-            grp_rank = np.empty_like(grp_order)
-            grp_rank[grp_order] = np.arange(grp_order.size)
-            pts = pts[np.sort(rep_first)]
-            idx = grp_rank[lab][idx]
+    c = np.asarray(corners, dtype=np.float64) + 0.0  # -0.0 -> +0.0
+    diag = float(np.linalg.norm(c.max(axis=0) - c.min(axis=0))) if len(c) else 0.0
+    w = weld_points(c, weld_tolerance * diag if weld_tolerance and diag > 0 else 0.0)
+    pts, idx = c[w.first], w.index
     tris = idx.reshape(-1, 3)
     s = np.sort(tris, axis=1)
     degenerate = (s[:, 1:] == s[:, :-1]).any(axis=1)
