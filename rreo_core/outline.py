@@ -182,3 +182,35 @@ def simplify_closed(points, tolerance: float) -> np.ndarray:
             stack.append((i + 1 + m, j))
     idx = np.flatnonzero(keep[:k])
     return idx
+
+
+def simplify_outline(outline: Outline, tolerance: float) -> Outline:
+    """The outline as the geometry writers draw it: every loop simplified within ``tolerance``.
+
+    The one place where a blank's loops become the polylines of its output geometry (the
+    FreeCAD Shape and Sketch, CadQuery wires); a better curve fit replaces it here for all.
+
+    Parameters
+    ----------
+    outline : Outline
+    tolerance : float
+        Maximum chord deviation (mm), :func:`simplify_closed`; 0 keeps every point.
+
+    Returns
+    -------
+    Outline
+        The same loops, in the same order, keeping the points (and their ``vertex_ids``)
+        chosen by :func:`simplify_closed`.
+
+    Examples
+    --------
+    >>> sq = np.array([[0, 0], [1, 0], [2, 0], [2, 2], [0, 2]], dtype=float)
+    >>> o = Outline((Loop(sq, np.arange(5), True),))
+    >>> simplify_outline(o, 0.01).loops[0].vertex_ids.tolist()
+    [0, 2, 3, 4]
+    """
+    loops = []
+    for lp in outline.loops:  # one iteration per loop; the simplification is vectorised
+        keep = simplify_closed(lp.points, tolerance)
+        loops.append(dataclasses.replace(lp, points=lp.points[keep], vertex_ids=lp.vertex_ids[keep]))
+    return Outline(tuple(loops))
