@@ -146,6 +146,22 @@ def test_full_cylinder_face_unrolls_into_the_exact_rectangle():
     assert euler_characteristic(m) == 1 and blank.metrics["flipped"] == 0
 
 
+def test_develop_cad_meshes_keeps_the_cut_seam_open_which_a_repair_would_weld_shut():
+    from rreo_core.cad import develop_cad_meshes
+    from rreo_core.repair import repair
+
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    (m,), info = mesh_faces(solid.wrapped, [1])
+    assert info["exact"] is True and info["seam_faces_cut"] == [1]
+    blank = develop_cad_meshes([m])
+    (loop,) = blank.outline.loops  # the rectangle: one loop
+    width, length = min_area_rectangle(loop.points)
+    assert width == pytest.approx(H_CYL, abs=DEVELOPMENT_TOL_MM)
+    assert length == pytest.approx(2 * np.pi * R_CYL, abs=DEVELOPMENT_TOL_MM)
+    # what the default spares: the engine's repair welds the seam's two sides together again
+    assert len(m.boundary_loops()) == 1 and len(repair(m).mesh.boundary_loops()) == 2
+
+
 def test_full_cone_face_unrolls_into_the_exact_annular_sector():
     r1, r2, h = 60.0, 30.0, 100.0
     solid = cq.Solid.makeCone(r1, r2, h)

@@ -16,13 +16,17 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from ..blank import Blank, develop
+from ..blank import Blank
 from ..errors import CadError
+from ..outline import DEFAULT_TOLERANCE_MM, simplify_outline
+from .meshing import develop_cad_meshes, mesh_faces
+from .shapes import face_map, load_shape, parse_face_list
 
 #: Keyword options that belong to the tessellation (the rest goes to ``develop``/``flatten``).
 MESH_OPTIONS = ("element", "size", "linear_deflection", "angular_deflection", "seams")
-#: Default chord tolerance (mm) when turning outline polylines into CadQuery wires.
-DEFAULT_WIRE_TOLERANCE_MM = 0.01
+#: Default chord tolerance (mm) when turning outline polylines into CadQuery wires: the
+#: outline's own default, as for the DXF and FreeCAD geometry.
+DEFAULT_WIRE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
 
 
 def _cq():
@@ -44,8 +48,9 @@ class CadBlank(Blank):
     def to_cq(self, tolerance: float = DEFAULT_WIRE_TOLERANCE_MM):
         """The flat blank as CadQuery geometry in the XY plane, holes included.
 
-        Each loop becomes a closed polyline wire (simplified within ``tolerance`` mm) and
-        each part one ``cq.Face.makeFromWires(outer, holes)``.
+        Each loop becomes a closed polyline wire (simplified within ``tolerance`` mm by
+        :func:`rreo_core.outline.simplify_outline`) and each part one
+        ``cq.Face.makeFromWires(outer, holes)``.
 
         Returns
         -------
@@ -54,17 +59,14 @@ class CadBlank(Blank):
             either is ready to ``extrude`` to the sheet thickness.
         """
         cq = _cq()
-        from ..outline import simplify_closed
-
         faces = []
         by_part = {}
-        for lp in self.outline.loops:
+        for lp in simplify_outline(self.outline, tolerance).loops:
             by_part.setdefault(lp.part, []).append(lp)
         for part in sorted(by_part):  # one iteration per part
             wires_out, wires_in = None, []
             for lp in by_part[part]:  # one iteration per loop
-                pts = lp.points[simplify_closed(lp.points, tolerance)]
-                wire = cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in pts], close=True)
+                wire = cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in lp.points], close=True)
                 if lp.is_outer:
                     wires_out = wire
                 else:
@@ -81,8 +83,6 @@ class CadBlank(Blank):
 def _as_topods(shape):
     """(TopoDS_Shape, cq.Shape or None, pre-selected faces or None) of any accepted input."""
     if isinstance(shape, (str, os.PathLike)):
-        from . import load_shape
-
         return load_shape(shape), None, None
     cq = _cq()
     if isinstance(shape, cq.Workplane):
@@ -126,8 +126,6 @@ def _has_solid(wp) -> bool:
 
 def _numbers_of(topo, faces):
     """1-based face numbers of cq.Face / TopoDS_Face objects inside ``topo``."""
-    from .occ import face_map
-
     fmap = face_map(topo)
     out = []
     for f in faces:  # one iteration per selected face
@@ -154,8 +152,6 @@ def select_faces(shape, faces=None):
     CadError
         A selector that matches no face, a number out of range.
     """
-    from .occ import parse_face_list
-
     topo, cqshape, picked = _as_topods(shape)
     if faces is None:
         return topo, (_numbers_of(topo, picked) if picked is not None else None)
@@ -198,10 +194,9 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
         (mm), ``angular_deflection`` (rad), ``seams`` ("auto" (default) | "cut" | "weld")
         of :func:`rreo_core.cad.mesh_faces`; everything
         else (``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``force``...) goes to
-        :func:`rreo_core.blank.develop`.  ``repair`` defaults to False: the meshes are
-        welded by topology and cut open along the seams of developable faces (a full
-        cylinder face unrolls into its rectangle, a spherical cap stays uncut), and a
-        position weld would close those cuts.
+        :func:`rreo_core.blank.develop` through :func:`rreo_core.cad.develop_cad_meshes`
+        (``repair`` defaults to False there: the meshes are welded by topology and cut open
+        along the seams of developable faces, and a position weld would close those cuts).
 
     Returns
     -------
@@ -218,23 +213,18 @@ def flatten_faces(shape, faces=None, **options) -> CadBlank:
     QualityError
         The blank fails its quality certificate.
     """
-    from .occ import mesh_faces
-
     mesh_opts = {k: options.pop(k) for k in MESH_OPTIONS if k in options}
     topo, numbers = select_faces(shape, faces)
     meshes, info = mesh_faces(topo, numbers, **mesh_opts)
     sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
-    # the CAD meshes are welded by topology with their seams cut (info["exact"]): the
-    # engine's position weld would close the seams again
-    options.setdefault("repair", not info.get("exact", False))
-    blank = develop(meshes, sources=sources, **options)
+    blank = develop_cad_meshes(meshes, sources=sources, **options)
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
     out.info = dict(out.info)
     out.info.update(
         {
             "deflection": info["linear_deflection"],
             "angular_deflection": info["angular_deflection"],
-            "repair": bool(options["repair"]),
+            "repair": bool(options.get("repair", False)),
             "seam_edges_cut": int(sum(info.get("seam_edges_cut", []))),
             "tessellation": {k: v for k, v in info.items() if k not in ("linear_deflection", "angular_deflection")},
         }

@@ -1,16 +1,12 @@
-"""Listing the faces of a part so that a user can pick the ones to develop (``rreo faces``)."""
+"""What each face is: surface kind, Gaussian curvature, the seam decision, and the face table of ``rreo faces``."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .occ import _ocp, face_map
+from .seams import DOUBLY_CURVED_KA, cut_seams_of_face, needs_curvature
+from .shapes import face_map, get_faces, require_ocp
 
-from .seams import DOUBLY_CURVED_KA, cut_seams_of_face, needs_curvature  # noqa: F401  (one tolerance)
-#: Face areas use BRepGProp's default Gauss integration.  Its adaptive mode (with an epsilon)
-#: was measured unstable on trimmed faces (race-car nose face 12: 74 628 / 76 558 / 75 945 mm^2
-#: for eps 1e-2 / 1e-4 / 1e-6, the mesh converges to 76 057, the default gives 76 061); the
-#: default is off by -0.09 % on the Machina flange skins, which the table accepts.
 #: UV sample grid per direction for the Gaussian curvature test.
 CURVATURE_SAMPLES = 7
 #: Resolution passed to the local-properties evaluator, in mm.
@@ -79,15 +75,13 @@ def list_faces(shape, faces=None):
     >>> [r["type"] for r in list_faces(cq.Solid.makeBox(1, 2, 3).wrapped)][:2]  # doctest: +SKIP
     ['plane', 'plane']
     """
-    _ocp()
+    require_ocp()
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_WIRE
     from OCP.TopExp import TopExp, TopExp_Explorer
     from OCP.TopoDS import TopoDS
     from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
-
-    from .occ import get_faces
 
     numbers, _ = get_faces(shape, faces)
     fmap = face_map(shape)
@@ -97,6 +91,10 @@ def list_faces(shape, faces=None):
     for k in numbers:  # one iteration per face
         face = TopoDS.Face_s(fmap.FindKey(k))
         name = surface_kind(face)
+        # BRepGProp's default Gauss integration: its adaptive mode (with an epsilon) is
+        # unstable on trimmed faces (race-car nose face 12: 74 628 / 76 558 / 75 945 mm^2 for
+        # eps 1e-2 / 1e-4 / 1e-6, the mesh converges to 76 057, the default gives 76 061);
+        # the default is off by -0.09 % on the Machina flange skins, which the table accepts
         props = GProp_GProps()
         BRepGProp.SurfaceProperties_s(face, props)
         area = float(props.Mass())
@@ -177,7 +175,7 @@ def seam_cut_faces(faces):
     (f,) bool
         True where the face's seams are to be cut.
     """
-    _ocp()
+    require_ocp()
     from OCP.BRepGProp import BRepGProp
     from OCP.GProp import GProp_GProps
 

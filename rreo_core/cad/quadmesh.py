@@ -13,7 +13,7 @@ together, so the mesh conforms across shared edges.
 Periodic faces: gmsh meshes a seam curve (one that bounds its surface twice, with both
 signs, e.g. u = 0 = 2 pi of a cylinder) once and uses its nodes on both sides, so a full
 cylinder face comes out as a tube, and it keeps a single node at a pole.  The line elements
-of every seam curve are returned so that :func:`rreo_core.cad.occ.mesh_faces` cuts the mesh
+of every seam curve are returned so that :func:`rreo_core.cad.meshing.mesh_faces` cuts the mesh
 open along them, exactly as on the OpenCASCADE path.
 """
 
@@ -25,7 +25,10 @@ import tempfile
 import numpy as np
 
 from ..errors import CadError
-from .occ import _coincident_pairs, _unique_edges, make_compound, weld
+from ..weld import drop_collapsed, weld_points
+from .defaults import coincident_tolerance
+from .seams import unique_edges
+from .shapes import make_compound, require_ocp
 
 #: Default element size as a fraction of the selection's bounding-box diagonal.
 DEFAULT_RELATIVE_SIZE = 0.02
@@ -91,6 +94,7 @@ def gmsh_mesh(faces, *, size=None, diagonal=None, recombine=True):
         gmsh missing, or a face without elements.
     """
     gmsh = _gmsh()
+    require_ocp()
     from OCP.BRepBuilderAPI import BRepBuilderAPI_Copy
     from OCP.BRepTools import BRepTools
 
@@ -157,12 +161,13 @@ def gmsh_mesh(faces, *, size=None, diagonal=None, recombine=True):
     tris, quads = np.concatenate(tris), np.concatenate(quads)
     tri_face, quad_face = np.concatenate(tri_face), np.concatenate(quad_face)
     # gmsh shares nodes on shared curves already; weld coincident nodes left on seams/poles
-    pairs = _coincident_pairs(coords)
-    vertices, tri_w, tkeep, new_id = weld(coords, tris, pairs)
-    _, quad_w, qkeep, _ = weld(coords, quads, pairs)
+    w = weld_points(coords, coincident_tolerance(coords), exact=False)
+    vertices = w.mean(coords)
+    tri_w, tkeep = drop_collapsed(tris, w.index)
+    quad_w, qkeep = drop_collapsed(quads, w.index)
     tri_face, quad_face = tri_face[tkeep], quad_face[qkeep]
     edge_faces = _edge_face_pairs(tri_w, quad_w, tri_face, quad_face)
-    seam_edges = _unique_edges(new_id[lookup[seam_lines]])
+    seam_edges = unique_edges(w.index[lookup[seam_lines]])
     info = {"size": float(size), "mesher": f"gmsh {version}", "algorithm": ALGORITHM_QUAD if recombine else ALGORITHM_TRI}
     return vertices, tri_w, quad_w, tri_face, quad_face, edge_faces, seam_edges, info
 

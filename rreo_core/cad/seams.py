@@ -29,7 +29,7 @@ FreeCAD's ``face.Surface`` in ``freecad_workbench.adapter``); the decision is
 seam, ``seams="weld"`` none.
 
 numpy + scipy only: this module is shared by the headless CAD path
-(:mod:`rreo_core.cad.occ`, gmsh in :mod:`rreo_core.cad.quadmesh`) and the FreeCAD workbench
+(:mod:`rreo_core.cad.occmesh`, gmsh in :mod:`rreo_core.cad.quadmesh`) and the FreeCAD workbench
 (``freecad_workbench.adapter``), so that every front end cuts the same way.
 """
 
@@ -244,3 +244,10 @@ def polyline_edges(ids):
     """(k-1, 2) int edges between consecutive node ids of a polyline (k,) int."""
     ids = np.asarray(ids, dtype=np.int64).ravel()
     return np.stack([ids[:-1], ids[1:]], axis=1)
+
+
+def unique_edges(edges):
+    """(e', 2) int: the distinct undirected edges of (e, 2) int, without self-loops."""
+    e = np.sort(np.asarray(edges, dtype=np.int64).reshape(-1, 2), axis=1)
+    e = e[e[:, 0] != e[:, 1]]
+    return np.unique(e, axis=0) if len(e) else e

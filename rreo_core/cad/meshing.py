@@ -1,0 +1,360 @@
+"""Selected faces of a B-rep -> conforming SurfaceMeshes ready to develop.
+
+Welding and seams.  The selected faces are meshed together (OCC's BRepMesh,
+:mod:`.occmesh`, or gmsh, :mod:`.quadmesh`) and welded by topology: the nodes of an edge
+shared by two selected faces become one, and so do the duplicates at poles.  A *seam* edge,
+which is closed on its face (it appears twice in the face's wires, e.g. the line
+u = 0 = 2 pi of a cylinder), is CUT when the face needs it (``seams="auto"``, the rule of
+:mod:`rreo_core.cad.seams`: developable face): its nodes keep one copy per side
+(:func:`rreo_core.cad.seams.cut_mesh`).  So a full cylinder or cone face unrolls along its
+seam, as sheet metal is rolled and welded along a seam, into its exact development (the
+rectangle 2 pi R x H, an annular sector), while a spherical cap stays an uncut disc.  A
+selection that is closed once welded (a whole solid, a whole sphere) is refused before any
+cut.
+
+Such meshes are exact: the engine's mesh repair, a weld by position, would close the cut
+seams again.  :func:`develop_cad_meshes` is the one place that knows it; every front end
+develops CAD meshes through it (the CadQuery API, the FreeCAD workbench).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ..blank import develop
+from ..errors import CadError, ClosedSurfaceError
+from ..mesh import SurfaceMesh
+from ..repair import remove_degenerate
+from .defaults import DEFAULT_ANGULAR_DEFLECTION, default_deflection
+from .faces import seam_cut_faces
+from .occmesh import tessellate
+from .quadmesh import gmsh_mesh
+from .seams import SEAM_MODES, cut_mesh, edges_of_faces
+from .shapes import bbox_diagonal, count_faces, get_faces, load_shape, make_compound, parse_face_list
+
+log = logging.getLogger(__name__)
+
+
+def face_groups(n_faces, edge_faces):
+    """(n_faces,) int group label of each face: faces sharing an edge are in one group."""
+    e = np.asarray(edge_faces, dtype=np.int64).reshape(-1, 2)
+    g = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n_faces, n_faces))
+    _, lab = connected_components(g, directed=False)
+    return lab
+
+
+def orient_faces(triangles, tri_face, n_faces):
+    """Flip whole faces so that neighbouring faces agree in orientation.
+
+    OCC face orientation is already applied; this repairs selections from unsewn or
+    inconsistently oriented shells.  The first face of each group keeps its orientation.
+
+    Parameters
+    ----------
+    triangles : (t, 3) int
+    tri_face : (t,) int
+    n_faces : int
+
+    Returns
+    -------
+    flip : (n_faces,) bool
+        True for faces whose triangles must be reversed.
+    """
+    he = triangles[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    hf = np.repeat(tri_face, 3)
+    key = np.sort(he, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    two = np.flatnonzero(cnt[inv] == 2)
+    two = two[np.argsort(inv[two], kind="stable")]
+    a, b = two[0::2], two[1::2]
+    cross = hf[a] != hf[b]
+    a, b = a[cross], b[cross]
+    same_dir = he[a, 0] == he[b, 0]  # consistent neighbours traverse a shared edge oppositely
+    fa, fb = hf[a], hf[b]
+    flip = np.zeros(n_faces, dtype=bool)
+    if len(fa) == 0:
+        return flip
+    # parity graph: edge weight 1 = must differ, 2 = must agree (0 would vanish in sparse)
+    w = np.where(same_dir, 1, 2)
+    pairs = np.unique(np.stack([np.minimum(fa, fb), np.maximum(fa, fb), w], axis=1), axis=0)
+    adj = {}
+    for u, v, ww in pairs.tolist():  # one iteration per face pair
+        adj.setdefault(u, []).append((v, ww == 1))
+        adj.setdefault(v, []).append((u, ww == 1))
+    seen = np.zeros(n_faces, dtype=bool)
+    for s in range(n_faces):  # breadth-first over faces
+        if seen[s] or s not in adj:
+            continue
+        seen[s] = True
+        queue = [s]
+        while queue:
+            u = queue.pop()
+            for v, differ in adj[u]:
+                if not seen[v]:
+                    seen[v] = True
+                    flip[v] = flip[u] ^ differ
+                    queue.append(v)
+    return flip
+
+
+def mesh_faces(
+    shape,
+    faces=None,
+    *,
+    element="tri",
+    size=None,
+    linear_deflection=None,
+    angular_deflection=None,
+    seams="auto",
+):
+    """Tessellate selected faces into one conforming SurfaceMesh per connected group.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape
+        The part (millimetres).
+    faces : None or iterable of int
+        1-based face numbers (FreeCAD's ``FaceN``); None takes every face.
+    element : {"tri", "quad"}
+        ``"tri"``: OpenCASCADE's BRepMesh (boundary nodes on the true edges).  ``"quad"``:
+        a quad-dominant mesh from gmsh (optional dependency, see :mod:`.quadmesh`).
+    size : float, optional
+        Target element size in mm.  Used by gmsh (quad mode, or tri mode when given: the OCC
+        mesher has no size control); None lets the quad mesher pick 2 % of the diagonal.
+    linear_deflection : float, optional
+        Chord deflection in mm; default :func:`default_deflection` of the selection's diagonal.
+    angular_deflection : float, optional
+        Angular deflection in rad; default :data:`DEFAULT_ANGULAR_DEFLECTION`.
+    seams : {"auto", "cut", "weld"}
+        ``"auto"`` (default): cut the seams of developable faces whose seams run rim to rim
+        (a full cylinder or cone frustum unrolls into its exact development), weld all
+        others (a spherical cap stays an uncut disc); the rule is
+        :func:`rreo_core.cad.seams.cut_seams_of_face`.  ``"cut"``: open every seam (a cap
+        gets a slit from rim to pole).  ``"weld"``: keep every seam closed (a full cylinder
+        face stays a tube, which no blank can represent).
+
+    Returns
+    -------
+    meshes : list of SurfaceMesh
+        One per group of selected faces connected through shared edges, in order of their
+        first face.  Triangles/quads follow each face's outward orientation.
+    info : dict
+        ``faces`` (selected numbers), ``groups`` (face numbers per mesh), ``linear_deflection``,
+        ``angular_deflection``, ``size``, ``element``, ``source`` (``"occ-brepmesh"`` or
+        ``"gmsh"``), ``elements_per_face`` ({number: count}), ``time_s``,
+        ``seam_edges_cut`` (mesh edges cut along seams, per mesh), ``seam_faces_cut``
+        (numbers of the faces whose seams were cut), ``degenerate_removed``,
+        and ``exact`` (True: welded by topology with the seams cut; develop these meshes
+        with :func:`develop_cad_meshes`).
+
+    Raises
+    ------
+    CadError
+        Face number out of range, unknown element type, faces that could not be meshed.
+    ClosedSurfaceError
+        A group of selected faces is closed (e.g. a whole solid): choose the faces.
+    """
+    t0 = time.perf_counter()
+    if element not in ("tri", "quad"):
+        raise CadError(f"element must be 'tri' or 'quad', got {element!r}")
+    if seams not in SEAM_MODES:
+        raise CadError(f"seams must be one of {', '.join(repr(m) for m in SEAM_MODES)}, got {seams!r}")
+    numbers, fcs = get_faces(shape, faces)
+    comp = make_compound(fcs)
+    diag = bbox_diagonal(comp)
+    lin = default_deflection(diag) if linear_deflection is None else float(linear_deflection)
+    ang = DEFAULT_ANGULAR_DEFLECTION if angular_deflection is None else float(angular_deflection)
+    if not (np.isfinite(lin) and lin > 0):
+        raise CadError(f"linear deflection must be a positive length in mm, got {linear_deflection!r}")
+    if not (np.isfinite(ang) and 0 < ang < np.pi):
+        raise CadError(f"angular deflection must be in (0, pi) radians, got {angular_deflection!r}")
+    if size is not None:
+        size = float(size)
+        if not (np.isfinite(size) and size > 0):
+            raise CadError(f"element size must be a positive length in mm, got {size!r}")
+    info = {
+        "faces": numbers,
+        "element": element,
+        "linear_deflection": lin,
+        "angular_deflection": ang,
+        "size": size,
+        "diagonal": diag,
+        "seams": seams,
+    }
+    if element == "quad" or size is not None:
+        vertices, triangles, quads, tri_face, quad_face, edge_faces, seam_edges, ginfo = gmsh_mesh(
+            fcs, size=size, diagonal=diag, recombine=(element == "quad")
+        )
+        info.update(ginfo)
+        info["source"] = "gmsh"
+    else:
+        vertices, triangles, tri_face, edge_faces, seam_edges = tessellate(fcs, lin, ang)
+        quads = np.zeros((0, 4), dtype=np.int64)
+        quad_face = np.zeros(0, dtype=np.int64)
+        info["source"] = "occ-brepmesh"
+    nf = len(fcs)
+    # orientation consistency between faces (on the triangles + triangulated quads)
+    qt = quads[:, [0, 1, 2, 0, 2, 3]].reshape(-1, 3)
+    flip = orient_faces(np.concatenate([triangles, qt]), np.concatenate([tri_face, np.repeat(quad_face, 2)]), nf)
+    if flip.any():
+        log.info("flipped faces %s to agree with their neighbours", [numbers[i] for i in np.flatnonzero(flip)])
+        triangles = np.where(flip[tri_face][:, None], triangles[:, ::-1], triangles)
+        quads = np.where(flip[quad_face][:, None], quads[:, ::-1], quads)
+    info["flipped_faces"] = [numbers[i] for i in np.flatnonzero(flip)]
+    if seams == "weld" or len(seam_edges) == 0:
+        cut_face = np.zeros(nf, dtype=bool)
+    elif seams == "cut":
+        cut_face = np.ones(nf, dtype=bool)
+    else:
+        cut_face = seam_cut_faces(fcs)
+    seam_edges = edges_of_faces(seam_edges, [triangles, quads], [tri_face, quad_face], cut_face)
+    info["seam_faces_cut"] = [numbers[i] for i in np.flatnonzero(cut_face)]
+    ntri = np.bincount(tri_face, minlength=nf)
+    nquad = np.bincount(quad_face, minlength=nf)
+    info["elements_per_face"] = {numbers[i]: int(ntri[i] + nquad[i]) for i in range(nf)}
+    info["triangles_per_face"] = {numbers[i]: int(ntri[i]) for i in range(nf)}
+    info["quads_per_face"] = {numbers[i]: int(nquad[i]) for i in range(nf)}
+    lab = face_groups(nf, edge_faces)
+    _, first = np.unique(lab, return_index=True)
+    meshes, groups, seams_cut, degenerate = [], [], [], 0
+    for g in lab[np.sort(first)]:  # one iteration per group of faces
+        in_g = lab == g
+        t = triangles[in_g[tri_face]]
+        q = quads[in_g[quad_face]]
+        ids = np.unique(np.concatenate([t.ravel(), q.ravel()]))
+        remap = np.full(len(vertices), -1, dtype=np.int64)
+        remap[ids] = np.arange(len(ids))
+        m = SurfaceMesh(vertices[ids], remap[t], remap[q])
+        members = [numbers[i] for i in np.flatnonzero(in_g)]
+        if len(m.boundary_halfedges()) == 0:
+            raise ClosedSurfaceError(
+                f"faces {_ranges(members)} form a closed surface (no boundary), it cannot be "
+                "flattened: choose the faces to develop (e.g. --faces 1,3; list them with "
+                "`rreo faces FILE`)"
+            )
+        m, n_cut = _cut_seams(m, remap[seam_edges])
+        m, n_bad = _remove_degenerate(m)
+        meshes.append(m)
+        groups.append(members)
+        seams_cut.append(n_cut)
+        degenerate += n_bad
+    info["groups"] = groups
+    info["seam_edges_cut"] = seams_cut
+    info["degenerate_removed"] = degenerate
+    # welded by topology, oriented, seams cut: develop_cad_meshes (a position weld
+    # would close the cut seams again)
+    info["exact"] = True
+    info["n_vertices"] = int(sum(m.n_vertices for m in meshes))
+    info["n_triangles"] = int(sum(len(m.triangles) for m in meshes))
+    info["n_quads"] = int(sum(len(m.quads) for m in meshes))
+    info["time_s"] = time.perf_counter() - t0
+    return meshes, info
+
+
+def _cut_seams(mesh, seam_edges):
+    """Cut a welded group mesh open along its seam mesh edges.
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+    seam_edges : (s, 2) int
+        Seam edges on the vertex numbering of ``mesh``, -1 where the edge belongs to
+        another group.
+
+    Returns
+    -------
+    mesh : SurfaceMesh
+    n_cut : int
+        Number of mesh edges cut.
+    """
+    e = seam_edges[np.all(seam_edges >= 0, axis=1)]
+    if len(e) == 0:
+        return mesh, 0
+    t, q, src = cut_mesh(mesh.triangles, mesh.quads, e, mesh.n_vertices)
+    return SurfaceMesh(mesh.vertices[src], t, q), int(len(e))
+
+
+def _remove_degenerate(mesh):
+    """Drop zero-area elements without welding (meshes from the CAD path skip ``repair``)."""
+    out, n = remove_degenerate(mesh)
+    if n:
+        log.info("removed %d degenerate elements of the tessellation", n)
+    return out, int(n)
+
+
+def _ranges(numbers):
+    """'1-3, 7' for [1, 2, 3, 7]."""
+    out, start, prev = [], None, None
+    for k in sorted(numbers):
+        if start is None:
+            start = prev = k
+        elif k == prev + 1:
+            prev = k
+        else:
+            out.append(f"{start}-{prev}" if prev > start else f"{start}")
+            start = prev = k
+    if start is not None:
+        out.append(f"{start}-{prev}" if prev > start else f"{start}")
+    return ", ".join(out)
+
+
+def load_meshes(path, faces=None, **mesh_options):
+    """Read a CAD file and tessellate the selected faces (for the command line).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        STEP/IGES/BREP file.
+    faces : None, iterable of int, or str
+        1-based face numbers, or a comma list such as ``"1,3,5-7"``.
+    **mesh_options
+        ``element``, ``size``, ``linear_deflection``, ``angular_deflection``, ``seams`` of
+        :func:`mesh_faces`.
+
+    Returns
+    -------
+    meshes : list of SurfaceMesh
+    info : dict
+        As :func:`mesh_faces`, plus ``path`` and ``n_faces_in_file``.  ``info["exact"]`` is
+        True: develop the meshes with :func:`develop_cad_meshes`, so the cut seams
+        stay open.
+    """
+    shape = load_shape(path)
+    if isinstance(faces, str):
+        faces = parse_face_list(faces)
+    meshes, info = mesh_faces(shape, faces, **mesh_options)
+    info["path"] = os.fspath(path)
+    info["n_faces_in_file"] = count_faces(shape)
+    return meshes, info
+
+
+def develop_cad_meshes(meshes, *, repair=False, **options):
+    """Develop meshes of a CAD tessellation: :func:`rreo_core.blank.develop` without repair.
+
+    Meshes from :func:`mesh_faces` (and from FreeCAD's adapter) are welded by topology,
+    oriented, and cut open along the seams of developable faces.  The engine's mesh repair
+    welds by position and would close those cuts again (a full cylinder face would become a
+    tube that no blank can represent), so it does not run here.
+
+    Parameters
+    ----------
+    meshes : SurfaceMesh or list of SurfaceMesh
+    repair : bool
+        False (the default) for every mesh of the CAD path; True only to run the repair on
+        purpose (a mesh that was not made by this package).
+    **options
+        The other keyword arguments of :func:`rreo_core.blank.develop` (``theta``, ``nu``,
+        ``tol``, ``max_iter``, ``init``, ``force``, ``sources``, ``progress``...).
+
+    Returns
+    -------
+    rreo_core.blank.Blank
+    """
+    return develop(meshes, repair=bool(repair), **options)

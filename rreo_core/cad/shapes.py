@@ -1,0 +1,264 @@
+"""Reading B-rep files and selecting their faces (OCP, imported inside the functions).
+
+All OCP calls of the headless CAD path live in :mod:`rreo_core.cad`; OCP is imported inside
+the functions so that ``import rreo_core`` stays numpy + scipy only.
+
+Face numbers are 1-based and follow ``TopExp.MapShapes(shape, TopAbs_FACE)`` order, which is
+FreeCAD's ``FaceN`` numbering and CadQuery's ``.Faces()`` order.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+
+import numpy as np
+
+from ..errors import CadError
+
+#: File extensions read by :func:`load_shape`, by reader.
+STEP_EXTENSIONS = (".step", ".stp")
+IGES_EXTENSIONS = (".iges", ".igs")
+BREP_EXTENSIONS = (".brep", ".brp")
+
+
+def require_ocp():
+    """Import OCP lazily with an actionable error."""
+    try:
+        import OCP  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise CadError(
+            f"reading CAD files needs OCP (CadQuery's OpenCASCADE bindings): {exc}; "
+            "install it with `pip install cadquery` (or `pip install rreo[cad]`)"
+        ) from None
+
+
+# ---------------------------------------------------------------------------------- reading
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence the C-level stdout while OCC readers print their statistics (IGES does)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (pytest capture, GUI)
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+def _check_complete(path: str, kind: str):
+    """Raise CadError when a STEP/IGES text file is visibly truncated (no end marker)."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        fh.seek(max(0, size - 4096))
+        tail = fh.read()
+    if kind == "STEP":
+        ok = b"END-ISO-10303-21" in tail.upper()
+        what = "it does not end with 'END-ISO-10303-21;'"
+    else:
+        # IGES: the last record is the Terminate section, column 73 = 'T'
+        lines = [ln for ln in tail.replace(b"\r", b"").split(b"\n") if ln.strip()]
+        ok = bool(lines) and len(lines[-1]) >= 73 and lines[-1][72:73] == b"T"
+        what = "its last record is not the IGES Terminate ('T') section"
+    if not ok:
+        raise CadError(f"{path}: the {kind} file is truncated or damaged ({what}); export it again")
+
+
+def load_shape(path):
+    """Read a STEP, IGES or BREP file into one OCP shape, in millimetres.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.step/.stp`` (``STEPControl_Reader``), ``.iges/.igs`` (``IGESControl_Reader``) or
+        ``.brep/.brp`` (``BRepTools.Read``).  STEP and IGES lengths are converted to mm by
+        OpenCASCADE (a file written in metres comes out in mm); BREP has no unit.
+
+    Returns
+    -------
+    OCP.TopoDS.TopoDS_Shape
+
+    Raises
+    ------
+    CadError
+        Missing, unreadable or truncated file, unknown extension, or a file without faces.
+    """
+    require_ocp()
+    from OCP.IFSelect import IFSelect_RetDone
+
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    known = STEP_EXTENSIONS + IGES_EXTENSIONS + BREP_EXTENSIONS
+    if ext not in known:
+        raise CadError(
+            f"{path}: unknown CAD file extension {ext or '(none)'!r}; expected one of {', '.join(known)}"
+        )
+    if not os.path.isfile(path):
+        raise CadError(f"{path}: no such file")
+    if not os.access(path, os.R_OK):
+        raise CadError(f"{path}: the file is not readable (permissions)")
+    if os.path.getsize(path) == 0:
+        raise CadError(f"{path}: the file is empty")
+    if ext in BREP_EXTENSIONS:
+        from OCP.BRep import BRep_Builder
+        from OCP.BRepTools import BRepTools
+        from OCP.TopoDS import TopoDS_Shape
+
+        shape = TopoDS_Shape()
+        try:
+            with _quiet_stdout():
+                ok = BRepTools.Read_s(shape, path, BRep_Builder())
+        except Exception as exc:  # OCC raises Standard_Failure subclasses on garbage
+            raise CadError(f"{path}: not a readable BREP file ({exc})") from None
+        if not ok or shape.IsNull():
+            raise CadError(f"{path}: not a readable BREP file (truncated or not BREP text)")
+    else:
+        kind = "STEP" if ext in STEP_EXTENSIONS else "IGES"
+        _check_complete(path, kind)
+        if kind == "STEP":
+            from OCP.STEPControl import STEPControl_Reader as Reader
+        else:
+            from OCP.IGESControl import IGESControl_Reader as Reader
+        reader = Reader()
+        with _quiet_stdout():
+            try:
+                status = reader.ReadFile(path)
+            except Exception as exc:
+                raise CadError(f"{path}: the {kind} reader failed ({exc})") from None
+            if status != IFSelect_RetDone:
+                raise CadError(f"{path}: not a readable {kind} file (reader status {status})")
+            reader.TransferRoots()
+            shape = reader.OneShape()
+        if shape is None or shape.IsNull():
+            raise CadError(f"{path}: the {kind} file holds no geometry that could be transferred")
+    if count_faces(shape) == 0:
+        raise CadError(f"{path}: the file holds no faces (only wires, points or nothing)")
+    return shape
+
+
+# ---------------------------------------------------------------------------------- faces
+def face_map(shape):
+    """The indexed map of the faces of ``shape`` (1-based, FreeCAD's ``FaceN`` order)."""
+    require_ocp()
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp
+    from OCP.TopTools import TopTools_IndexedMapOfShape
+
+    fmap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_FACE, fmap)
+    return fmap
+
+
+def count_faces(shape) -> int:
+    """Number of distinct faces of ``shape``."""
+    return int(face_map(shape).Extent())
+
+
+def get_faces(shape, faces=None):
+    """The selected faces as ``(numbers, [TopoDS_Face])``.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape
+    faces : None or iterable of int
+        1-based face numbers; None selects every face.
+
+    Raises
+    ------
+    CadError
+        A number out of range (names the number of faces) or not an integer.
+    """
+    from OCP.TopoDS import TopoDS
+
+    fmap = face_map(shape)
+    n = fmap.Extent()
+    if n == 0:
+        raise CadError("the shape has no faces")
+    if faces is None:
+        numbers = list(range(1, n + 1))
+    else:
+        if isinstance(faces, (int, np.integer)):
+            faces = [faces]
+        numbers = []
+        for f in faces:
+            if isinstance(f, str) and f.strip().lower().startswith("face"):
+                f = f.strip()[4:]
+            try:
+                k = int(f)
+                if k != float(f):
+                    raise ValueError
+            except (TypeError, ValueError):
+                raise CadError(f"face {f!r} is not a face number (1-based integers, e.g. 1,3)") from None
+            if not 1 <= k <= n:
+                raise CadError(f"face {k} does not exist: the part has {n} faces")
+            if k not in numbers:
+                numbers.append(k)
+        if not numbers:
+            raise CadError("no faces were selected")
+    return numbers, [TopoDS.Face_s(fmap.FindKey(k)) for k in numbers]
+
+
+
+def bbox_diagonal(shape) -> float:
+    """Diagonal (mm) of the bounding box of ``shape``, 0 for an empty box."""
+    from OCP.Bnd import Bnd_Box
+    from OCP.BRepBndLib import BRepBndLib
+
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box, False)
+    if box.IsVoid():
+        return 0.0
+    x0, y0, z0, x1, y1, z1 = box.Get()
+    return float(np.linalg.norm([x1 - x0, y1 - y0, z1 - z0]))
+
+
+def make_compound(faces):
+    """A compound of the given faces (kept as they are: orientation and location)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.TopoDS import TopoDS_Compound
+
+    comp = TopoDS_Compound()
+    b = BRep_Builder()
+    b.MakeCompound(comp)
+    for f in faces:  # one iteration per face
+        b.Add(comp, f)
+    return comp
+
+
+def parse_face_list(text: str):
+    """``"1,3,5-7"`` or ``"Face1,Face3"`` -> [1, 3, 5, 6, 7].
+
+    Raises
+    ------
+    CadError
+        Anything that is not a number or a range.
+    """
+    out = []
+    for part in str(text).replace(";", ",").split(","):
+        p = part.strip()
+        if not p:
+            continue
+        if p.lower().startswith("face"):
+            p = p[4:]
+        try:
+            if "-" in p[1:]:
+                a, b = p.split("-", 1)
+                a, b = int(a), int(b)
+                if b < a:
+                    raise ValueError
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(p))
+        except ValueError:
+            raise CadError(f"cannot read face selection {text!r}: use numbers and ranges like 1,3,5-7") from None
+    if not out:
+        raise CadError(f"empty face selection {text!r}: use numbers and ranges like 1,3,5-7")
+    return out
