@@ -8,23 +8,18 @@ Headless use (macros, ``freecadcmd``)::
 
 Importing this package needs neither FreeCAD's GUI nor the engine: the work happens in
 :mod:`.feature` (App), :mod:`.adapter` (faces -> meshes), :mod:`.commands`,
-:mod:`.taskpanel` and :mod:`.viewprovider` (GUI only).
+:mod:`.taskpanel` and :mod:`.viewprovider` (GUI only); :mod:`.common` holds what several
+of them share.  Imports run one way: commands -> taskpanel -> common, feature ->
+viewprovider -> taskpanel, and none of them imports this package's ``__init__`` except
+commands (for :func:`export_dxf`).
 """
 
 from __future__ import annotations
 
-import os
-
-ICON_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "icons")
-WORKBENCH_ICON = os.path.join(ICON_DIR, "rreo_workbench.svg")
+from .common import ICON_DIR, WORKBENCH_ICON, icon, recompute_blank  # noqa: F401
 
 #: Gap between blanks written to one DXF file, in mm.
 DXF_GAP_MM = 10.0
-
-
-def icon(name: str) -> str:
-    """Absolute path of ``icons/<name>.svg``."""
-    return os.path.join(ICON_DIR, name + ".svg")
 
 
 def _normalise_faces(obj, faces):
@@ -76,16 +71,6 @@ def flatten_faces(obj, faces, *, recompute=True, name="FlatBlank", with_sketch=T
     blank = feature.create(source, name=name, doc=doc, with_sketch=with_sketch, **options)
     if recompute:
         recompute_blank(blank)
-    return blank
-
-
-def recompute_blank(blank):
-    """Recompute a blank and its document; raise the engine's error instead of a silent mark."""
-    doc = blank.Document
-    doc.recompute()
-    if "Invalid" in blank.State or blank.Shape.isNull():
-        # re-run to surface the typed error (FreeCAD only logs exceptions from execute)
-        blank.Proxy.execute(blank)
     return blank
 
 

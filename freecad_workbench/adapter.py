@@ -18,8 +18,9 @@ seam / none.
 Quadrilaterals come from the headless CAD path (:func:`rreo_core.cad.mesh_faces`, gmsh),
 fed with the shape as a BREP file, when that path can be imported in FreeCAD's Python.
 
-The pure-array helpers (:func:`cut_along_edges`, :func:`weld_by_position`,
-:func:`subdivide`) need only numpy and scipy and are tested without FreeCAD.
+Tessellation defaults and the weld are the headless path's (:mod:`rreo_core.cad.defaults`,
+:func:`rreo_core.weld.weld_points`), so both mesh alike.  The pure-array helpers
+(:func:`subdivide`, :func:`seam_cut_edges`) need only numpy and scipy.
 """
 
 from __future__ import annotations
@@ -28,28 +29,17 @@ import os
 import tempfile
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
-# shared with the headless CAD path: the same cut and the same seam rule
+# shared with the headless CAD path: the same defaults, cut, seam rule and weld
+from rreo_core.cad.defaults import WELD_RELATIVE_TOLERANCE, default_deflection
+from rreo_core.cad.faces import CURVATURE_SAMPLES
 from rreo_core.cad.seams import SEAM_MODES, cut_along_edges, cut_seams_of_face, needs_curvature
 from rreo_core.errors import CadError
 from rreo_core.mesh import SurfaceMesh
+from rreo_core.weld import drop_collapsed, weld_points
 
-#: Default chord deflection relative to the bounding-box diagonal of the selected faces.
-#: Same rule as the CLI's CAD path (``rreo_core.cad``), so both mesh alike.
-DEFAULT_RELATIVE_DEFLECTION = 2.0e-5
-#: Bounds of the default chord deflection, in mm.
-DEFAULT_MIN_DEFLECTION_MM = 0.001
-DEFAULT_MAX_DEFLECTION_MM = 0.01
-#: Nodes of different faces closer than this (relative to the selection's diagonal) are one node.
-WELD_RELATIVE_TOLERANCE = 1.0e-9
 #: A node lies on a seam edge when closer than this fraction of the chord deflection.
 SEAM_DISTANCE_FRACTION = 0.1
-#: UV sample grid per direction for the Gaussian curvature of non-analytic faces (the same
-#: grid as ``rreo_core.cad.faces.CURVATURE_SAMPLES``, half a cell inside the UV box).
-CURVATURE_SAMPLES = 7
 #: FreeCAD surface TypeId -> the surface kind names of the CAD path.
 SURFACE_KINDS = {
     "Part::GeomPlane": "plane",
@@ -70,48 +60,6 @@ TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
 
 # ----------------------------------------------------------------------------- pure arrays
-def default_deflection(diagonal: float) -> float:
-    """Default chord deflection (mm) for faces whose bounding box has this diagonal (mm)."""
-    d = DEFAULT_RELATIVE_DEFLECTION * float(diagonal)
-    return float(np.clip(d, DEFAULT_MIN_DEFLECTION_MM, DEFAULT_MAX_DEFLECTION_MM))
-
-
-def weld_by_position(vertices, triangles, groups, tolerance):
-    """Merge vertices of DIFFERENT groups that are closer than ``tolerance``.
-
-    Vertices of one group (one face) are never merged directly, so a cut seam stays cut;
-    they can still meet through a vertex of another face (the end of a slit).
-
-    Parameters
-    ----------
-    vertices : (n, 3) float
-    triangles : (t, 3) int
-    groups : (n,) int
-        Face index of each vertex.
-    tolerance : float
-        Weld distance (mm).
-
-    Returns
-    -------
-    vertices : (n', 3) float
-    triangles : (t', 3) int
-        Remapped triangles; triangles that collapse (repeat a vertex) are dropped.
-    """
-    v = np.asarray(vertices, dtype=float)
-    groups = np.asarray(groups)
-    n = len(v)
-    pairs = np.asarray(cKDTree(v).query_pairs(tolerance, output_type="ndarray"), dtype=np.int64).reshape(-1, 2)
-    pairs = pairs[groups[pairs[:, 0]] != groups[pairs[:, 1]]]
-    g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, lab = connected_components(g, directed=False)
-    _, first, new_id = np.unique(lab, return_index=True, return_inverse=True)
-    new_id = new_id.ravel()
-    tris = new_id[np.asarray(triangles, dtype=np.int64)]
-    s = np.sort(tris, axis=1)
-    ok = np.all(s[:, 1:] != s[:, :-1], axis=1)
-    return v[first], tris[ok]
-
-
 def subdivide(vertices, triangles, size):
     """Split every triangle into k x k similar triangles so no edge exceeds ``size``.
 
@@ -354,10 +302,12 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto"):
         tris.append(t + offset)
         groups.append(np.full(len(v), fi))
         offset += len(v)
-    v, t = weld_by_position(
-        np.concatenate(verts), np.concatenate(tris), np.concatenate(groups), WELD_RELATIVE_TOLERANCE * max(diag, 1.0)
-    )
-    return v, t, defl
+    # faces are welded by position, but never inside one face (groups), so a seam cut there
+    # stays cut; the two sides can still meet through a node of another face (a slit's end)
+    v = np.concatenate(verts)
+    w = weld_points(v, WELD_RELATIVE_TOLERANCE * max(diag, 1.0), groups=np.concatenate(groups), exact=False)
+    t, _ = drop_collapsed(np.concatenate(tris), w.index)
+    return v[w.first], t, defl
 
 
 def _orient_like_face(face, v, t):

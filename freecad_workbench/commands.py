@@ -5,18 +5,9 @@ from __future__ import annotations
 import FreeCAD as App
 import FreeCADGui as Gui
 
-from . import icon
+from .common import icon, report_error
 
 COMMAND_NAMES = ["RREO_Flatten", "RREO_ExportDXF"]
-
-
-def report_error(title, exc):
-    """Show an error in the report view and in a dialog (never only a console traceback)."""
-    App.Console.PrintError(f"{title}: {exc}\n")
-    if App.GuiUp:
-        from PySide2 import QtWidgets
-
-        QtWidgets.QMessageBox.critical(Gui.getMainWindow(), title, str(exc))
 
 
 def selected_faces():
@@ -54,6 +45,7 @@ class FlattenCommand(_Command):
         return any(n.startswith("Face") for s in Gui.Selection.getSelectionEx() for n in s.SubElementNames)
 
     def Activated(self):
+        from . import feature
         from .taskpanel import FlattenTaskPanel
 
         source = selected_faces()
@@ -61,7 +53,7 @@ class FlattenCommand(_Command):
             report_error("Flatten faces", "select one or more faces first")
             return
         try:
-            FlattenTaskPanel.start_new(source)
+            FlattenTaskPanel.start_new(source, feature.create)
         except Exception as exc:  # shown to the user, the transaction is aborted by the panel
             report_error("Flatten faces", exc)
 

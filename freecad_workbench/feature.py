@@ -16,6 +16,7 @@ import numpy as np
 import FreeCAD as App
 
 from rreo_core.errors import InputError
+from rreo_core.outline import DEFAULT_TOLERANCE_MM
 
 #: Proxy type tag, stored in files.
 TYPE = "RREO::FlatBlank"
@@ -24,7 +25,7 @@ INIT_CHOICES = ["auto", "lscm", "floater"]
 MODE_CHOICES = ["fast", "paper"]
 OUTLINE_MODES = ["lines", "bsplines"]
 #: Default chord deviation when simplifying the outline for Shape, Sketch and DXF (mm).
-DEFAULT_OUTLINE_TOLERANCE_MM = 0.01
+DEFAULT_OUTLINE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
 #: Progress of a solve is shown after this many seconds ...
 PROGRESS_DELAY_S = 1.0
 #: ... and then at most this often.
@@ -173,16 +174,14 @@ class FlatBlank:
 
     def execute(self, obj):
         """Mesh the source faces, develop them, and rebuild Shape, results and Sketch."""
-        from rreo_core.blank import develop
+        from rreo_core.cad import develop_cad_meshes
+        from rreo_core.outline import simplify_outline
 
         meshes, sources = self.meshes(obj)
-        # repair=False: the adapter's mesh is already welded and oriented, and the engine's
-        # repair would weld the intentionally cut seams shut again
-        blank = develop(meshes, repair=False, force=bool(obj.Force), sources=sources,
-                        progress=SolverProgress(obj.Label), **self.solver_options(obj))
+        blank = develop_cad_meshes(meshes, force=bool(obj.Force), sources=sources,
+                                   progress=SolverProgress(obj.Label), **self.solver_options(obj))
         self._meshes, self._blank = meshes, blank
-        tol = float(obj.OutlineTolerance)
-        loops = simplified_loops(blank.outline, tol)
+        loops = simplify_outline(blank.outline, float(obj.OutlineTolerance)).loops
         obj.Shape = outline_shape(loops)
         self._set_results(obj, blank, meshes)
         if obj.Sketch is not None:
@@ -202,6 +201,11 @@ class FlatBlank:
         obj.Elements = int(sum(mm.n_elements for mm in meshes))
         obj.Warnings = [str(w) for w in blank.warnings]
 
+    @property
+    def last_blank(self):
+        """The engine's Blank of the last recompute, or None (none since the file was opened)."""
+        return self._blank
+
     def blank(self, obj):
         """The engine's Blank of the last recompute (recomputing when none is cached)."""
         if self._blank is None:
@@ -211,31 +215,26 @@ class FlatBlank:
 
 
 # ----------------------------------------------------------------------------- geometry
-def simplified_loops(outline, tolerance):
-    """[(points (k, 2) float, is_outer, part)] of the outline, simplified within ``tolerance``."""
-    from rreo_core.outline import simplify_closed
-
-    out = []
-    for lp in outline.loops:  # one iteration per loop
-        keep = simplify_closed(lp.points, tolerance)
-        out.append((lp.points[keep], lp.is_outer, lp.part))
-    return out
-
-
 def _vectors(points):
     return [App.Vector(float(x), float(y), 0.0) for x, y in points]
 
 
 def outline_shape(loops):
-    """Flat faces with holes on the XY plane, one per part (a compound when several)."""
+    """Flat faces with holes on the XY plane, one per part (a compound when several).
+
+    Parameters
+    ----------
+    loops : sequence of rreo_core.outline.Loop
+        The simplified loops (:func:`rreo_core.outline.simplify_outline`).
+    """
     import Part
 
     faces = []
     by_part = {}
-    for pts, is_outer, part in loops:  # one iteration per loop
-        v = _vectors(pts)
+    for lp in loops:  # one iteration per loop
+        v = _vectors(lp.points)
         wire = Part.makePolygon(v + v[:1])
-        by_part.setdefault(part, []).append((is_outer, wire))
+        by_part.setdefault(lp.part, []).append((lp.is_outer, wire))
     for part, wires in by_part.items():  # one iteration per part
         # the bullseye face maker nests holes inside their outer wire
         made = Part.makeFace([w for _, w in wires], "Part::FaceMakerBullseye")
@@ -259,7 +258,7 @@ def fill_sketch(sketch, loops, mode="lines"):
     Parameters
     ----------
     sketch : Sketcher::SketchObject
-    loops : list of (points (k, 2), is_outer, part)
+    loops : sequence of rreo_core.outline.Loop
     mode : {"lines", "bsplines"}
         ``"bsplines"`` interpolates a B-spline between consecutive corners of a loop
         (straight pieces of two points stay lines).
@@ -269,7 +268,8 @@ def fill_sketch(sketch, loops, mode="lines"):
 
     sketch.deleteAllGeometry()
     geo, cons = [], []
-    for pts, _, _ in loops:  # one iteration per loop
+    for lp in loops:  # one iteration per loop
+        pts = lp.points
         k = len(pts)
         first = len(geo)
         if mode == "bsplines":

@@ -10,8 +10,7 @@ import FreeCAD as App
 import FreeCADGui as Gui
 from PySide2 import QtWidgets
 
-from . import feature, recompute_blank
-from .commands import report_error
+from .common import recompute_blank, report_error
 
 #: The panel on screen, if any (macros and the GUI test accept it through this).
 ACTIVE = None
@@ -78,11 +77,16 @@ class FlattenTaskPanel:
 
     # ------------------------------------------------------------------ entry points
     @classmethod
-    def start_new(cls, source):
+    def start_new(cls, source, create):
+        """Create a blank with ``create(source, doc=doc)`` (``feature.create``) and edit it.
+
+        The creator comes as an argument so that this panel, which the blank's view provider
+        opens, does not import the feature module back.
+        """
         doc = source[0][0].Document
         doc.openTransaction("Flatten faces")
         try:
-            obj = feature.create(source, doc=doc)
+            obj = create(source, doc=doc)
         except Exception:
             doc.abortTransaction()
             raise

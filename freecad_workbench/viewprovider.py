@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import icon
+from .common import icon
 
 #: Area strain (|A_flat/A_3d - 1|) shown at full colour by the strain map.
 STRAIN_COLOUR_LIMIT = 0.01
@@ -66,7 +66,7 @@ class ViewProviderFlatBlank:
         if sw is None:
             return
         sw.removeAllChildren()
-        blank = getattr(vobj.Object.Proxy, "_blank", None)
+        blank = getattr(vobj.Object.Proxy, "last_blank", None)
         if not getattr(vobj, "StrainColors", False) or blank is None:
             sw.whichChild = -1
             return
