@@ -148,7 +148,7 @@ def cad_bodies(path, faces=None):
     from OCP.TopExp import TopExp_Explorer
 
     from .cad import load_shape, parse_face_list
-    from .cad.occ import face_map
+    from .cad.shapes import face_map
 
     shape = load_shape(path)
     fmap = face_map(shape)

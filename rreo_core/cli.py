@@ -429,18 +429,21 @@ def cmd_flatten(args):
     t0 = time.perf_counter()
     opts = options_from_args(args)
     meshes, labels, extra = _load(args, opts)
-    from .blank import develop
-
     # the JSON says what the user asked for, before the CLI's own resolutions below
     extra["options"] = opts.to_dict()
     prog = Progress(not args.quiet, tol=opts.tol, max_iter=opts.max_iter)
     try:
-        # CAD meshes are welded by topology and cut at seams on purpose (info["exact"]): the
-        # mesh repair's positional weld would close those cuts again
-        exact = bool(extra["input"].get("exact", False))
-        repair = (not exact) if opts.repair is None else opts.repair
         # force=True: a failing blank is still needed for its --json and --report
-        blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
+        if extra["input"]["kind"] == "cad":
+            from .cad import develop_cad_meshes
+
+            repair = False if opts.repair is None else opts.repair
+            blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels)
+        else:
+            from .blank import develop
+
+            repair = True if opts.repair is None else opts.repair
+            blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
     finally:
         prog.close()
     blank.time_s = time.perf_counter() - t0

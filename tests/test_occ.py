@@ -1,4 +1,4 @@
-"""B-rep meshing of selected faces (rreo_core.cad.occ): welds on shared edges, deflection, seams."""
+"""B-rep meshing of selected faces (rreo_core.cad.meshing, rreo_core.cad.occmesh): welds on shared edges, deflection, seams."""
 
 from __future__ import annotations
 

@@ -16,12 +16,16 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from ..blank import Blank, develop
+from ..blank import Blank
 from ..errors import CadError
 from ..options import FlattenOptions, cadquery_keywords
+from ..outline import DEFAULT_TOLERANCE_MM, simplify_outline
+from .meshing import develop_cad_meshes, mesh_faces
+from .shapes import face_map, load_shape, parse_face_list
 
-#: Default chord tolerance (mm) when turning outline polylines into CadQuery wires.
-DEFAULT_WIRE_TOLERANCE_MM = 0.01
+#: Default chord tolerance (mm) when turning outline polylines into CadQuery wires: the
+#: outline's own default, as for the DXF and FreeCAD geometry.
+DEFAULT_WIRE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
 
 
 def _cq():
@@ -43,8 +47,9 @@ class CadBlank(Blank):
     def to_cq(self, tolerance: float = DEFAULT_WIRE_TOLERANCE_MM):
         """The flat blank as CadQuery geometry in the XY plane, holes included.
 
-        Each loop becomes a closed polyline wire (simplified within ``tolerance`` mm) and
-        each part one ``cq.Face.makeFromWires(outer, holes)``.
+        Each loop becomes a closed polyline wire (simplified within ``tolerance`` mm by
+        :func:`rreo_core.outline.simplify_outline`) and each part one
+        ``cq.Face.makeFromWires(outer, holes)``.
 
         Returns
         -------
@@ -53,17 +58,14 @@ class CadBlank(Blank):
             either is ready to ``extrude`` to the sheet thickness.
         """
         cq = _cq()
-        from ..outline import simplify_closed
-
         faces = []
         by_part = {}
-        for lp in self.outline.loops:
+        for lp in simplify_outline(self.outline, tolerance).loops:
             by_part.setdefault(lp.part, []).append(lp)
         for part in sorted(by_part):  # one iteration per part
             wires_out, wires_in = None, []
             for lp in by_part[part]:  # one iteration per loop
-                pts = lp.points[simplify_closed(lp.points, tolerance)]
-                wire = cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in pts], close=True)
+                wire = cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in lp.points], close=True)
                 if lp.is_outer:
                     wires_out = wire
                 else:
@@ -80,8 +82,6 @@ class CadBlank(Blank):
 def _as_topods(shape):
     """(TopoDS_Shape, cq.Shape or None, pre-selected faces or None) of any accepted input."""
     if isinstance(shape, (str, os.PathLike)):
-        from . import load_shape
-
         return load_shape(shape), None, None
     cq = _cq()
     if isinstance(shape, cq.Workplane):
@@ -125,8 +125,6 @@ def _has_solid(wp) -> bool:
 
 def _numbers_of(topo, faces):
     """1-based face numbers of cq.Face / TopoDS_Face objects inside ``topo``."""
-    from .occ import face_map
-
     fmap = face_map(topo)
     out = []
     for f in faces:  # one iteration per selected face
@@ -153,8 +151,6 @@ def select_faces(shape, faces=None):
     CadError
         A selector that matches no face, a number out of range.
     """
-    from .occ import parse_face_list
-
     topo, cqshape, picked = _as_topods(shape)
     if faces is None:
         return topo, (_numbers_of(topo, picked) if picked is not None else None)
@@ -224,16 +220,12 @@ def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, p
     QualityError
         The blank fails its quality certificate.
     """
-    from .occ import mesh_faces
-
     opts = FlattenOptions.build(options, allowed=cadquery_keywords(), **kwargs)
     topo, numbers = select_faces(shape, faces)
     meshes, info = mesh_faces(topo, numbers, **opts.mesh_kwargs())
     sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
-    # the CAD meshes are welded by topology with their seams cut (info["exact"]): the
-    # engine's position weld would close the seams again
-    repair = (not info.get("exact", False)) if opts.repair is None else opts.repair
-    blank = develop(meshes, options=opts, repair=repair, sources=sources, progress=progress)
+    repair = False if opts.repair is None else opts.repair  # CAD meshes: see develop_cad_meshes
+    blank = develop_cad_meshes(meshes, options=opts, repair=repair, sources=sources, progress=progress)
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
     out.info = dict(out.info)
     out.info.update(
