@@ -1,17 +1,13 @@
-<<<<<<< HEAD
 """The blank's outline: outer loops CCW, holes CW, areas and lengths, vertex ids, simplification."""
 
 from __future__ import annotations
-=======
-"""The blank's outline and its simplification for output geometry (rreo_core.outline)."""
->>>>>>> dedupe
 
 import numpy as np
 import pytest
 
-<<<<<<< HEAD
 from rreo_core import Outline, SurfaceMesh, outline
-from rreo_core.outline import polygon_area, polygon_length, simplify_closed
+from rreo_core.arcfit import chord_deviation
+from rreo_core.outline import Loop, polygon_area, polygon_length, simplify_closed, simplify_outline
 
 from surfaces import as_kind, grid_quads
 
@@ -108,9 +104,9 @@ def test_simplify_closed_keeps_corners_and_spikes():
     spike = np.array([[0, 0], [1, 0], [2, 0], [5, 0], [2, 0.001], [2, 1], [0, 1]], dtype=float)
     assert 3 in simplify_closed(spike, 0.01)
     np.testing.assert_array_equal(simplify_closed(sq, 0.0), np.arange(len(sq)))
-=======
-from rreo_core.formats.dxf import simplification_deviation
-from rreo_core.outline import Loop, Outline, simplify_closed, simplify_outline
+
+
+# -- simplify_outline: the one place loops become output polylines ---------------------------
 
 
 def polygon(n, radius, centre=(0.0, 0.0), ccw=True):
@@ -139,7 +135,7 @@ def test_simplified_loops_stay_within_the_tolerance_of_the_original(tol):
         kept = np.flatnonzero(np.isin(a.vertex_ids, b.vertex_ids))
         np.testing.assert_array_equal(a.points[kept], b.points)  # a subset, in loop order
         np.testing.assert_array_equal(kept, simplify_closed(a.points, tol))
-        assert simplification_deviation(a.points, kept) <= tol
+        assert chord_deviation(a.points, kept) <= tol
         assert 3 <= len(b.points) <= len(a.points)
         assert np.sign(b.signed_area) == np.sign(a.signed_area)
 
@@ -154,4 +150,3 @@ def test_simplification_drops_collinear_points_and_zero_tolerance_keeps_all():
     for a, b in zip(o.loops, z.loops):
         np.testing.assert_array_equal(a.points, b.points)
         np.testing.assert_array_equal(a.vertex_ids, b.vertex_ids)
->>>>>>> dedupe
