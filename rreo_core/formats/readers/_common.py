@@ -16,8 +16,8 @@ import numpy as np
 from ...errors import FileFormatError
 
 #: ASCII whitespace, the token separator of every text format (what ``bytes.split()`` uses).
-_WS = np.zeros(256, dtype=bool)
-_WS[list(b" \t\r\n\x0b\x0c")] = True
+WHITESPACE_BYTES = np.zeros(256, dtype=bool)
+WHITESPACE_BYTES[list(b" \t\r\n\x0b\x0c")] = True
 
 #: Largest absolute vertex index accepted in any file (far beyond any real mesh; keeps
 #: int64 arithmetic and float -> int conversion exact).
@@ -89,7 +89,7 @@ def numbers_per_line(src: Source, text: bytes, first_line=None, what="number"):
     n_lines = newlines.size + 1
     if b.size == 0:
         return np.zeros(0), np.zeros(n_lines, dtype=np.int64)
-    tok = ~_WS[b]
+    tok = ~WHITESPACE_BYTES[b]
     starts = np.flatnonzero(tok[1:] & ~tok[:-1]) + 1
     if tok[0]:
         starts = np.concatenate(([0], starts))
@@ -407,7 +407,7 @@ def fixed_field_values(matrix: np.ndarray, widths):
         col += w
         if not _NUMBER_BYTES[f].all():
             return None
-        f[_WS[f].all(axis=1), w - 1] = ord("0")  # a blank field is 0
+        f[WHITESPACE_BYTES[f].all(axis=1), w - 1] = ord("0")  # a blank field is 0
         try:
             out[:, k] = f.view(f"S{w}").ravel().astype(np.float64)
         except ValueError:  # e.g. two numbers in one field
@@ -437,7 +437,7 @@ def fixed_fields_text(matrix: np.ndarray, widths, blank: bytes = b"0") -> bytes:
     col = 0
     for w in widths:
         f = matrix[:, col : col + w].copy()
-        empty = np.all(_WS[f] | (f == 0), axis=1)
+        empty = np.all(WHITESPACE_BYTES[f] | (f == 0), axis=1)
         f[empty, w - 1] = blank[0]
         pieces.append(f)
         pieces.append(np.full((matrix.shape[0], 1), ord(" "), dtype=np.uint8))

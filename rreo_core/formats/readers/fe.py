@@ -20,7 +20,7 @@ from ._common import (
     Source,
     as_indices,
     check_finite,
-    _WS,
+    WHITESPACE_BYTES,
     collapse_degenerate_quads,
     any_in_spans,
     fixed_field_values,
@@ -553,7 +553,7 @@ def _free_fields_into(out, b, starts, ends):
     keep = (before_in_line(byte == ord("$")) == 0) & (byte != ord("$"))
     field = before_in_line(byte == ord(","))
     keep &= (byte != ord(",")) & (field < _FREE_FIELDS)
-    solid = keep & ~_WS[byte]
+    solid = keep & ~WHITESPACE_BYTES[byte]
     group = row * _FREE_FIELDS + np.minimum(field, _FREE_FIELDS - 1)  # (later fields are not kept)
     g_solid = group[solid]  # non-decreasing: bytes in line order, fields in order
     p_solid = pos[solid]
