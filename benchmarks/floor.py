@@ -50,30 +50,40 @@ def best_of(fn, n):
     return min(ts), statistics.median(ts)
 
 
-def machine_rates():
-    from rreo_core.numerics import linalg
-
+def _blas_rates():
+    """dgemm time and gemv time over 400 MB in this process, best of 5 each."""
     a = np.random.default_rng(0).random((2000, 2000))
     b = np.random.default_rng(1).random((2000, 2000))
     x = np.random.default_rng(2).random(50_000_000)  # 400 MB
     A = x.reshape(5000, 10000)
     v = np.ones(10000)
     a @ b
-    t2, _ = best_of(lambda: a @ b, 5)
+    t, _ = best_of(lambda: a @ b, 5)
+    g, _ = best_of(lambda: A @ v, 5)
     s, _ = best_of(lambda: x.sum(), 5)
-    g2, _ = best_of(lambda: A @ v, 5)
-    with linalg.serial_numpy_blas():
-        a @ b
-        t1, _ = best_of(lambda: a @ b, 5)
-        g1, _ = best_of(lambda: A @ v, 5)
+    return t, g, s, x.nbytes
+
+
+def machine_rates():
+    """The machine's BLAS on two threads here and on one in a child process
+    (``OPENBLAS_NUM_THREADS=1``: the library no longer sets numpy's thread count)."""
+    import json
+    import os
+    import subprocess
+
+    t2, g2, s, nbytes = _blas_rates()
+    code = f"import json, sys; sys.path.insert(0, {os.path.dirname(os.path.abspath(__file__))!r}); " \
+           "import floor; print(json.dumps(floor._blas_rates()))"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    t1, g1, _, _ = json.loads(out.stdout.strip().splitlines()[-1])
     return dict(dgemm1=2 * 2000 ** 3 / t1 / 1e9, dgemm2=2 * 2000 ** 3 / t2 / 1e9,
-                sum_bw=x.nbytes / s / 1e9, gemv1_bw=x.nbytes / g1 / 1e9, gemv2_bw=x.nbytes / g2 / 1e9)
+                sum_bw=nbytes / s / 1e9, gemv1_bw=nbytes / g1 / 1e9, gemv2_bw=nbytes / g2 / 1e9)
 
 
 def measure(surface, kind, n_elements, repeat, n_prim):
     from rreo_core import solver
     from rreo_core.numerics import linalg
-    from rreo_core.numerics.heap import heap_reuse
 
     mesh = scale.make_mesh(surface, kind, n_elements)
     captured = {}
@@ -116,25 +126,25 @@ def measure(surface, kind, n_elements, repeat, n_prim):
     from sksparse.cholmod import analyze  # the solver's backend at this size
 
     K = captured["K"]
-    with heap_reuse(), linalg.serial_openmp(), linalg.serial_numpy_blas():
-        sym = analyze(K, ordering_method=captured["ordering"])
-        out["analyze"], _ = best_of(lambda: analyze(K, ordering_method=captured["ordering"]), n_prim)
-        out["numeric"], _ = best_of(lambda: sym.cholesky(K), n_prim)
-        f = sym.cholesky(K)
-        L = f.L()
-        cc = np.diff(L.indptr).astype(np.float64)
-        out["flops"] = float((cc ** 2).sum())
-        out["L_nnz"] = int(L.nnz)
-        del L
-        b = np.random.default_rng(3).random(K.shape[0])
-        out["solve_raw"], _ = best_of(lambda: f(b), n_prim)
-        S, P = captured["solver"], captured["P"]
-        with concurrent.futures.ThreadPoolExecutor(S.n_threads) as pool:
-            S.pool = pool if S.n_threads > 1 else None
-            out["forces"], _ = best_of(lambda: S.forces(P), n_prim)
-            out["forces_k"], _ = best_of(lambda: S.forces(P, with_stiffness=True, stiffness_on="registered"),
-                                         n_prim)
-            S.pool = None
+    # the primitives as the solver runs them (the library sets no process-wide thread counts)
+    sym = analyze(K, ordering_method=captured["ordering"])
+    out["analyze"], _ = best_of(lambda: analyze(K, ordering_method=captured["ordering"]), n_prim)
+    out["numeric"], _ = best_of(lambda: sym.cholesky(K), n_prim)
+    f = sym.cholesky(K)
+    L = f.L()
+    cc = np.diff(L.indptr).astype(np.float64)
+    out["flops"] = float((cc ** 2).sum())
+    out["L_nnz"] = int(L.nnz)
+    del L
+    b = np.random.default_rng(3).random(K.shape[0])
+    out["solve_raw"], _ = best_of(lambda: f(b), n_prim)
+    S, P = captured["solver"], captured["P"]
+    with concurrent.futures.ThreadPoolExecutor(S.n_threads) as pool:
+        S.pool = pool if S.n_threads > 1 else None
+        out["forces"], _ = best_of(lambda: S.forces(P), n_prim)
+        out["forces_k"], _ = best_of(lambda: S.forces(P, with_stiffness=True, stiffness_on="registered"),
+                                     n_prim)
+        S.pool = None
     out["threads"] = S.n_threads
     return out
 

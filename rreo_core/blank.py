@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from .errors import InputError, QualityError
+from .layout import side_by_side
 from .mesh import SurfaceMesh
 from .outline import Outline, outline
 from .solver import FlatResult, flatten
@@ -168,16 +169,13 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
     DXF looks like the part seen from above.
     """
     from .initial import _plane_basis, average_normal
-    from .local import register
+    from .local import rigid_fit
 
     e1, e2 = _plane_basis(average_normal(mesh))
     ok = np.isfinite(uv).all(axis=1)
     p = np.stack([mesh.vertices[ok] @ e1, mesh.vertices[ok] @ e2], axis=1)
-    q = uv[ok]
-    pc, qc = p.mean(axis=0), q.mean(axis=0)
-    _, R = register((q - qc)[None], p[None])  # the same rigid registration as eq. (1)-(4)
-    R = R[0]
-    return np.hstack([R, (pc - R @ qc)[:, None]])
+    R, t = rigid_fit(uv[ok], p)  # the same rigid registration as eq. (1)-(4)
+    return np.hstack([R, t[:, None]])
 
 
 def _attempt(mesh, options, progress):
@@ -278,16 +276,16 @@ def develop(
         parts.append((sub, r, ol, src))
         certs.append(cert)
     # place the parts left to right as seen from the top, bottom-aligned at y = 0
-    placed = []
-    x = 0.0
-    for sub, r, ol, src in parts:
+    views, bounds = [], []
+    for sub, r, ol, _ in parts:
         bid = np.concatenate([lp.vertex_ids for lp in ol.outer])
         T = view_transform(sub, r.uv)
-        uvp = r.uv @ T[:, :2].T + T[:, 2]
-        lo = np.nanmin(uvp[bid], axis=0)
-        hi = np.nanmax(uvp[bid], axis=0)
-        T[:, 2] += np.array([x - lo[0], -lo[1]])
-        x += hi[0] - lo[0] + PART_GAP_MM
+        uvp = (r.uv @ T[:, :2].T + T[:, 2])[bid]
+        views.append(T)
+        bounds.append(np.concatenate([np.nanmin(uvp, axis=0), np.nanmax(uvp, axis=0)]))
+    placed = []
+    for (sub, r, ol, src), T, off in zip(parts, views, side_by_side(np.array(bounds).reshape(-1, 4), PART_GAP_MM)):
+        T[:, 2] += off
         R, t = T[:, :2], T[:, 2]
         olp = Outline(tuple(dataclasses.replace(lp, points=lp.points @ R.T + t) for lp in ol.loops))
         placed.append(BlankPart(sub, r, T, olp, src))

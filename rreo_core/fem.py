@@ -1,10 +1,23 @@
-"""Plane-stress linear-elastic element stiffness (paper eq. 5-6) and sparse assembly (eq. 7).
+"""Plane-stress linear-elastic elements (paper eq. 5-7): stiffness, forces, assembly.
 
-Element stiffness matrices are computed for whole blocks at once: ``(m, 6, 6)`` for the
-3-node constant-strain triangle (CST) and ``(m, 8, 8)`` for the 4-node isoparametric
-quadrilateral (Q4) with 2x2 Gauss points.  Degrees of freedom are interleaved per node:
-``(x0, y0, x1, y1, ...)``.  Young's modulus and thickness are constant factors that cancel
-in ``K q = theta F`` and are set to 1.
+The element kernels work on whole blocks in structure-of-arrays layout: coordinates are
+``(k, m)`` arrays, one row per local node, one column per element, x and y apart (sums
+over the k nodes are then k - 1 contiguous row additions).  The 3-node constant-strain
+triangle (CST) and the 4-node isoparametric quadrilateral (Q4, 2x2 Gauss points):
+
+- :func:`plane_stress`: the elasticity matrix D of eq. (5);
+- :func:`cst_stiffness`, :func:`q4_stiffness` (:func:`stiffness`): ``k^e = int B^T D B``,
+  eq. (6), as (k, k, m) component blocks;
+- :func:`cst_forces`, :func:`q4_forces` (:func:`forces`): ``F^e = k^e q^e``, eq. (6),
+  without forming ``k^e``;
+- :func:`cst_residual_forces`, :func:`q4_residual_forces` (:func:`residual_forces`): the
+  same ``F^e`` for ``q^e = E'' - E_t`` straight from the rigid fit's rotation;
+- :class:`Assembler`: ``K = sum k^e`` and ``F_in = sum F^e`` (eq. 7) into global arrays,
+  degrees of freedom interleaved per node ``(x0, y0, x1, y1, ...)``.
+
+Young's modulus and thickness are constant factors that cancel in ``K q = theta F`` and are
+set to 1.  ``tests/oracles.py`` holds the textbook ``(m, 2k, 2k)`` matrices these are
+tested against.
 """
 
 from __future__ import annotations
@@ -12,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .errors import InputError
 from .numerics.keysort import argsort_keys
 
 #: Gauss points of the 2x2 rule on [-1, 1]^2 (weights are all 1).
@@ -20,44 +34,11 @@ GAUSS_2X2 = np.array([[-_G, -_G], [_G, -_G], [_G, _G], [-_G, _G]])
 
 
 def plane_stress(nu: float) -> np.ndarray:
-    """(3, 3) plane-stress elasticity matrix D for E = 1 (Voigt order xx, yy, 2xy)."""
+    """Eq. (5): the (3, 3) plane-stress elasticity matrix D for E = 1 (Voigt order xx, yy, 2xy)."""
     if not (0.0 <= nu < 1.0):
-        raise ValueError(f"Poisson's ratio must satisfy 0 <= nu < 1 (plane stress), got {nu}")
+        raise InputError(f"Poisson's ratio must satisfy 0 <= nu < 1 (plane stress), got {nu}")
     c = 1.0 / (1.0 - nu * nu)
     return c * np.array([[1.0, nu, 0.0], [nu, 1.0, 0.0], [0.0, 0.0, 0.5 * (1.0 - nu)]])
-
-
-def cst_stiffness(x: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Stiffness of constant-strain triangles.
-
-    Parameters
-    ----------
-    x : (m, 3, 2) float
-        Node positions of each triangle (the geometry the stiffness is built on).
-    D : (3, 3) float
-        Elasticity matrix.
-
-    Returns
-    -------
-    (m, 6, 6) float
-        ``k = A B^T D B`` (thickness 1); symmetric positive semi-definite with the three
-        rigid-body modes of ``x`` as its null space (for a non-degenerate triangle).
-    """
-    x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
-    b = np.stack([x1[:, 1] - x2[:, 1], x2[:, 1] - x0[:, 1], x0[:, 1] - x1[:, 1]], axis=1)
-    c = np.stack([x2[:, 0] - x1[:, 0], x0[:, 0] - x2[:, 0], x1[:, 0] - x0[:, 0]], axis=1)
-    a2 = (x1[:, 0] - x0[:, 0]) * (x2[:, 1] - x0[:, 1]) - (x2[:, 0] - x0[:, 0]) * (x1[:, 1] - x0[:, 1])
-    m = len(x)
-    B = np.zeros((m, 3, 6))
-    B[:, 0, 0::2] = b
-    B[:, 1, 1::2] = c
-    B[:, 2, 0::2] = c
-    B[:, 2, 1::2] = b
-    # B holds 2A * (true B); k = |A| B^T D B / (2A)^2 = B^T D B / (4 |A|)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = 1.0 / (2.0 * np.abs(a2))
-    k = np.swapaxes(B, 1, 2) @ (D @ B)
-    return k * scale[:, None, None]
 
 
 def _q4_shape_derivatives():
@@ -70,132 +51,225 @@ def _q4_shape_derivatives():
     return np.stack([dxi, deta], axis=1)
 
 
-_DN = _q4_shape_derivatives()
+#: Q4 shape-function derivatives at the 2x2 Gauss points, (gauss point, d/dxi or d/deta, node).
+Q4_DN = _q4_shape_derivatives()
 
 
-def q4_stiffness(x: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Stiffness of 4-node isoparametric quadrilaterals, 2x2 Gauss integration.
-
-    Parameters
-    ----------
-    x : (m, 4, 2) float
-        Node positions (cyclic order).
-    D : (3, 3) float
-
-    Returns
-    -------
-    (m, 8, 8) float
-        Symmetric positive semi-definite, null space = the three rigid-body modes.
-    """
-    # Jacobian at each Gauss point: J[m, g] = dN[g] @ x[m]  -> (m, 4, 2, 2)
-    J = np.einsum("gan,mnd->mgad", _DN, x)
-    det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
-    inv = np.empty_like(J)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv[..., 0, 0] = J[..., 1, 1] / det
-        inv[..., 1, 1] = J[..., 0, 0] / det
-        inv[..., 0, 1] = -J[..., 0, 1] / det
-        inv[..., 1, 0] = -J[..., 1, 0] / det
-    # physical derivatives dN/dx = inv(J) @ dN/dxi  -> (m, g, 2, 4)
-    dNx = np.einsum("mgda,gan->mgdn", inv, _DN)
-    m = len(x)
-    B = np.zeros((m, 4, 3, 8))
-    B[:, :, 0, 0::2] = dNx[:, :, 0]
-    B[:, :, 1, 1::2] = dNx[:, :, 1]
-    B[:, :, 2, 0::2] = dNx[:, :, 1]
-    B[:, :, 2, 1::2] = dNx[:, :, 0]
-    kg = np.swapaxes(B, 2, 3) @ ((D @ B) * np.abs(det)[:, :, None, None])
-    return kg.sum(axis=1)
+# --- element kernels, eq. (6) -----------------------------------------------------------
 
 
-def cst_forces(x: np.ndarray, q: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """``k(x) q`` for constant-strain triangles without forming ``k`` (same numbers, O(m)).
+def signed_area(X, Y):
+    """(m,) signed area of (k, m) polygons (shoelace)."""
+    k = X.shape[0]
+    if k == 3:
+        return 0.5 * ((X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0]))
+    return 0.5 * ((X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0]))
 
-    Parameters
-    ----------
-    x : (m, 3, 2) float
-        Geometry the stiffness is built on.
-    q : (m, 3, 2) float
-        Nodal displacements.
-    D : (3, 3) float
 
-    Returns
-    -------
-    (m, 3, 2) float
-        Nodal forces ``|A| B^T D B q``.
-    """
-    x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
-    b = np.stack([x1[:, 1] - x2[:, 1], x2[:, 1] - x0[:, 1], x0[:, 1] - x1[:, 1]], axis=1)
-    c = np.stack([x2[:, 0] - x1[:, 0], x0[:, 0] - x2[:, 0], x1[:, 0] - x0[:, 0]], axis=1)
-    a2 = (x1[:, 0] - x0[:, 0]) * (x2[:, 1] - x0[:, 1]) - (x2[:, 0] - x0[:, 0]) * (x1[:, 1] - x0[:, 1])
-    u, v = q[..., 0], q[..., 1]
-    exx = np.einsum("mi,mi->m", b, u)
-    eyy = np.einsum("mi,mi->m", c, v)
-    gxy = np.einsum("mi,mi->m", c, u) + np.einsum("mi,mi->m", b, v)
-    # B holds 2A x the true B: stress from (2A) eps, forces |A| B^T sigma / (2A)^2
-    sxx = D[0, 0] * exx + D[0, 1] * eyy
-    syy = D[1, 0] * exx + D[1, 1] * eyy
-    sxy = D[2, 2] * gxy
+def min_corner_cross(X, Y):
+    """(m,) smallest corner cross product (next - p) x (prev - p) of (k, m) polygons."""
+    k = X.shape[0]
+    out = None
+    for i in range(k):  # over the k corners
+        n, p = (i + 1) % k, (i - 1) % k
+        c = (X[n] - X[i]) * (Y[p] - Y[i]) - (Y[n] - Y[i]) * (X[p] - X[i])
+        out = c if out is None else np.minimum(out, c)
+    return out
+
+
+def _stress(exx, eyy, gxy, w, D):
+    """Plane-stress stresses (sxx, syy, sxy) of the strains, times the weight ``w``."""
+    return (D[0, 0] * exx + D[0, 1] * eyy) * w, (D[1, 0] * exx + D[1, 1] * eyy) * w, D[2, 2] * gxy * w
+
+
+def _cst_gradients(X, Y):
+    """CST shape-function gradients times 2A, ``b`` (d/dx) and ``g`` (d/dy), (3, m) each;
+    twice the signed area ``a2`` and the weight ``1 / (2 |a2|)`` (so that ``w b`` etc. are
+    the gradients scaled by the area), (m,) each."""
+    b = np.stack([Y[1] - Y[2], Y[2] - Y[0], Y[0] - Y[1]])
+    g = np.stack([X[2] - X[1], X[0] - X[2], X[1] - X[0]])
+    a2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
     with np.errstate(divide="ignore", invalid="ignore"):
         w = 1.0 / (2.0 * np.abs(a2))
-    fx = (b * sxx[:, None] + c * sxy[:, None]) * w[:, None]
-    fy = (c * syy[:, None] + b * sxy[:, None]) * w[:, None]
-    return np.stack([fx, fy], axis=2)
+    return b, g, a2, w
 
 
-def q4_forces(x: np.ndarray, q: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """``k(x) q`` for Q4 quadrilaterals (2x2 Gauss) without forming ``k``.
-
-    Parameters
-    ----------
-    x, q : (m, 4, 2) float
-    D : (3, 3) float
+def cst_forces(X, Y, qx, qy, D):
+    """Eq. (6) for CST: nodal forces ``k(x) q = |A| B^T D B q`` of the displacements ``q``,
+    with ``k`` built on the triangles ``X, Y``, (3, m) layout.
 
     Returns
     -------
-    (m, 4, 2) float
+    fx, fy : (3, m) float
     """
-    J = np.einsum("gan,mnd->mgad", _DN, x)  # (m, g, 2, 2)
-    det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        i00, i11 = J[..., 1, 1] / det, J[..., 0, 0] / det
-        i01, i10 = -J[..., 0, 1] / det, -J[..., 1, 0] / det
-    # dN/dx, dN/dy at every Gauss point: (m, g, 4)
-    dx = i00[..., None] * _DN[None, :, 0, :] + i01[..., None] * _DN[None, :, 1, :]
-    dy = i10[..., None] * _DN[None, :, 0, :] + i11[..., None] * _DN[None, :, 1, :]
-    u, v = q[..., 0], q[..., 1]
-    exx = np.einsum("mgn,mn->mg", dx, u)
-    eyy = np.einsum("mgn,mn->mg", dy, v)
-    gxy = np.einsum("mgn,mn->mg", dy, u) + np.einsum("mgn,mn->mg", dx, v)
-    w = np.abs(det)
-    sxx = (D[0, 0] * exx + D[0, 1] * eyy) * w
-    syy = (D[1, 0] * exx + D[1, 1] * eyy) * w
-    sxy = D[2, 2] * gxy * w
-    fx = np.einsum("mgn,mg->mn", dx, sxx) + np.einsum("mgn,mg->mn", dy, sxy)
-    fy = np.einsum("mgn,mg->mn", dy, syy) + np.einsum("mgn,mg->mn", dx, sxy)
-    return np.stack([fx, fy], axis=2)
+    b, c, _, w = _cst_gradients(X, Y)
+    exx = (b * qx).sum(axis=0)
+    eyy = (c * qy).sum(axis=0)
+    gxy = (c * qx).sum(axis=0) + (b * qy).sum(axis=0)
+    sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
+    return b * sxx + c * sxy, c * syy + b * sxy
 
 
-def element_forces(kind: str, x: np.ndarray, q: np.ndarray, D: np.ndarray) -> np.ndarray:
+def _q4_gradients(X, Y):
+    """Per Gauss point of the 2x2 rule: shape-function gradients (4, m) and |det J| (m,)."""
+    out = []
+    for g in range(4):  # over the four Gauss points
+        dxi = Q4_DN[g, 0][:, None]
+        deta = Q4_DN[g, 1][:, None]
+        j00 = (dxi * X).sum(axis=0)
+        j01 = (dxi * Y).sum(axis=0)
+        j10 = (deta * X).sum(axis=0)
+        j11 = (deta * Y).sum(axis=0)
+        det = j00 * j11 - j01 * j10
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+        dx = (j11 * inv) * dxi - (j01 * inv) * deta
+        dy = (-j10 * inv) * dxi + (j00 * inv) * deta
+        out.append((dx, dy, np.abs(det)))
+    return out
+
+
+def q4_forces(X, Y, qx, qy, D):
+    """Eq. (6) for Q4: ``k(x) q = sum_g |det J_g| B_g^T D B_g q`` (2x2 Gauss points), (4, m) layout.
+
+    Returns
+    -------
+    fx, fy : (4, m) float
+    """
+    fx = np.zeros_like(X)
+    fy = np.zeros_like(Y)
+    for dx, dy, w in _q4_gradients(X, Y):
+        exx = (dx * qx).sum(axis=0)
+        eyy = (dy * qy).sum(axis=0)
+        gxy = (dy * qx).sum(axis=0) + (dx * qy).sum(axis=0)
+        sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
+        fx += dx * sxx + dy * sxy
+        fy += dy * syy + dx * sxy
+    return fx, fy
+
+
+def forces(kind, X, Y, qx, qy, D):
     """Dispatch to :func:`cst_forces` or :func:`q4_forces`."""
-    return cst_forces(x, q, D) if kind == "tri" else q4_forces(x, q, D)
+    return cst_forces(X, Y, qx, qy, D) if kind == "tri" else q4_forces(X, Y, qx, qy, D)
 
 
-def element_stiffness(kind: str, x: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Dispatch to :func:`cst_stiffness` (``"tri"``) or :func:`q4_stiffness` (``"quad"``)."""
-    return cst_stiffness(x, D) if kind == "tri" else q4_stiffness(x, D)
+def _stiffness_from_gradients(grads, D, out=None):
+    """Eq. (6) as a sum over integration points of ``w B_i^T D B_j``, (k, k, m) component blocks.
 
-
-def rotate_stiffness(k: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """``Rb k Rb^T`` with ``Rb`` the block-diagonal of the (m, 2, 2) rotations ``R``.
-
-    The stiffness of a rigidly rotated element: ``k(R x) = Rb k(x) Rb^T``.
+    ``grads`` is a list of ``(dx, dy, w)`` with (k, m) shape-function gradients and (m,)
+    weights.  Returns ``{(a, b): (k, k, m)}`` for (a, b) in (0, 0), (0, 1), (1, 1), with
+    0 = x and 1 = y; the (1, 0) block is the transpose of (0, 1) (D is symmetric) and is
+    not formed (:meth:`Assembler.assemble_components` does not need it).
+    ``out``: the same dict of (k, k, m) arrays (or views) to write into.  Written with
+    in-place products: at 1e6 elements every (k, k, m) temporary is 72 MB.
     """
-    m, d, _ = k.shape
-    nn = d // 2
-    k4 = k.reshape(m, nn, 2, nn, 2)
-    return np.einsum("mab,mibjc,mdc->miajd", R, k4, R).reshape(m, d, d)
+    k, m = grads[0][0].shape
+    if out is None:
+        out = {key: np.empty((k, k, m)) for key in ((0, 0), (0, 1), (1, 1))}
+    o00, o01, o11 = out[(0, 0)], out[(0, 1)], out[(1, 1)]
+    for g, (dx, dy, w) in enumerate(grads):
+        dxw, dyw = dx * w, dy * w
+        A = dxw[:, None] * dx[None, :]  # w dx_i dx_j
+        B = dyw[:, None] * dy[None, :]  # w dy_i dy_j
+        C = dxw[:, None] * dy[None, :]  # w dx_i dy_j
+        tmp = np.multiply(B, D[2, 2])
+        if g == 0:
+            np.multiply(A, D[0, 0], out=o00)
+            o00 += tmp
+            np.multiply(B, D[1, 1], out=tmp)
+            np.multiply(A, D[2, 2], out=o11)
+            o11 += tmp
+            np.multiply(C.transpose(1, 0, 2), D[2, 2], out=tmp)  # w dy_i dx_j
+            np.multiply(C, D[0, 1], out=o01)
+            o01 += tmp
+        else:
+            o00 += tmp
+            o00 += np.multiply(A, D[0, 0], out=tmp)
+            o11 += np.multiply(B, D[1, 1], out=tmp)
+            o11 += np.multiply(A, D[2, 2], out=tmp)
+            o01 += np.multiply(C.transpose(1, 0, 2), D[2, 2], out=tmp)
+            o01 += np.multiply(C, D[0, 1], out=tmp)
+    return out
 
+
+def cst_stiffness(X, Y, D, out=None):
+    """Eq. (6) for CST: ``k = |A| B^T D B`` as (3, 3, m) component blocks (see :func:`_stiffness_from_gradients`)."""
+    b, c, _, w = _cst_gradients(X, Y)  # w = |A| / (2A)^2 with gradients scaled by 2A
+    return _stiffness_from_gradients([(b, c, w)], D, out)
+
+
+def q4_stiffness(X, Y, D, out=None):
+    """Eq. (6) for Q4: ``k = sum_g |det J_g| B_g^T D B_g`` (2x2 Gauss) as (4, 4, m) component blocks."""
+    return _stiffness_from_gradients(_q4_gradients(X, Y), D, out)
+
+
+def stiffness(kind, X, Y, D, out=None):
+    """Dispatch to :func:`cst_stiffness` or :func:`q4_stiffness`."""
+    return cst_stiffness(X, Y, D, out) if kind == "tri" else q4_stiffness(X, Y, D, out)
+
+
+# --- fused local step: rotation + residual forces without forming q = E'' - E_t ---------
+#
+# With the rest shapes centred (sum_i v_i = 0) the Kabsch sums need no centring of the
+# current element, and the strain of q = R v + centroid - x is (grad of R v) - I, because
+# the shape-function gradients of the current element reproduce its own coordinates
+# (sum_i dN_i/dx x_i = 1, sum_i dN_i/dx y_i = 0, ...).  ``forces`` with the explicit
+# q = E'' - E_t gives the same numbers (to rounding, tested); the solver uses it for the
+# guarded elements, whose stiffness is that of E'' rather than E_t.
+
+#: The same derivatives as (gauss point, node) arrays per xi / eta.
+_DXI = np.ascontiguousarray(Q4_DN[:, 0, :])
+_DETA = np.ascontiguousarray(Q4_DN[:, 1, :])
+
+
+def _dot(a, b):
+    """Column sums of a * b for (k, m) arrays, without the (k, m) temporary."""
+    return np.einsum("km,km->m", a, b)
+
+
+def cst_residual_forces(X, Y, vx, vy, c, s, D):
+    """Eq. (6) for CST with ``q = E'' - E_t``: ``k(E_t) (E'' - E_t)`` from the rigid fit's rotation (c, s)
+    (:func:`rreo_core.local.rigid_rotation`) and the centred rest shapes ``vx, vy``."""
+    b, g, a2, w = _cst_gradients(X, Y)  # a2 = sum_i b_i x_i = sum_i g_i y_i
+    bvx, bvy, gvx, gvy = _dot(b, vx), _dot(b, vy), _dot(g, vx), _dot(g, vy)
+    exx = c * bvx - s * bvy - a2  # 2A * strain components of q
+    eyy = s * gvx + c * gvy - a2
+    gxy = c * gvx - s * gvy + s * bvx + c * bvy
+    sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
+    return b * sxx + g * sxy, g * syy + b * sxy
+
+
+def q4_residual_forces(X, Y, vx, vy, c, s, D):
+    """Eq. (6) for Q4 with ``q = E'' - E_t``: ``k(E_t) (E'' - E_t)`` (2x2 Gauss) from the rotation (c, s).
+
+    All four Gauss points at once: the Jacobians and the gradients of the rotated rest
+    shape are (4 x 4) @ (4, m) products, and so is the scatter back to the nodes.
+    """
+    ux = c * vx - s * vy
+    uy = s * vx + c * vy
+    j00, j01, j10, j11 = _DXI @ X, _DXI @ Y, _DETA @ X, _DETA @ Y  # (gauss, m)
+    det = j00 * j11 - j01 * j10
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / det
+    uxi, ueta, vxi, veta = _DXI @ ux, _DETA @ ux, _DXI @ uy, _DETA @ uy
+    exx = (j11 * uxi - j01 * ueta) * inv - 1.0
+    eyy = (j00 * veta - j10 * vxi) * inv - 1.0
+    gxy = (j00 * ueta - j10 * uxi + j11 * vxi - j01 * veta) * inv
+    w = np.abs(det)
+    sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
+    # f_i = sum_g B_gi^T sigma_g with dN/dx = (j11 dxi - j01 deta) / det, dN/dy = (j00 deta - j10 dxi) / det
+    fx = _DXI.T @ ((j11 * sxx - j10 * sxy) * inv) + _DETA.T @ ((j00 * sxy - j01 * sxx) * inv)
+    fy = _DXI.T @ ((j11 * sxy - j10 * syy) * inv) + _DETA.T @ ((j00 * syy - j01 * sxy) * inv)
+    return fx, fy
+
+
+def residual_forces(kind, X, Y, vx, vy, c, s, D):
+    """Dispatch to :func:`cst_residual_forces` or :func:`q4_residual_forces`."""
+    f = cst_residual_forces if kind == "tri" else q4_residual_forces
+    return f(X, Y, vx, vy, c, s, D)
+
+
+# --- assembly, eq. (7) -------------------------------------------------------------------
 
 def element_dofs(elements: np.ndarray) -> np.ndarray:
     """(m, 2 * nodes) int: interleaved global DOF numbers of each element."""
@@ -322,7 +396,7 @@ class Assembler:
         return self.assemble_components(comps)
 
     def assemble_components(self, comp_blocks) -> sp.csr_matrix:
-        """Assemble from component blocks ``{(a, b): (k, k, m)}`` (``rreo_core.kernels``).
+        """Assemble from component blocks ``{(a, b): (k, k, m)}`` (:func:`stiffness`).
 
         Only the (0, 0), (0, 1) and (1, 1) components are read (the element matrices are
         symmetric: their (1, 0) component is the transpose of (0, 1), and the (0, 0) and
@@ -373,7 +447,7 @@ class Assembler:
         return K
 
     def scatter_vector(self, f_blocks) -> np.ndarray:
-        """Sum element vectors (list of (m, d) or (m, k, 2)) into a global (2n,) vector (eq. 7)."""
+        """Eq. (7): sum element vectors (list of (m, d) or (m, k, 2)) into a global (2n,) vector."""
         dofs = np.concatenate([element_dofs(el).ravel() for el in self.blocks])
         f = np.concatenate([np.asarray(x).reshape(-1) for x in f_blocks])
         return np.bincount(dofs, weights=f, minlength=self.n)

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
-from . import kernels
+from . import fem
 from .numerics import linalg
 from .mesh import QUAD_EDGES, TRI_EDGES, SurfaceMesh
 from .outline import polygon_area, simplify_closed
@@ -292,6 +292,6 @@ def projection(mesh: SurfaceMesh):
         a3 = areas[name]
         X, Y = uv[el, 0].T, uv[el, 1].T
         if name == "quad":  # every corner must stay convex (no bow-tie in projection)
-            ok = ok and bool(np.all(kernels.min_corner_cross(X, Y) > 0))
-        ok = ok and bool(np.all(kernels.signed_area(X, Y) >= PROJECTION_MIN_AREA_RATIO * a3))
+            ok = ok and bool(np.all(fem.min_corner_cross(X, Y) > 0))
+        ok = ok and bool(np.all(fem.signed_area(X, Y) >= PROJECTION_MIN_AREA_RATIO * a3))
     return uv, ok

@@ -3,8 +3,9 @@
 ``rest_shapes`` maps every 3D element isometrically into its own plane once (triangles
 exactly; quads onto their best-fit plane through the centroid with the Newell normal),
 keeping the element's orientation (counter-clockwise about its normal).
-``register`` finds, for all elements of a block at once, the rotation and translation
-that best superpose the rest shape E' onto the current flat element E_t.
+``rigid_rotation`` and ``registered`` find, for all elements of a block at once, the rotation
+and translation that best superpose the rest shape E' onto the current flat element E_t
+(the one rigid fit of the package: ``rigid_fit`` applies it to a single point set).
 """
 
 from __future__ import annotations
@@ -74,37 +75,53 @@ def _rest_shapes_chunk(cols, elements):
     return u, v
 
 
-def register(rest: np.ndarray, cur: np.ndarray):
-    """Best rigid superposition of rest shapes onto current flat elements (eq. 1-4).
+def _dot(a, b):
+    """Column sums of a * b for (k, m) arrays, without the (k, m) temporary."""
+    return np.einsum("km,km->m", a, b)
+
+
+def rigid_rotation(vx, vy, X, Y):
+    """The rigid fit of eq. (1)-(4): the rotations that best superpose rest shapes onto flat elements.
 
     Minimises ``sum_i |p_i - R v'_i - T|^2`` per element.  In 2D the SVD solution of
-    eq. (3)-(4) with the reflection fix (det R = +1) has the closed form used here: with
-    ``H = sum (v' - vbar)(p - pbar)^T`` the rotation angle is
-    ``atan2(H01 - H10, H00 + H11)``; it is exact, never a reflection, and vectorises.
+    eq. (3)-(4) with the reflection fix (det R = +1) has a closed form: with
+    ``H = sum_i v'_i (p_i - pbar)^T`` the rotation angle is ``atan2(H01 - H10, H00 + H11)``;
+    it is exact, never a reflection, and vectorises.  With the rest shapes centred
+    (``sum_i v'_i = 0``) the current elements need no centring.
 
     Parameters
     ----------
-    rest : (m, k, 2) float
-        Rest shapes E' (centred).
-    cur : (m, k, 2) float
+    vx, vy : (k, m) float
+        Centred rest shapes E' (:func:`rest_shapes_soa`).
+    X, Y : (k, m) float
         Current flat elements E_t.
 
     Returns
     -------
-    aligned : (m, k, 2) float
-        E'' = R E' + T.
-    R : (m, 2, 2) float
-        The rotations.
+    c, s : (m,) float
+        cos and sin of the rotation R (the identity where the fit is undetermined).
     """
-    pbar = cur.mean(axis=1, keepdims=True)
-    v = rest - rest.mean(axis=1, keepdims=True)
-    p = cur - pbar
-    h00 = np.einsum("mk,mk->m", v[..., 0], p[..., 0])
-    h11 = np.einsum("mk,mk->m", v[..., 1], p[..., 1])
-    h01 = np.einsum("mk,mk->m", v[..., 0], p[..., 1])
-    h10 = np.einsum("mk,mk->m", v[..., 1], p[..., 0])
-    ang = np.arctan2(h01 - h10, h00 + h11)
-    c, s = np.cos(ang), np.sin(ang)
-    R = np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1)
-    aligned = np.einsum("mab,mkb->mka", R, v) + pbar
-    return aligned, R
+    a = _dot(vx, X) + _dot(vy, Y)  # H00 + H11
+    b = _dot(vx, Y) - _dot(vy, X)  # H01 - H10
+    r = np.hypot(a, b)
+    ok = r > 0
+    r = np.where(ok, r, 1.0)
+    return np.where(ok, a / r, 1.0), np.where(ok, b / r, 0.0)
+
+
+def registered(vx, vy, X, Y, c, s):
+    """E'' = R E' + T (eq. 4 with T the centroid of E_t): the registered rest shapes, (k, m) x and y."""
+    k = X.shape[0]
+    return c * vx - s * vy + X.sum(axis=0) / k, s * vx + c * vy + Y.sum(axis=0) / k
+
+
+def rigid_fit(src, dst):
+    """The rigid fit of eq. (1)-(4) for one point set: ``R`` (2, 2), ``t`` (2,) minimising
+    ``|src @ R.T + t - dst|`` (a rotation, never a reflection); see :func:`rigid_rotation`."""
+    src = np.asarray(src, dtype=float)
+    dst = np.asarray(dst, dtype=float)
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    v = src - cs
+    c, s = rigid_rotation(v[:, :1], v[:, 1:], dst[:, :1] - cd[0], dst[:, 1:] - cd[1])
+    R = np.array([[c[0], -s[0]], [s[0], c[0]]])
+    return R, cd - R @ cs

@@ -1,24 +1,27 @@
-"""The RR/EO iteration: local rigid registration + global linear-elastic stitching.
+"""The RR/EO iteration (paper Algorithm 1): local rigid registration + global linear-elastic stitching.
 
-One iteration (paper Algorithm 1, eq. 1-11), for all elements of both blocks at once:
+:func:`flatten` checks the mesh, splits it into connected patches and runs, on each, the loop
+of ``_run``, each step one call, for all elements of both blocks at once:
 
-1. register every rest shape E' onto its current flat element E_t (``local.register``),
-   giving E'' and the per-node displacements ``q^e = E'' - E_t``;
-2. element forces ``F^e = k^e q^e`` with the plane-stress stiffness ``k^e`` of the CURRENT
-   flat element (CST / Q4), assembled into ``F_in`` (eq. 7);
-3. solve ``K q = theta F_in`` (eq. 11) with the three rigid-body modes removed exactly
+1. **register** every rest shape E' onto its current flat element E_t (eq. 1-4,
+   :func:`rreo_core.local.rigid_rotation`), giving E'' and ``q^e = E'' - E_t``;
+2. **forces** ``F^e = k^e q^e`` with the plane-stress stiffness ``k^e`` of the CURRENT flat
+   element (CST / Q4, eq. 5-6, :mod:`rreo_core.fem`), assembled into ``F_in`` (eq. 7);
+3. **solve** ``K q = theta F_in`` (eq. 11) with the three rigid-body modes removed exactly
    (three DOFs pinned, then the rigid part of ``q`` projected out: no penalty);
-4. ``P <- P + q``; stop when the step is small relative to the part size.
+4. **update** ``P <- P + q``;
+5. **stop** when the step is small relative to the part size (or stalls, or diverges).
 
-Modes
------
-``mode="paper"`` re-assembles and re-factorises ``K`` from the current elements every
-iteration, as the paper does.  ``mode="fast"`` computes the forces with the same current
-``k^e`` (so its fixed point ``F_in = 0`` is exactly the paper's) but re-uses the factorised
-``K`` of an earlier iterate as long as the iteration keeps contracting; it re-factorises
-when the step stops shrinking fast enough and before accepting convergence if the factor
-is stale.  ALGORITHM.md notes that a K fixed once at the start converges to a different
-point (area -0.16 %); the fast mode does not do that: only the linear solve is approximate.
+Which ``K`` is factorised when, and how the update extrapolates, is the policy's
+(:mod:`rreo_core.policy`): ``mode="paper"`` re-assembles and re-factorises ``K`` from the
+current elements every iteration, as the paper does.  ``mode="fast"`` computes the forces
+with the same current ``k^e`` (so its fixed point ``F_in = 0`` is exactly the paper's) but
+re-uses the factorised ``K`` of an earlier iterate while the iteration keeps contracting,
+and accelerates the iterates (Anderson); convergence is accepted on the plain RR/EO step at
+the current positions whatever the age of the factor (a stale ``K`` only slows the steps,
+it does not move their fixed point).  ALGORITHM.md notes that a K fixed once at the start
+converges to a different point (area -0.16 %) when its ``k^e`` also make the forces; the
+fast mode does not do that: only the linear solve is approximate.
 """
 
 from __future__ import annotations
@@ -32,11 +35,11 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from . import fem, initial, kernels, local, metrics
+from . import fem, initial, layout, local, metrics
 from .numerics import linalg, ordering
+from .policy import Policy
 from .errors import InputError
 from .mesh import SurfaceMesh
-from .numerics.heap import heap_reuse
 
 log = logging.getLogger(__name__)
 
@@ -51,37 +54,10 @@ DEFAULT_MAX_ITER = 300
 #: inverted) gets the rotated rest-shape stiffness ``R k(E') R^T`` instead of ``k(E_t)``
 #: (zero-area elements of the convex-boundary start would make K singular).
 DEGENERATE_AREA_FRACTION = 0.05
-#: fast mode: re-factorise K when the step ratio (this step / previous step) exceeds this.
-REFACTOR_RATIO = 0.6
-#: fast mode: re-factorise at least every this many iterations.
-REFACTOR_EVERY = 25
 #: Stop as diverged when the step grew this many iterations in a row...
 DIVERGE_PATIENCE = 8
 #: ... or when it exceeds this multiple of the smallest step so far (and one edge length).
 DIVERGE_GROWTH = 100.0
-#: fast mode: Anderson acceleration memory (0 disables it).  The accelerated iterate is a
-#: combination of earlier RR/EO steps; convergence is still judged on the plain RR/EO
-#: step at the current positions, so the fixed point is unchanged.
-ANDERSON_MEMORY = 5
-#: fast mode: Anderson acceleration starts once the step is below this many mean edge lengths
-#: (extrapolating the first, large rotations hurts).  Measured (this session's compare set):
-#: 1.0 instead of 0.05 saves one of 9 iterations on the 1e5 caps and saddles and takes the
-#: recliner bracket from 24 iterations / 15 factorisations to 15 / 2, same blanks; always-on
-#: (no threshold) added flips to a diverging cylinder run.
-ANDERSON_START = 1.0
-#: ... or below this fraction of the part size (sqrt of its area), whichever is larger: on a
-#: fine mesh one edge length is a tiny deformation (1e6 triangles: Anderson from the first
-#: step, 8 iterations instead of 9; coarse meshes are unchanged).
-ANDERSON_START_SIZE = 0.01
-#: fast mode: a step that grows by more than this factor sends the iteration back to its
-#: best iterate with a fresh K from the current elements; growing again right after a
-#: fresh K switches to the paper's policy for the rest of the run.
-FAST_GROWTH = 1.2
-#: fast mode: below this Poisson's ratio K is factorised on the registered rest shapes E''
-#: (the shape the elements converge to: one factorisation usually suffices); at higher nu
-#: on the current elements, as the paper (measured: the registered K makes the first
-#: steps overshoot at nu = 0.9 from a projection start).
-FAST_REGISTERED_MAX_NU = 0.5
 #: Stop as stalled when the step has not halved for this many iterations (a converging
 #: run shrinks it by 0.3-0.7 per iteration; strongly non-developable input wanders).
 STALL_WINDOW = 40
@@ -94,17 +70,6 @@ ND_MIN_VERTICES = 2_000
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
 MAX_THREADS = 8
-#: From this many vertices on (with CHOLMOD) the element stiffness blocks are carved out of
-#: a buffer as large as the expected factor, which the factor then reuses (``_stiffness_region``).
-REGION_MIN_VERTICES = 100_000
-#: ... whose size is this many entries per ``N log2 N`` (N unknowns).  CHOLMOD's supernodal
-#: factor (with the zeros of its relaxed supernodes) needed more than 6 and at most 7 on the
-#: 1e6-element mixed cap, at most 7 on the other 1e6 meshes of ``benchmarks/scale.py``.  A
-#: factor that does not fit is allocated elsewhere, as without the buffer; the part of the
-#: buffer it does not use is never touched, but later allocations may land there (fresh
-#: memory), so the estimate is not made larger than needed (8: 100 MB more fresh memory
-#: in the iterations at 1e6 mixed).
-FACTOR_ENTRIES_PER_NLOGN = 7.0
 #: Relative cost of a quad in the local step, per element, for balancing the threads (measured
 #: on one thread at 1e5 mixed elements: 0.52 us per Q4, 0.21 us per triangle).
 QUAD_COST = 2.5
@@ -239,16 +204,13 @@ def flatten(
     """
     t0 = time.perf_counter()
     _check_options(theta, nu, tol, max_iter, init, mode)
-    # large temporaries: reuse freed memory instead of faulting in new; numpy's BLAS on one
-    # thread (the solver threads the local step itself)
-    with heap_reuse(), linalg.serial_numpy_blas():
-        mesh.check_topology()
-        opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
-        parts = mesh.split_components()
-        if len(parts) == 1:
-            res = _flatten_used(mesh, opts, progress)
-        else:
-            res = _flatten_patches(mesh, parts, opts, progress)
+    mesh.check_topology()
+    opts = dict(theta=theta, nu=nu, tol=tol, max_iter=int(max_iter), init=init, mode=mode)
+    parts = mesh.split_components()
+    if len(parts) == 1:
+        res = _flatten_used(mesh, opts, progress)
+    else:
+        res = _flatten_patches(mesh, parts, opts, progress)
     res.time_s = time.perf_counter() - t0
     return res
 
@@ -258,13 +220,12 @@ def _flatten_patches(mesh, parts, opts, progress):
     n = mesh.n_vertices
     uv = np.full((n, 2), np.nan)
     results = [(_flatten_used(sub, opts, progress), ids) for sub, ids in parts]
-    size = max(float((np.nanmax(r.uv, axis=0) - np.nanmin(r.uv, axis=0)).max()) for r, _ in results)
-    x = 0.0
-    for r, ids in results:  # one per patch
-        lo = np.nanmin(r.uv, axis=0)
-        hi = np.nanmax(r.uv, axis=0)
-        uv[ids] = r.uv - lo + np.array([x, 0.0])
-        x += hi[0] - lo[0] + PATCH_GAP_REL * size
+    # each patch moved to its lower-left corner first, so that its layout offset is exact
+    shifted = [r.uv - np.nanmin(r.uv, axis=0) for r, _ in results]
+    bounds = np.array([np.concatenate([np.nanmin(u, axis=0), np.nanmax(u, axis=0)]) for u in shifted])
+    size = float((bounds[:, 2:] - bounds[:, :2]).max())
+    for u, (_, ids), off in zip(shifted, results, layout.side_by_side(bounds, PATCH_GAP_REL * size)):
+        uv[ids] = u + off
     # per-element arrays in the original element order, in one go on the whole mesh
     rest = [local.rest_shapes(mesh.vertices, el) for _, el, _ in mesh.element_blocks()]
     strains = metrics.element_strains(mesh, uv, rest)
@@ -323,7 +284,7 @@ class _Solver:
             vx, vy = local.rest_shapes_soa(mesh.vertices, el)  # (k, m), centred
             self.blocks.append(
                 dict(name=name, el=el, elT=np.ascontiguousarray(el.T), vx=vx, vy=vy,
-                     a0=np.abs(kernels.signed_area(vx, vy)))
+                     a0=np.abs(fem.signed_area(vx, vy)))
             )
         self.asm = None  # built at the first factorisation, in the order found from P then
         self.perm = self.inv = None  # node order of K: position -> vertex, vertex -> position
@@ -395,26 +356,8 @@ class _Solver:
         return ks, F
 
     def _stiffness_region(self):
-        """One float64 buffer for all element stiffness blocks of a K.
-
-        On large meshes with CHOLMOD it is made as large as the factor is expected to be:
-        the blocks are freed once K is assembled, and the factor's one big allocation then
-        reuses this block, whose first part the stiffness has already touched.  Memory never
-        touched before costs about 2-3 ms per MB on this project's VM; the untouched rest of
-        the block costs nothing.  numpy would advise huge pages for it; that is switched off
-        for this block (huge-page faults on fresh memory were the slow case here).  Measured
-        on the 1e6 mixed cap, fresh processes alternating: factorisation 5.0-5.5 -> 4.2-4.4 s.
-        """
-        blocks = sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks)
-        size = blocks
-        if self.n >= REGION_MIN_VERTICES and linalg.backend_name() == "cholmod":
-            dofs = 2.0 * self.n
-            size = max(size, int(FACTOR_ENTRIES_PER_NLOGN * dofs * np.log2(dofs)))
-        with linalg.no_numpy_hugepages():  # the factor's pages, 4 KiB as CHOLMOD's own
-            try:
-                return np.empty(size)
-            except MemoryError:  # address space refused (strict overcommit): the blocks only
-                return np.empty(blocks)
+        """One float64 buffer for the element stiffness blocks of all element blocks of a K."""
+        return np.empty(sum(3 * b["elT"].shape[0] ** 2 * b["elT"].shape[1] for b in self.blocks))
 
     def _element_step(self, b, sl, Px, Py, out, stiffness_on, fx, fy):
         """Forces of the elements ``sl`` of block ``b`` into ``fx``, ``fy`` (and their stiffness
@@ -442,24 +385,21 @@ class _Solver:
         vx, vy = b["vx"][:, sl], b["vy"][:, sl]
         X = Px[elT]
         Y = Py[elT]
-        c, s = kernels.rotation(vx, vy, X, Y)
-        fx, fy = kernels.residual_forces(name, X, Y, vx, vy, c, s, self.D)
-        a = kernels.signed_area(X, Y)
-        bad = ~(a > DEGENERATE_AREA_FRACTION * b["a0"][sl])
-        if name == "quad":
-            bad |= ~(kernels.min_corner_cross(X, Y) > 0)
+        c, s = local.rigid_rotation(vx, vy, X, Y)
+        fx, fy = fem.residual_forces(name, X, Y, vx, vy, c, s, self.D)
+        guard = _degenerate_guard(X, Y, b["a0"][sl])
         guarded = 0
-        if bad.any():  # these use the stiffness of their registered shape E''
-            guarded = int(bad.sum())
-            i = np.flatnonzero(bad)
-            Rx, Ry = kernels.registered(vx[:, i], vy[:, i], X[:, i], Y[:, i], c[i], s[i])
-            fx[:, i], fy[:, i] = kernels.forces(name, Rx, Ry, Rx - X[:, i], Ry - Y[:, i], self.D)
+        if guard.any():  # these use the stiffness of their registered shape E''
+            guarded = int(guard.sum())
+            i = np.flatnonzero(guard)
+            Rx, Ry = local.registered(vx[:, i], vy[:, i], X[:, i], Y[:, i], c[i], s[i])
+            fx[:, i], fy[:, i] = fem.forces(name, Rx, Ry, Rx - X[:, i], Ry - Y[:, i], self.D)
             if out is not None and stiffness_on != "registered":
                 X[:, i], Y[:, i] = Rx, Ry
         if out is not None:
             if stiffness_on == "registered":
-                X, Y = kernels.registered(vx, vy, X, Y, c, s)
-            kernels.stiffness(name, X, Y, self.D, out={key: v[:, :, sl] for key, v in out.items()})
+                X, Y = local.registered(vx, vy, X, Y, c, s)
+            fem.stiffness(name, X, Y, self.D, out={key: v[:, :, sl] for key, v in out.items()})
         return fx, fy, guarded
 
     @property
@@ -482,6 +422,15 @@ class _Solver:
         t = time.perf_counter()
         self.asm = fem.Assembler(self.n, blocks, node_pairs=(pairs, local_pairs))
         self.timings["assembly"] += time.perf_counter() - t  # the pattern: once per run
+
+    def step(self, factor, pins, F, P):
+        """Solve ``K q = F`` (eq. 11) with the pinned factor and remove the rigid part of ``q``: (n, 2)."""
+        rhs = pins.to_frame(F)
+        rhs[pins.dofs] = 0.0
+        t = time.perf_counter()
+        q = pins.from_frame(linalg.solve_with(factor, rhs)).reshape(-1, 2)
+        self.timings["solve"] += time.perf_counter() - t
+        return _remove_rigid(q, P)
 
     def factor(self, ks, pins, P):
         """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order.
@@ -506,6 +455,20 @@ class _Solver:
             return f
         perm = self.perm
         return lambda b: np.asarray(f(b.reshape(-1, 2)[perm].ravel())).reshape(-1, 2)[inv].ravel()
+
+
+def _degenerate_guard(X, Y, rest_area):
+    """(m,) bool: elements whose stiffness is taken on E'' instead of E_t (the solver's guard).
+
+    Current flat area below DEGENERATE_AREA_FRACTION of the rest area (or inverted), or for
+    quads a corner that does not turn counter-clockwise: their ``k(E_t)`` would be singular
+    or indefinite.  Not the definition of a flipped element of the result
+    (:func:`rreo_core.metrics.flipped_elements`): this one is deliberately wider.
+    """
+    guard = ~(fem.signed_area(X, Y) > DEGENERATE_AREA_FRACTION * rest_area)
+    if X.shape[0] == 4:
+        guard |= ~(fem.min_corner_cross(X, Y) > 0)
+    return guard
 
 
 def _n_threads() -> int:
@@ -583,26 +546,6 @@ class _Pins:
         return z
 
 
-def _anderson_coefficients(dF, f):
-    """Least-squares ``gamma`` minimising ``|f - sum_j gamma_j dF_j|`` for a few long vectors.
-
-    Through the Gram matrix of the column-scaled ``dF`` (at most ANDERSON_MEMORY columns),
-    with ``einsum`` dot products: numpy's own BLAS (which ``lstsq`` on the tall matrix would
-    use) starts worker threads that then spin and take the second core from CHOLMOD's.
-    """
-    k = len(dF)
-    G = np.empty((k, k))
-    r = np.empty(k)
-    for i in range(k):  # k <= ANDERSON_MEMORY
-        r[i] = np.einsum("i,i->", dF[i], f)
-        for j in range(i + 1):
-            G[i, j] = G[j, i] = np.einsum("i,i->", dF[i], dF[j])
-    d = np.sqrt(np.diag(G))
-    d[d == 0] = 1.0
-    gs = np.linalg.lstsq(G / np.outer(d, d), r / d, rcond=1e-12)[0]
-    return gs / d
-
-
 def _remove_rigid(q, P):
     """Project the (n, 2) step ``q`` onto the complement of the rigid modes about ``P``."""
     n = len(q)
@@ -631,76 +574,87 @@ def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
             S.pool = None
 
 
-def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
-    theta, tol, max_iter, mode = opts["theta"], opts["tol"], opts["max_iter"], opts["mode"]
-    warnings = []
-    h = float(np.mean(metrics.edge_lengths(mesh.vertices, mesh.edge_table[0])))
-    size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size
-    h_rel = h / size  # the mean edge length in those units (for the heuristics below)
-    t = time.perf_counter()
-    loops = mesh.boundary_loops()
-    init = opts["init"]
+class _StopRule:
+    """The loop's stopping rules on the relative step: converged, stalled or diverged."""
+
+    def __init__(self, tol: float, h_rel: float):
+        self.tol = tol
+        self.h_rel = h_rel  # the mean edge length relative to the part size
+        self.mark_step, self.mark_it = np.inf, 0  # last time the step halved
+        self.grow = 0  # iterations in a row the step grew
+
+    def check(self, it, step, prev, history):
+        """``(stop_reason, warning or None)`` if the run stops at this step, else None."""
+        if not np.isfinite(step):
+            return "diverged", "the iteration produced non-finite positions and was stopped"
+        if step <= self.tol:
+            return "converged", None
+        if step < 0.5 * self.mark_step:
+            self.mark_step, self.mark_it = step, it
+        if it - self.mark_it > STALL_WINDOW:
+            return "stalled", f"the iteration stalled: the step has not halved in {STALL_WINDOW} iterations"
+        self.grow = self.grow + 1 if step > prev else 0
+        if self.grow >= DIVERGE_PATIENCE or (step > self.h_rel and step > DIVERGE_GROWTH * min(history)):
+            return "diverged", "the iteration diverged (the step grew for several iterations)"
+        return None
+
+
+def _initial_map(mesh: SurfaceMesh, init: str, loops, S, warnings):
+    """The start P (oriented as the mesh, counter-clockwise) and the name of the map used."""
     if mesh.n_elements == 1:
         # a single element: its rest shape is the exact answer
         el = mesh.triangles[0] if len(mesh.triangles) else mesh.quads[0]
         P = np.zeros((mesh.n_vertices, 2))
         P[el] = S.rest[0][0]
-        used_init = "exact"
+        used = "exact"
     elif init == "floater":
-        P = initial.floater(mesh, loops)
-        used_init = "floater"
+        P, used = initial.floater(mesh, loops), "floater"
     else:
         P, ok = initial.projection(mesh) if init == "auto" else (None, False)
-        used_init = "projection"
+        used = "projection"
         if not ok:
-            P = initial.lscm(mesh, loops)
-            used_init = "lscm"
-        if init == "auto" and used_init == "lscm" and (
+            P, used = initial.lscm(mesh, loops), "lscm"
+        if init == "auto" and used == "lscm" and (
             not np.isfinite(P).all() or metrics.flipped_elements(mesh, P).any()
         ):
             warnings.append("the LSCM start folds over: started from Floater's convex map instead")
-            P = initial.floater(mesh, loops)
-            used_init = "floater"
-    if metrics._signed_area_2d(P[mesh.triangles]).sum() + metrics._signed_area_2d(P[mesh.quads]).sum() < 0:
+            P, used = initial.floater(mesh, loops), "floater"
+    if _signed_flat_area(mesh, P) < 0:
         P[:, 0] = -P[:, 0]  # orientation must follow the mesh (CCW)
+    return P, used
+
+
+def _signed_flat_area(mesh: SurfaceMesh, P) -> float:
+    """Sum of the signed flat areas of all elements at the positions ``P``."""
+    Px, Py = P[:, 0], P[:, 1]
+    return float(sum(fem.signed_area(Px[el.T], Py[el.T]).sum() for el in (mesh.triangles, mesh.quads)))
+
+
+def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
+    """Algorithm 1 on a connected mesh: start, then register, forces, solve, update, stop."""
+    theta, tol, max_iter = opts["theta"], opts["tol"], opts["max_iter"]
+    warnings = []
+    size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size
+    h_rel = float(np.mean(metrics.edge_lengths(mesh.vertices, mesh.edge_table[0]))) / size
+    t = time.perf_counter()
+    loops = mesh.boundary_loops()
+    P, used_init = _initial_map(mesh, opts["init"], loops, S, warnings)
     S.timings["initial"] = time.perf_counter() - t
-    history = []
+    policy = Policy(opts["mode"], opts["nu"], h_rel, P)
+    rule = _StopRule(tol, h_rel)
     stop = "max_iter"
-    converged = False
-    factor = None
-    factor_age = 0
-    n_fact = 0
-    grow = 0
-    it = 0
-    # fast mode runs the "fast" policy (rare factorisations of K built on the registered
-    # shapes, Anderson acceleration); if the step ever grows it returns to the best iterate
-    # and continues with the paper's policy (K from the current elements every iteration)
-    policy = mode
-    fallback_at = None
-    best_step, best_P = np.inf, P
-    aa_dF, aa_dG, aa_prev = [], [], None
-    fresh = False  # the next K is built on the current elements (after a growth)
-    mark_step, mark_it = np.inf, 0  # last time the step halved
-    fast_on = "registered" if opts["nu"] < FAST_REGISTERED_MAX_NU else "current"
     if mesh.n_elements == 1:
-        stop, converged, max_iter = "single_element", True, 0
+        stop, max_iter = "single_element", 0
+    history = []
+    it = 0
     while it < max_iter:
-        need_k = factor is None or policy == "paper"
-        on = fast_on if (policy == "fast" and not fresh) else "current"
-        ks, F = S.forces(P, with_stiffness=need_k, stiffness_on=on)
-        if need_k:
+        on = policy.stiffness()  # None: keep the factor of K
+        ks, F = S.forces(P, with_stiffness=on is not None, stiffness_on=on or "current")  # eq. 1-7
+        if on is not None:
             pins = _Pins(P)
             factor = S.factor(ks, pins, P)
-            factor_age = 0
-            n_fact += 1
-            fresh = False
-            aa_dF, aa_dG, aa_prev = [], [], None  # the map changed: restart acceleration
-        rhs = pins.to_frame(theta * F)
-        rhs[pins.dofs] = 0.0
-        ts = time.perf_counter()
-        q = pins.from_frame(linalg.solve_with(factor, rhs)).reshape(-1, 2)
-        S.timings["solve"] += time.perf_counter() - ts
-        q = _remove_rigid(q, P)
+            policy.factorised()
+        q = S.step(factor, pins, theta * F, P)  # eq. 11
         step = float(np.sqrt(np.mean(q**2)) / size)
         prev = history[-1] if history else np.inf
         it += 1
@@ -710,69 +664,31 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
             if np.isfinite(step):
                 P = P + q
             break
-        if not np.isfinite(step) or (policy == "fast" and step > FAST_GROWTH * prev):
-            if policy == "fast":
-                # back to the best iterate with a fresh K; if K was already fresh, continue
-                # with paper-faithful steps from there
-                if factor_age <= 1:
-                    policy, fallback_at = "paper", it
-                factor, fresh = None, True
-                P = best_P
-                continue
-            stop = "diverged"
-            warnings.append("the iteration produced non-finite positions and was stopped")
+        back = policy.retreat(it, step, prev, P)
+        if back is not None:  # rejected: from an earlier iterate, with a fresh K
+            P = back
+            continue
+        halt = rule.check(it, step, prev, history)
+        if halt is not None:
+            stop, note = halt
+            if np.isfinite(step):
+                P = P + q
+            if note:
+                warnings.append(note)
             break
-        if step < best_step:
-            best_step, best_P = step, P
-        if step <= tol:
-            P = P + q
-            stop, converged = "converged", True
-            break
-        if step < 0.5 * mark_step:
-            mark_step, mark_it = step, it
-        if it - mark_it > STALL_WINDOW:
-            stop = "stalled"
-            warnings.append(f"the iteration stalled: the step has not halved in {STALL_WINDOW} iterations")
-            P = P + q
-            break
-        grow = grow + 1 if step > prev else 0
-        if grow >= DIVERGE_PATIENCE or (step > h_rel and step > DIVERGE_GROWTH * min(history)):
-            stop = "diverged"
-            warnings.append("the iteration diverged (the step grew for several iterations)")
-            P = P + q
-            break
-        g = P + q
-        if policy == "fast" and ANDERSON_MEMORY > 0 and step < max(ANDERSON_START * h_rel, ANDERSON_START_SIZE):
-            f = q.ravel()
-            if aa_prev is not None:
-                aa_dF.append(f - aa_prev[0])
-                aa_dG.append(g.ravel() - aa_prev[1])
-                del aa_dF[:-ANDERSON_MEMORY], aa_dG[:-ANDERSON_MEMORY]
-            aa_prev = (f, g.ravel())
-            if aa_dF:
-                gamma = _anderson_coefficients(aa_dF, f)
-                g = g.ravel().copy()  # aa_prev holds a view of g
-                for c, dg in zip(gamma, aa_dG):  # at most ANDERSON_MEMORY columns
-                    g -= c * dg
-                g = g.reshape(-1, 2)
-        P = g
-        factor_age += 1
-        if policy == "fast" and (
-            (factor_age >= 2 and step / prev > REFACTOR_RATIO) or factor_age >= REFACTOR_EVERY
-        ):
-            factor = None
+        P = policy.advance(P, q, step, prev)  # P + q, or its Anderson extrapolation
     if stop == "max_iter":
         warnings.append(f"not converged after {max_iter} iterations (last relative step {history[-1]:.2e})" if history else "no iterations were run")
     met = metrics.distortion(mesh, P, loops)
     met["self_intersections"] = _boundary_crossings(P, loops)
     strains = metrics.element_strains(mesh, P, S.rest)
     options = dict(opts, init=used_init)
-    if fallback_at is not None:
-        options["fast_fallback_at"] = fallback_at
+    if policy.fallback_at is not None:
+        options["fast_fallback_at"] = policy.fallback_at
     return FlatResult(
         uv=P,
         iterations=it,
-        converged=converged,
+        converged=stop in ("converged", "single_element"),
         stop_reason=stop,
         metrics=met,
         area_strain=strains[0],
@@ -783,5 +699,5 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
         warnings=warnings,
         options=options,
         timings=S.timings,
-        factorizations=n_fact,
+        factorizations=policy.factorizations,
     )

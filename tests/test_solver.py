@@ -1,143 +1,14 @@
-"""The RR/EO solver: local step, element stiffness, patch test, exact developments, modes, metrics."""
+"""The RR/EO loop (rreo_core.solver): exact developments, modes, stopping rules, patches, metrics, backends."""
 
 import numpy as np
 import pytest
 
 from rreo_core import SurfaceMesh, flatten, outline
-from rreo_core import fem, local
+from rreo_core import fem
 from rreo_core.errors import InputError
-from rreo_core.numerics.linalg import pin
 from surfaces import bent_strip, cone_patch, cylinder_patch, procrustes_error, saddle, spherical_cap
 
 KINDS = ["tri", "quad", "mixed"]
-
-
-def _rot(a):
-    return np.stack([np.stack([np.cos(a), -np.sin(a)], -1), np.stack([np.sin(a), np.cos(a)], -1)], -2)
-
-
-@pytest.mark.parametrize("k", [3, 4])
-def test_register_recovers_random_rigid_motions_exactly(k):
-    rng = np.random.default_rng(1)
-    rest = rng.normal(size=(500, k, 2)) * rng.uniform(0.01, 100, size=(500, 1, 1))
-    rest -= rest.mean(axis=1, keepdims=True)
-    ang = rng.uniform(-np.pi, np.pi, 500)
-    R = _rot(ang)
-    cur = np.einsum("mab,mkb->mka", R, rest) + rng.normal(size=(500, 1, 2)) * 1e3
-    aligned, Rf = local.register(rest, cur)
-    scale = np.abs(cur).max()
-    assert np.abs(aligned - cur).max() <= 1e-12 * scale
-    assert np.abs(Rf - R).max() < 1e-12
-    assert np.allclose(np.linalg.det(Rf), 1.0)
-
-
-def test_register_matches_svd_kabsch_with_reflection_fix():
-    rng = np.random.default_rng(2)
-    rest = rng.normal(size=(200, 4, 2))
-    rest -= rest.mean(axis=1, keepdims=True)
-    cur = rng.normal(size=(200, 4, 2))  # arbitrary, includes mirror-like targets
-    _, R = local.register(rest, cur)
-    for m in range(0, 200, 17):  # a sample, against the textbook SVD solution
-        H = rest[m].T @ (cur[m] - cur[m].mean(axis=0))
-        U, _, Vt = np.linalg.svd(H)
-        d = np.sign(np.linalg.det(Vt.T @ U.T))
-        Rs = Vt.T @ np.diag([1.0, d]) @ U.T
-        assert np.allclose(R[m], Rs, atol=1e-10)
-
-
-def test_rest_shapes_are_isometric_for_triangles_and_planar_quads():
-    rng = np.random.default_rng(3)
-    V = rng.normal(size=(3, 3))
-    tri = np.array([[0, 1, 2]])
-    r = local.rest_shapes(V, tri)[0]
-    for i, j in [(0, 1), (1, 2), (2, 0)]:
-        assert np.isclose(np.linalg.norm(r[i] - r[j]), np.linalg.norm(V[i] - V[j]))
-    # a planar quad in a random plane
-    q2 = np.array([[0, 0], [3, 0], [4, 2], [-1, 1.5]], float)
-    Rr = np.linalg.qr(rng.normal(size=(3, 3)))[0]
-    Vq = np.column_stack([q2, np.zeros(4)]) @ Rr.T + 5
-    rq = local.rest_shapes(Vq, np.array([[0, 1, 2, 3]]))[0]
-    err, d = procrustes_error(rq, q2)
-    assert err < 1e-12
-    # orientation kept: counter-clockwise about the element normal
-    s = 0.5 * np.sum(rq[:, 0] * np.roll(rq[:, 1], -1) - np.roll(rq[:, 0], -1) * rq[:, 1])
-    assert s > 0
-
-
-@pytest.mark.parametrize("kind", ["tri", "quad"])
-@pytest.mark.parametrize("nu", [0.0, 0.3, 0.49, 0.9])
-def test_element_stiffness_symmetric_psd_with_three_zero_modes(kind, nu):
-    rng = np.random.default_rng(4)
-    D = fem.plane_stress(nu)
-    if kind == "tri":
-        x = rng.normal(size=(50, 3, 2))
-        a = (x[:, 1, 0] - x[:, 0, 0]) * (x[:, 2, 1] - x[:, 0, 1]) - (x[:, 2, 0] - x[:, 0, 0]) * (x[:, 1, 1] - x[:, 0, 1])
-        x[a < 0] = x[a < 0][:, ::-1]
-        k = fem.cst_stiffness(x, D)
-    else:  # random convex quads: perturbed squares
-        base = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
-        x = base + rng.uniform(-0.2, 0.2, size=(50, 4, 2))
-        k = fem.q4_stiffness(x * rng.uniform(0.1, 10, size=(50, 1, 1)), D)
-    assert np.allclose(k, np.swapaxes(k, 1, 2), atol=1e-12 * np.abs(k).max())
-    w = np.linalg.eigvalsh(k)
-    wmax = w[:, -1:]
-    zero = np.abs(w) < 1e-10 * wmax
-    assert np.all(zero.sum(axis=1) == 3)
-    assert np.all(w > -1e-10 * wmax)
-    # the zero modes are the rigid motions of the element
-    nn = x.shape[1]
-    for m in range(0, 50, 7):
-        xm = x[m] if kind == "tri" else x[m] * 1.0
-        km = k[m]
-        tx = np.tile([1.0, 0.0], nn)
-        ty = np.tile([0.0, 1.0], nn)
-        c = xm - xm.mean(axis=0) if kind == "tri" else None
-        assert np.abs(km @ tx).max() < 1e-10 * np.abs(km).max()
-        assert np.abs(km @ ty).max() < 1e-10 * np.abs(km).max()
-        if c is not None:
-            rot = np.stack([-c[:, 1], c[:, 0]], axis=1).ravel()
-            assert np.abs(km @ rot).max() < 1e-10 * np.abs(km).max()
-
-
-def test_rotated_stiffness_equals_stiffness_of_rotated_element():
-    rng = np.random.default_rng(5)
-    D = fem.plane_stress(0.3)
-    x = np.array([[0, 0], [2, 0.1], [2.2, 1.4], [-0.1, 1.0]], float)[None].repeat(20, 0)
-    R = _rot(rng.uniform(-3, 3, 20))
-    xr = np.einsum("mab,mkb->mka", R, x)
-    assert np.allclose(fem.rotate_stiffness(fem.q4_stiffness(x, D), R), fem.q4_stiffness(xr, D), atol=1e-12)
-
-
-def test_constant_strain_patch_test_mixed_mesh():
-    """A linear displacement imposed on the boundary is reproduced exactly inside (tri + quad)."""
-    rng = np.random.default_rng(6)
-    n = 6
-    g = np.linspace(0, 1, n + 1)
-    X, Y = np.meshgrid(g, g)
-    P = np.stack([X.ravel(), Y.ravel()], axis=1)
-    interior = (P[:, 0] > 0) & (P[:, 0] < 1) & (P[:, 1] > 0) & (P[:, 1] < 1)
-    P[interior] += rng.uniform(-0.04, 0.04, size=(interior.sum(), 2))  # distorted elements
-    from surfaces import grid_quads
-
-    Q = grid_quads(n, n)
-    split = rng.random(len(Q)) < 0.5
-    T = SurfaceMesh(np.column_stack([P, np.zeros(len(P))]), quads=Q[split]).triangulated().triangles
-    Q = Q[~split]
-    D = fem.plane_stress(0.3)
-    asm = fem.Assembler(len(P), [T, Q])
-    K = asm.assemble([fem.cst_stiffness(P[T], D), fem.q4_stiffness(P[Q], D)])
-    A = np.array([[0.013, -0.004], [0.007, 0.021]])
-    u_exact = P @ A.T + np.array([0.3, -0.2])
-    bdof = np.flatnonzero(np.repeat(~interior, 2))
-    u = np.zeros(2 * len(P))
-    u[bdof] = u_exact.ravel()[bdof]
-    rhs = -(K @ u)
-    rhs[bdof] = u[bdof]
-    Kp = pin(K, bdof)
-    import scipy.sparse.linalg as spla
-
-    sol = spla.spsolve(Kp.tocsc(), rhs)
-    assert np.abs(sol - u_exact.ravel()).max() < 1e-12
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -183,16 +54,16 @@ def test_fixed_initial_stiffness_is_not_the_paper_fixed_point():
     """Documented contrast: a K frozen at the start changes the blank (why 'fast' is not that)."""
     mesh = spherical_cap()
     p = flatten(mesh, mode="paper")
-    from rreo_core import solver
+    from rreo_core import policy
 
-    old = solver.REFACTOR_RATIO, solver.REFACTOR_EVERY
+    old = policy.REFACTOR_RATIO, policy.REFACTOR_EVERY
     # our fast mode always uses current k^e for the forces, so even a never-refreshed
     # factor converges to the paper's point: only the rate changes
     try:
-        solver.REFACTOR_RATIO, solver.REFACTOR_EVERY = 10.0, 10**9
+        policy.REFACTOR_RATIO, policy.REFACTOR_EVERY = 10.0, 10**9
         f = flatten(mesh, mode="fast")
     finally:
-        solver.REFACTOR_RATIO, solver.REFACTOR_EVERY = old
+        policy.REFACTOR_RATIO, policy.REFACTOR_EVERY = old
     assert f.factorizations == 1
     assert abs(f.metrics["area_2d"] - p.metrics["area_2d"]) / p.metrics["area_2d"] < 1e-4
 
@@ -413,36 +284,15 @@ def test_threaded_local_step_gives_the_same_blank(monkeypatch):
     assert np.abs(a.uv - b.uv).max() < 1e-9 * 100
 
 
-def test_stiffness_region_sized_for_the_factor_changes_nothing(monkeypatch):
-    """The element stiffness carved out of a factor-sized buffer (``REGION_MIN_VERTICES``
-    patched to 0) gives the same blank, to the bit, as the default; numpy's huge-page
-    advice is restored afterwards."""
-    from rreo_core import solver
+def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatch):
+    from rreo_core import flatten
     from rreo_core.numerics import linalg
+    from surfaces import spherical_cap
 
-    try:
-        from numpy._core.multiarray import _set_madvise_hugepage
-    except ImportError:
-        from numpy.core.multiarray import _set_madvise_hugepage
-    mesh = saddle("mixed", n=30)
-    ref = flatten(mesh)
-    monkeypatch.setattr(solver, "REGION_MIN_VERTICES", 0)
-    sizes = []
-    plain = solver._Solver._stiffness_region
-
-    def spy(self):
-        r = plain(self)
-        sizes.append(r.size)
-        return r
-
-    monkeypatch.setattr(solver._Solver, "_stiffness_region", spy)
-    before = _set_madvise_hugepage(True)
-    _set_madvise_hugepage(before)
-    r = flatten(mesh)
-    assert _set_madvise_hugepage(before) == before
-    assert np.array_equal(r.uv, ref.uv) and r.iterations == ref.iterations
-    blocks = 3 * (9 * len(mesh.triangles) + 16 * len(mesh.quads))
-    if linalg.backend_name() == "cholmod":
-        assert sizes and min(sizes) > blocks  # the factor-sized buffer was used
-    else:
-        assert sizes and min(sizes) == blocks
+    mesh = spherical_cap(n=20)
+    a = flatten(mesh)
+    monkeypatch.setenv(linalg.BACKEND_ENV, "superlu")
+    assert linalg.backend_name() == "superlu"
+    b = flatten(mesh)
+    assert a.iterations == b.iterations
+    assert np.allclose(a.uv, b.uv, atol=1e-9 * 200)

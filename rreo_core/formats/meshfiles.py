@@ -13,7 +13,6 @@ import numpy as np
 
 from .atomic import atomic_path, check_output_path
 from ..errors import FileFormatError, MeshError
-from ..numerics.heap import heap_reuse
 from ..mesh import SurfaceMesh
 from .readers import fe, surface
 from .readers._common import Source
@@ -131,11 +130,10 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
     if not data.strip():
         raise FileFormatError(f"{name}: the file is empty")
     src = Source(name, data)
-    with heap_reuse():  # the readers' chunked temporaries reuse their memory (rreo_core.numerics.heap)
-        if format == "stl":
-            v, t, q = surface.read_stl(src, weld_tolerance)
-        else:
-            v, t, q = _READERS[format](src)
+    if format == "stl":
+        v, t, q = surface.read_stl(src, weld_tolerance)
+    else:
+        v, t, q = _READERS[format](src)
     if len(t) + len(q) == 0:
         raise src.error("no surface elements (triangles or quads) found")
     try:

@@ -16,6 +16,7 @@ import numpy as np
 
 from .atomic import atomic_path, check_output_path
 from ..errors import InputError, OutputError
+from ..local import rigid_fit
 from ..mesh import SurfaceMesh
 
 #: Output formats by file name ending.
@@ -67,15 +68,6 @@ def _piece(mesh, uv, strain, where):
     return tv[tok], qv[qok], strain[:nt][tok], strain[nt:][qok]
 
 
-def _rigid_fit(src, dst):
-    """Rotation R (2,2) and translation t (2,) minimising |src @ R.T + t - dst| (no reflection)."""
-    cs, cd = src.mean(axis=0), dst.mean(axis=0)
-    u, _, vt = np.linalg.svd((src - cs).T @ (dst - cd))
-    d = np.sign(np.linalg.det(u @ vt)) or 1.0
-    r = (u @ np.diag([1.0, d]) @ vt).T
-    return r, cd - cs @ r.T
-
-
 def _placed_uv(part):
     """Flat positions of a blank part moved to where its placed outline is."""
     uv = np.asarray(part.result.uv, dtype=float)
@@ -86,7 +78,7 @@ def _placed_uv(part):
     good = np.isfinite(src).all(axis=1)
     if good.sum() < 2:
         return uv + np.asarray(getattr(part, "offset", (0.0, 0.0)), dtype=float)
-    r, t = _rigid_fit(src[good], dst[ok][good])
+    r, t = rigid_fit(src[good], dst[ok][good])
     return uv @ r.T + t
 
 

@@ -8,11 +8,8 @@ and no pivoting threshold), about twice as fast as its default on these systems
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import logging
 import os
-import threading
 
 import numpy as np
 import scipy.sparse as sp
@@ -34,121 +31,12 @@ def _cholmod():
     return cholesky
 
 
-#: CHOLMOD 3.x runs a few loops of its supernodal factorisation in OpenMP with a fixed team
-#: of this many threads (``CHOLMOD_OMP_NUM_THREADS``), whatever ``OMP_NUM_THREADS`` says.
-CHOLMOD_OMP_THREADS = 4
-
-
-class _HeldSetting:
-    """A process-wide integer setting held at a value while any block lasts.
-
-    Blocks nest, also across threads: the outermost one saves the setting and sets it, and
-    restores the saved value when it ends, also after an exception.
-    """
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._depth = 0
-        self._saved = None
-
-    @contextlib.contextmanager
-    def hold(self, get, set_, value):
-        with self._lock:
-            self._depth += 1
-            if self._depth == 1:
-                self._saved = get()
-                set_(value)
-        try:
-            yield
-        finally:
-            with self._lock:
-                self._depth -= 1
-                if self._depth == 0:
-                    set_(self._saved)
-
-
-_omp_levels = _HeldSetting()
-_np_blas_threads = _HeldSetting()
-
-
-def _libgomp():
-    """GNU OpenMP's runtime if this process has already loaded it (CHOLMOD links it), else None."""
-    try:
-        lib = ctypes.CDLL("libgomp.so.1", mode=os.RTLD_NOLOAD | ctypes.RTLD_GLOBAL)
-        lib.omp_get_max_active_levels.restype = ctypes.c_int
-        lib.omp_set_max_active_levels.argtypes = [ctypes.c_int]
-        return lib
-    except (OSError, AttributeError):  # not loaded, not GNU OpenMP, or not Linux
-        return None
-
-
 def cpu_count() -> int:
     """The CPUs this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
         return os.cpu_count() or 1
-
-
-def serial_openmp():
-    """Run the OpenMP parallel regions started inside the block on one thread, when this
-    machine has fewer cores than CHOLMOD's fixed team (:data:`CHOLMOD_OMP_THREADS`).
-
-    Four threads on two cores made CHOLMOD's assembly loops wait on each other (1.2 M futex
-    calls in one 1e6-element factorisation): measured here, the factorisation of the 1e5
-    triangle K 0.30-0.37 -> 0.19 s in a fresh process, 0.22 -> 0.15 s warm; of the 1e6 mixed K
-    4.7 -> 3.9 s warm.  Sets GNU OpenMP's max-active-levels to 0 for the block (the setting is
-    process-wide; it is restored afterwards, and blocks nest).  ``RREO_CHOLMOD_OPENMP=1``
-    leaves OpenMP alone.
-    """
-    lib = None
-    if cpu_count() < CHOLMOD_OMP_THREADS and os.environ.get("RREO_CHOLMOD_OPENMP", "") != "1":
-        lib = _libgomp()
-    if lib is None:
-        return contextlib.nullcontext()
-    return _omp_levels.hold(lib.omp_get_max_active_levels, lib.omp_set_max_active_levels, 0)
-
-
-_np_blas = None  # (get, set) of numpy's own OpenBLAS, False when there is none to find
-
-
-def _numpy_openblas():
-    """``(get_num_threads, set_num_threads)`` of the OpenBLAS bundled in numpy's wheel, or None."""
-    global _np_blas
-    if _np_blas is None:
-        _np_blas = False
-        try:
-            libdir = os.path.realpath(os.path.join(os.path.dirname(np.__file__), os.pardir, "numpy.libs"))
-            with open("/proc/self/maps") as fh:  # the copy numpy has loaded (Linux)
-                paths = {ln.split()[-1] for ln in fh if "openblas" in ln and libdir in ln}
-            names = [(p, f) for p in sorted(paths)  # one library, by one of two names
-                     for f in ("scipy_openblas_{}_num_threads64_", "openblas_{}_num_threads64_")]
-            for path, name in names:
-                lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD)
-                if hasattr(lib, name.format("get")) and hasattr(lib, name.format("set")):
-                    get, set_ = getattr(lib, name.format("get")), getattr(lib, name.format("set"))
-                    get.restype = ctypes.c_int
-                    set_.argtypes = [ctypes.c_int]
-                    _np_blas = (get, set_)
-                    break
-        except (OSError, AttributeError):  # not Linux, no wheel OpenBLAS
-            _np_blas = False
-    return _np_blas or None
-
-
-def serial_numpy_blas():
-    """numpy's own BLAS on one thread inside the block (restored afterwards; blocks nest).
-
-    The solver's only numpy BLAS calls are the Q4 kernels' (4 x 4) @ (4, m) products, as fast
-    on one thread as on two at the sizes it calls them (the local step is threaded over
-    element ranges itself), while a second BLAS thread, once woken, spins on the core the
-    other threads and CHOLMOD's BLAS need: measured on the 1e5 mixed cap, a whole flatten
-    1.35 -> 1.16 s (median of 5).  The setting is process-wide while the block lasts.
-    """
-    fns = _numpy_openblas()
-    if fns is None:
-        return contextlib.nullcontext()
-    return _np_blas_threads.hold(*fns, 1)
 
 
 def backend_name() -> str:
@@ -174,8 +62,7 @@ def factorize_spd(A: sp.spmatrix, ordering: str = "amd"):
         # cost more to order than they save; the solver orders K itself (rreo_core.numerics.ordering)
         # and passes "natural"
         try:
-            with serial_openmp():
-                return chol(A, ordering_method=ordering)
+            return chol(A, ordering_method=ordering)
         except Exception as exc:  # CholmodNotPositiveDefiniteError on degenerate input
             log.info("CHOLMOD failed (%s): falling back to LU with pivoting", exc)
             return factorize_general(A)
@@ -234,23 +121,3 @@ def pin(A: sp.spmatrix, pinned: np.ndarray, inplace: bool = False) -> sp.csr_mat
 def solve_with(factor, b: np.ndarray) -> np.ndarray:
     x = factor(b)
     return np.asarray(x).reshape(b.shape)
-
-
-@contextlib.contextmanager
-def no_numpy_hugepages():
-    """numpy's arrays made inside the block are not advised to use transparent huge pages."""
-    try:
-        from numpy._core.multiarray import _set_madvise_hugepage
-    except ImportError:  # numpy < 2
-        try:
-            from numpy.core.multiarray import _set_madvise_hugepage
-        except ImportError:
-            _set_madvise_hugepage = None
-    if _set_madvise_hugepage is None:
-        yield
-        return
-    old = _set_madvise_hugepage(False)
-    try:
-        yield
-    finally:
-        _set_madvise_hugepage(old)
