@@ -40,8 +40,8 @@ def rest_shapes_soa(vertices: np.ndarray, elements: np.ndarray):
     elements = np.asarray(elements)
     m, k = elements.shape
     cols = [np.ascontiguousarray(vertices[:, d]) for d in range(3)]
-    # in cache-sized chunks: the dozens of (k, m) temporaries of a 1e6-element block are
-    # 16-24 MB each otherwise (667k triangles: 0.12-0.22 s unchunked, 0.07-0.1 s chunked)
+    # in cache-sized chunks: unchunked, the dozens of (k, m) temporaries of a large block
+    # are tens of MB each and stream through memory
     u = np.empty((k, m))
     v = np.empty((k, m))
     for s in chunks(m):  # over chunks, not elements

@@ -5,8 +5,9 @@
 - Angle distortion: eq. (12) is garbled in the paper's text, so we report the mean over
   element corners of ``((alpha - beta) / beta)^2`` (``angle_distortion``) and the mean
   ``|alpha - beta|`` in degrees (``angle_error_deg``), alpha flat, beta 3D.
-- RMS relative edge-length error, max |area strain|, flipped elements, blank area /
-  surface area, and per boundary loop its 3D and 2D length.
+- RMS relative edge-length error, max |area strain|, flipped elements (the package's one
+  definition: :func:`flipped_elements`), blank area / surface area, and per boundary loop
+  its 3D and 2D length.
 """
 
 from __future__ import annotations
@@ -17,14 +18,13 @@ from .mesh import SurfaceMesh
 from .mesh import chunks as _chunks
 
 
-def _signed_area_2d(x):
-    """(m,) signed areas of (m, k, 2) polygons (diagonal cross product; exact for k = 3, 4)."""
-    if x.shape[1] == 3:
-        return 0.5 * ((x[:, 1, 0] - x[:, 0, 0]) * (x[:, 2, 1] - x[:, 0, 1]) - (x[:, 2, 0] - x[:, 0, 0]) * (x[:, 1, 1] - x[:, 0, 1]))
-    if x.shape[1] == 4:
-        return 0.5 * ((x[:, 2, 0] - x[:, 0, 0]) * (x[:, 3, 1] - x[:, 1, 1]) - (x[:, 3, 0] - x[:, 1, 0]) * (x[:, 2, 1] - x[:, 0, 1]))
-    nxt = np.roll(x, -1, axis=1)
-    return 0.5 * (x[..., 0] * nxt[..., 1] - x[..., 1] * nxt[..., 0]).sum(axis=1)
+#: Flat signed areas (and quad corner areas) must exceed this fraction of the mean absolute
+#: flat element area to count as positive (dimensionless): :func:`flipped_elements`.
+FLIP_REL_AREA = 1e-12
+#: An element is degenerate in 3D when twice its area over its longest edge squared is below
+#: this; such an element may have zero flat area without counting as flipped.  The value of
+#: ``rreo_core.repair.DEGENERATE_REL_HEIGHT`` (the elements repair drops).
+DEGENERATE_REL_HEIGHT = 1e-6
 
 
 def _edge_vectors(c):
@@ -82,42 +82,69 @@ def _twice_signed_area(X, Y):
     return (X[2] - X[0]) * (Y[3] - Y[1]) - (X[3] - X[1]) * (Y[2] - Y[0])
 
 
-def _flipped(X, Y, C, a2x2):
-    """(c,) bool flipped test of one chunk: see :func:`flipped_elements`.
+def _flip_margin(X, Y, C, a2x2):
+    """(c,) the flat area that must be positive for an element of one chunk not to be flipped.
 
-    ``C`` are the 3D coordinates (only used for quads), ``a2x2`` :func:`_twice_signed_area`.
+    Triangles: the signed flat area.  Quads: the smallest of the signed flat area and the flat
+    corner areas ``(next - p) x (prev - p) / 2`` at the corners that are convex in 3D (about
+    the Newell normal); a corner concave in 3D may stay concave.  ``C`` are the 3D
+    coordinates, ``a2x2`` :func:`_twice_signed_area`.
     """
     k = X.shape[0]
+    s = 0.5 * a2x2
     if k == 3:
-        return ~(a2x2 > 0)
-    # Newell normal of the 3D quads
+        return s
     nrm = [sum(C[(d + 1) % 3][i] * C[(d + 2) % 3][(i + 1) % k] - C[(d + 2) % 3][i] * C[(d + 1) % 3][(i + 1) % k]
                for i in range(k)) for d in range(3)]
-    bad = ~(0.5 * a2x2 > 0)
     for i in range(k):  # over the four corners
         nx_, pv = (i + 1) % k, (i - 1) % k
         c2 = (X[nx_] - X[i]) * (Y[pv] - Y[i]) - (Y[nx_] - Y[i]) * (X[pv] - X[i])
         a = [C[d][nx_] - C[d][i] for d in range(3)]
         b = [C[d][pv] - C[d][i] for d in range(3)]
         c3 = sum((a[(d + 1) % 3] * b[(d + 2) % 3] - a[(d + 2) % 3] * b[(d + 1) % 3]) * nrm[d] for d in range(3))
-        bad |= (c2 <= 0) & (c3 > 0)
-    return bad
+        s = np.where(c3 > 0, np.minimum(s, 0.5 * c2), s)
+    return s
+
+
+def _longest_edge_sq(C):
+    """(c,) squared length of the longest edge of (k, c) polygons given per coordinate."""
+    E = [_edge_vectors(c) for c in C]
+    return (sum(e * e for e in E)).max(axis=0, initial=0.0)
+
+
+def _is_flipped(margin, area_2d, area_3d, lmax_sq):
+    """(m,) bool from the flip margins of all elements: see :func:`flipped_elements`."""
+    finite = np.abs(area_2d[np.isfinite(area_2d)])
+    tol = FLIP_REL_AREA * (finite.mean() if finite.size else 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        deg3d = ~(2 * area_3d / lmax_sq >= DEGENERATE_REL_HEIGHT)
+    return (margin < -tol) | ((margin <= tol) & ~deg3d) | ~np.isfinite(margin)
 
 
 def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
-    """(m,) bool: elements whose flat image is inverted (triangles first, then quads).
+    """(m,) bool: elements whose flat image is inverted, collapsed or folded (triangles first, then quads).
 
-    A triangle is flipped when its signed flat area is <= 0; a quad when a corner that
-    is convex in 3D turns clockwise in the flat map (inverted or bow-tied).
+    The one definition of a flipped element, used by :func:`distortion` (``"flipped"``), the
+    quality certificate and the solver's choice of start.  A triangle is flipped when its
+    signed flat area is not positive; a quad when its signed flat area, or the flat area of
+    a corner that is convex in 3D, is not positive (inverted, bow-tied or folded).
+    "Positive" means above ``FLIP_REL_AREA`` times the mean absolute flat element area.
+    Elements degenerate already in 3D (:data:`DEGENERATE_REL_HEIGHT`) may have zero flat
+    area but must not be negative.  An element with a non-finite flat position is flipped.
     """
-    UV, V = _columns(np.asarray(uv)), _columns(mesh.vertices)
-    out = np.empty(mesh.n_elements, dtype=bool)
+    UV, V = _columns(np.asarray(uv, dtype=float)), _columns(mesh.vertices)
+    m = mesh.n_elements
+    margin, a2, lmax_sq = np.empty(m), np.empty(m), np.empty(m)
     for _, el, first in mesh.element_blocks():
         for s in _chunks(len(el)):
+            out = slice(first + s.start, first + s.stop)
             X, Y = _gather(UV, el[s])
-            C = _gather(V, el[s]) if el.shape[1] == 4 else None
-            out[first + s.start:first + s.stop] = _flipped(X, Y, C, _twice_signed_area(X, Y))
-    return out
+            C = _gather(V, el[s])
+            a2x2 = _twice_signed_area(X, Y)
+            a2[out] = 0.5 * a2x2
+            margin[out] = _flip_margin(X, Y, C, a2x2)
+            lmax_sq[out] = _longest_edge_sq(C)
+    return _is_flipped(margin, a2, np.concatenate(mesh.element_areas()), lmax_sq)
 
 
 def _principal_stretches(F00, F01, F10, F11):
@@ -231,7 +258,7 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
     m = mesh.n_elements
     a3 = np.concatenate(mesh.element_areas())
     a2 = np.empty(m)
-    flipped = np.empty(m, dtype=bool)
+    margin, lmax_sq = np.empty(m), np.empty(m)
     # per corner (element blocks one after the other, corner-major in each): |alpha - beta|
     # and ((alpha - beta) / beta)^2, reduced over the whole array as before the chunking
     n_corners = sum(el.size for _, el, _ in mesh.element_blocks())
@@ -247,13 +274,15 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
             C3, C2 = _gather(V, el[s]), _gather(UV, el[s])
             a2x2 = _twice_signed_area(*C2)
             a2[out] = 0.5 * a2x2
-            flipped[out] = _flipped(C2[0], C2[1], C3, a2x2)
+            margin[out] = _flip_margin(C2[0], C2[1], C3, a2x2)
+            lmax_sq[out] = _longest_edge_sq(C3)
             beta = _corner_angles_soa(C3)
             d = _corner_angles_soa(C2)
             d -= beta
             ADA[:, s] = np.abs(d)
             with np.errstate(divide="ignore", invalid="ignore"):
                 DD2[:, s] = np.where(beta > 0, d / beta, 0.0) ** 2
+    flipped = _is_flipped(margin, a2, a3, lmax_sq)
     good = a3 > 0
     rel = np.zeros_like(a3)
     rel[good] = (a2[good] - a3[good]) / a3[good]

@@ -16,11 +16,8 @@ import numpy as np
 from .errors import MeshError
 from .geometry2d import points_in_polygon, segment_pair_points, segments_intersect_any
 from .mesh import SurfaceMesh
-from .repair import DEGENERATE_REL_HEIGHT
+from .metrics import flipped_elements
 
-#: Flat signed areas (and quad corner cross products) must exceed this fraction of the mean
-#: absolute flat element area to count as positive (dimensionless).
-FLIP_REL_AREA = 1e-12
 #: Allowed relative deviation of the blank area from the surface area: |A_2d / A_3d - 1|.
 #: Sheet metal stretches by a few percent at most; a blank 20 % off is not a development.
 AREA_RATIO_BOUND = 0.2
@@ -68,51 +65,6 @@ def _fmt(p) -> str:
 def _places(pts) -> str:
     pts = np.asarray(pts)[:MAX_PLACES]
     return ", ".join(_fmt(p) for p in pts)
-
-
-# ---------------------------------------------------------------------------- flipped elements
-def flipped_elements(mesh: SurfaceMesh, uv) -> np.ndarray:
-    """(m,) bool: elements (triangles then quads) whose flat image is flipped or collapsed.
-
-    A triangle is flipped when its signed flat area is not positive; a quad when any of its
-    four flat corner cross products is not positive (it is then folded, concave or a
-    bow-tie).  "Positive" means above ``FLIP_REL_AREA`` times the mean absolute flat area.
-    Elements degenerate already in 3-D (see :data:`rreo_core.repair.DEGENERATE_REL_HEIGHT`)
-    may have zero flat area but must not be negative.
-
-    Parameters
-    ----------
-    mesh : SurfaceMesh
-    uv : (n, 2) float
-
-    Returns
-    -------
-    (m,) bool
-    """
-    uv = np.asarray(uv, dtype=float)
-    t, q = mesh.triangles, mesh.quads
-    e1 = uv[t[:, 1]] - uv[t[:, 0]]
-    e2 = uv[t[:, 2]] - uv[t[:, 0]]
-    at = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    p = uv[q]  # (q, 4, 2)
-    nxt = np.roll(p, -1, axis=1) - p
-    prv = np.roll(p, 1, axis=1) - p
-    corner = 0.5 * (nxt[..., 0] * prv[..., 1] - nxt[..., 1] * prv[..., 0])  # (q, 4)
-    aq = corner.min(axis=1, initial=np.inf) if len(q) else np.zeros(0)
-    flat = np.concatenate([at, aq])
-    mean_abs = np.concatenate([np.abs(at), np.abs(corner).sum(axis=1) / 2]).mean()
-    tol = FLIP_REL_AREA * mean_abs
-    at3, aq3 = mesh.element_areas()
-    v = mesh.vertices
-    lmax = np.concatenate(
-        [
-            np.linalg.norm(v[np.roll(el, -1, axis=1)] - v[el], axis=2).max(axis=1, initial=0)
-            for el in (t, q)
-        ]
-    )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        deg3d = ~(2 * np.concatenate([at3, aq3]) / lmax**2 >= DEGENERATE_REL_HEIGHT)
-    return (flat < -tol) | ((flat <= tol) & ~deg3d)
 
 
 def _element_centroids(mesh: SurfaceMesh, pts) -> np.ndarray:
@@ -264,7 +216,7 @@ def certify(mesh: SurfaceMesh, uv, outline, result=None) -> Certificate:
     Checks (names of ``Certificate.checks``):
 
     - ``finite``: no NaN/inf among the flat positions of used vertices.
-    - ``no_flipped_elements``: see :func:`flipped_elements`.
+    - ``no_flipped_elements``: see :func:`rreo_core.metrics.flipped_elements`.
     - ``loops_do_not_self_intersect``, ``loops_do_not_overlap``: boundary loops neither
       cross themselves nor each other (proper crossings, touching, collinear overlaps).
     - ``holes_inside_outer``: every hole lies inside its part's outer loop and in no other hole.

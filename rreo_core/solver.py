@@ -63,20 +63,20 @@ DIVERGE_GROWTH = 100.0
 STALL_WINDOW = 40
 #: From this many vertices on (with CHOLMOD), K is assembled in the nested-dissection order
 #: of the flat positions (``rreo_core.numerics.ordering``) and factorised in that order instead of
-#: CHOLMOD's AMD: on the 1e6-triangle cap 108 M nonzeros in L instead of 137 M; measured faster
-#: from 1e4 elements (5k vertices) up.
+#: CHOLMOD's AMD, which leaves more fill in L on these 2D meshes (benchmarks/RESULTS.md: from
+#: about 1e4 elements on the reordering pays for itself).
 ND_MIN_VERTICES = 2_000
 #: The local step runs in one thread per core (at most MAX_THREADS, RREO_THREADS in the
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
 MAX_THREADS = 8
-#: Relative cost of a quad in the local step, per element, for balancing the threads (measured
-#: on one thread at 1e5 mixed elements: 0.52 us per Q4, 0.21 us per triangle).
+#: Relative cost of a quad in the local step, per element, for balancing the threads (a Q4 has
+#: four Gauss points against the triangle's one; ratio in benchmarks/RESULTS.md).
 QUAD_COST = 2.5
 #: Elements per chunk of the local step (cache blocking: a (4, 16384) float64 temporary is 512 kB).
 LOCAL_CHUNK = 16_384
-#: ... for ranges of at least this many elements (measured at 1e5 elements: no gain from
-#: chunks, and a loss with two threads, whose small numpy calls then contend for the GIL).
+#: ... for ranges of at least this many elements (shorter ranges fit the cache anyway, and
+#: more, smaller numpy calls from two threads contend for the GIL).
 LOCAL_CHUNK_MIN_RANGE = 8 * LOCAL_CHUNK
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
@@ -364,9 +364,7 @@ class _Solver:
         into ``out``); returns the number of guarded elements.
 
         Long ranges go in chunks of LOCAL_CHUNK elements, so that the dozens of temporaries
-        of the kernels stay in the cache (measured on one thread at 1e6: rotation + forces
-        2.3x faster for triangles, 2.7x for quads; with two threads the mixed local step
-        0.34 -> 0.22 s, with the stiffness 0.89 -> 0.52 s).
+        of the kernels stay in the cache instead of streaming through memory.
         """
         lo, hi = sl.start, sl.stop
         step = LOCAL_CHUNK if hi - lo >= LOCAL_CHUNK_MIN_RANGE else hi - lo

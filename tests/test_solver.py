@@ -296,3 +296,28 @@ def test_superlu_fallback_gives_the_same_blank_as_the_default_backend(monkeypatc
     b = flatten(mesh)
     assert a.iterations == b.iterations
     assert np.allclose(a.uv, b.uv, atol=1e-9 * 200)
+
+
+def test_one_definition_of_a_flipped_element_for_metrics_and_certificate():
+    """The FlatResult's count, the certificate's and ``metrics.flipped_elements`` agree: on a
+    folded start, and on an exact blank with a quad that is concave in 3D (a dart: its
+    concave corner stays concave in the plane and is not a fold)."""
+    from rreo_core import initial, metrics
+    from rreo_core.quality import certify
+
+    mesh = saddle("mixed", n=12)
+    P = initial.projection(mesh)[0] + np.random.default_rng(5).normal(scale=3.0, size=(mesh.n_vertices, 2))
+    flip = metrics.flipped_elements(mesh, P)
+    assert 0 < flip.sum() < mesh.n_elements
+    assert metrics.distortion(mesh, P)["flipped"] == flip.sum()
+    c = certify(mesh, P, outline(mesh, P))
+    assert not c.checks["no_flipped_elements"][0]
+    assert f"{int(flip.sum())} of {mesh.n_elements} elements are flipped" in c.checks["no_flipped_elements"][1]
+    # a dart (reflex corner at vertex 2) beside a triangle, in a tilted plane
+    V2 = np.array([[0, 0], [4, 0], [1.5, 1.0], [0, 4], [5, 5]], float)
+    tilt = np.array([[1, 0, 0], [0, 0.8, 0.6]])
+    dart = SurfaceMesh(V2 @ tilt, triangles=[[1, 4, 2]], quads=[[0, 1, 2, 3]])
+    r = flatten(dart)
+    assert r.converged and r.metrics["flipped"] == 0
+    assert not metrics.flipped_elements(dart, r.uv).any()
+    assert certify(dart, r.uv, outline(dart, r.uv)).checks["no_flipped_elements"][0]
