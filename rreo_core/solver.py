@@ -434,7 +434,7 @@ class _Solver:
         """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order.
 
         Consumes ``ks`` (the list is emptied once K is assembled): the element matrices are
-        freed before CHOLMOD allocates the factor, which then reuses their memory.
+        freed before the factor is allocated, so the two never take memory at the same time.
         """
         if self.asm is None:
             self._build_assembler(P)
