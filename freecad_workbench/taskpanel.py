@@ -11,6 +11,7 @@ import FreeCADGui as Gui
 from PySide2 import QtWidgets
 
 from .common import recompute_blank, report_error
+from .parameters import PARAMETERS
 
 #: The panel on screen, if any (macros and the GUI test accept it through this).
 ACTIVE = None
@@ -18,7 +19,7 @@ ACTIVE = None
 #: Widget kind of each property type (the rest are number fields).
 WIDGETS = {"App::PropertyEnumeration": "enum", "App::PropertyBool": "bool", "App::PropertyInteger": "int"}
 # (property, widget kind, minimum, maximum, decimals or None), from the FlatBlank's parameters
-FIELDS = [(p.name, WIDGETS.get(p.type, "float"), p.low, p.high, p.decimals) for p in feature.PARAMETERS]
+FIELDS = [(p.name, WIDGETS.get(p.type, "float"), p.low, p.high, p.decimals) for p in PARAMETERS]
 
 
 def _value(obj, name):

@@ -13,7 +13,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from . import fem
 from .numerics import linalg
-from .mesh import QUAD_EDGES, TRI_EDGES, SurfaceMesh
+from .mesh import SurfaceMesh
 from .outline import polygon_area, simplify_closed
 
 #: Douglas-Peucker tolerance of the projected outer boundary, relative to its diameter.

@@ -20,7 +20,6 @@ import math
 import os
 from xml.sax.saxutils import escape
 
-import numpy as np
 
 from .atomic import check_output_path, write_text_atomic
 from .dxf import LAYER_INNER, LAYER_MARK, LAYER_OUTER, geometry_bounds, loop_summary

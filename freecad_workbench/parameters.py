@@ -1,0 +1,64 @@
+"""The FlatBlank's editable properties: the flatten options of the contract, then FreeCAD's own.
+
+Its own module (no FreeCAD import) so that the feature and the task panel both read it without
+importing each other.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from rreo_core.options import freecad_fields, spec_of
+from rreo_core.outline import DEFAULT_TOLERANCE_MM
+
+OUTLINE_MODES = ["lines", "bsplines"]
+#: Default chord deviation when simplifying the outline for Shape, Sketch and DXF (mm).
+DEFAULT_OUTLINE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
+#: Upper end of an editor field whose option has no upper bound.
+FIELD_MAX = 1e6
+
+
+class Parameter(NamedTuple):
+    """An editable FlatBlank property: how it is stored and the range its editor offers.
+
+    ``field`` is the :class:`rreo_core.FlattenOptions` field it holds (None for FreeCAD-only
+    parameters such as the Sketch's geometry); ``choices`` are an enumeration's labels.
+    """
+
+    type: str
+    name: str
+    group: str
+    tooltip: str
+    default: object
+    choices: tuple = ()
+    low: float | None = None
+    high: float | None = None
+    decimals: int | None = None
+    field: str | None = None
+
+
+def _contract_parameter(field, prop):
+    """The Parameter of a contract field, its editor range from the field's bounds."""
+    spec = spec_of(field)
+    step = 10.0 ** -(prop.decimals or 0)
+    low = prop.none_as if prop.none_as is not None else spec.low
+    if low is not None and spec.low_open and prop.none_as is None:
+        low += step
+    high = spec.high if spec.high is not None else (FIELD_MAX if spec.kind in ("real", "count") else None)
+    if high is not None and spec.high_open:
+        high -= step
+    choices = tuple(prop.to_property(c) for c in spec.choices)
+    unit = f" ({spec.unit}{', 0 = automatic' if prop.none_as is not None else ''})" if spec.unit else ""
+    return Parameter(prop.type, prop.name, prop.group, spec.doc + unit, prop.to_property(field.default), choices,
+                     low, high, prop.decimals, field.name)
+
+
+#: Every editable property: the flatten options from the contract, then FreeCAD's own.
+PARAMETERS = [_contract_parameter(f, prop) for f, prop in freecad_fields()] + [
+    Parameter("App::PropertyEnumeration", "OutlineMode", "Outline", "Sketch geometry: lines or B-splines",
+              OUTLINE_MODES[0], tuple(OUTLINE_MODES)),
+    Parameter("App::PropertyLength", "OutlineTolerance", "Outline", "Chord deviation of Shape/Sketch/DXF (mm)",
+              DEFAULT_OUTLINE_TOLERANCE_MM, low=0.0, high=10.0, decimals=4),
+]
+ENUMS = {p.name: list(p.choices) for p in PARAMETERS if p.choices}
+
