@@ -183,10 +183,10 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
     mirrored) to best match that view (2D Procrustes), so the blank on screen and in the
     DXF looks like the part seen from above.
     """
-    from .initial import _plane_basis, average_normal
+    from .initial import plane_basis, average_normal
     from .local import rigid_fit
 
-    e1, e2 = _plane_basis(average_normal(mesh))
+    e1, e2 = plane_basis(average_normal(mesh))
     ok = np.isfinite(uv).all(axis=1)
     p = np.stack([mesh.vertices[ok] @ e1, mesh.vertices[ok] @ e2], axis=1)
     R, t = rigid_fit(uv[ok], p)  # the same rigid registration as eq. (1)-(4)

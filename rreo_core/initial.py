@@ -52,7 +52,8 @@ def average_normal(mesh: SurfaceMesh) -> np.ndarray:
     return np.linalg.svd(x, full_matrices=False)[2][-1]
 
 
-def _plane_basis(n):
+def plane_basis(n):
+    """Two unit vectors ``(e1, e2)`` that with the unit normal ``n`` form a right-handed frame."""
     a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     e1 = a - np.dot(a, n) * n
     e1 /= np.linalg.norm(e1)
@@ -77,7 +78,7 @@ def convex_boundary(mesh: SurfaceMesh, loop: np.ndarray) -> np.ndarray:
     total = seg3.sum()
     arc = np.concatenate([[0.0], np.cumsum(seg3)[:-1]]) / total  # (k,) in [0, 1)
     n = average_normal(mesh)
-    e1, e2 = _plane_basis(n)
+    e1, e2 = plane_basis(n)
     p = np.stack([(v - v.mean(axis=0)) @ e1, (v - v.mean(axis=0)) @ e2], axis=1)
     if polygon_area(p) < 0:  # loop must run CCW about the normal
         p[:, 1] = -p[:, 1]
@@ -284,7 +285,7 @@ def projection(mesh: SurfaceMesh):
         :data:`PROJECTION_MIN_AREA_RATIO` of its area.
     """
     n = average_normal(mesh)
-    e1, e2 = _plane_basis(n)
+    e1, e2 = plane_basis(n)
     v = mesh.vertices - mesh.vertices[mesh.used_vertices].mean(axis=0)
     uv = np.stack([v @ e1, v @ e2], axis=1)
     ok = True

@@ -582,9 +582,12 @@ def _initial_map(mesh: SurfaceMesh, init: str, loops, S, warnings):
     elif init == "floater":
         P, used = initial.floater(mesh, loops), "floater"
     else:
-        P, ok = initial.projection(mesh) if init == "auto" else (None, False)
+        P, ok = initial.projection(mesh) if init in ("auto", "projection") else (None, False)
         used = "projection"
         if not ok:
+            if init == "projection":
+                warnings.append("the projection start does not fit this surface (it folds or shrinks it): "
+                                "started from LSCM instead")
             P, used = initial.lscm(mesh, loops), "lscm"
         if init == "auto" and used == "lscm" and (
             not np.isfinite(P).all() or metrics.flipped_elements(mesh, P).any()

@@ -255,11 +255,7 @@ def test_no_import_circles(source, package):
 #: engineer: solver, metrics, kernels, fem; blank, initial; the readers).  The strict xfail
 #: turns red once they are all gone, so that the mark is removed with them; the subset tests
 #: keep new violations out meanwhile.
-KNOWN_PRIVATE = [
-    "rreo_core.blank:170 imports rreo_core.initial._plane_basis",
-    "rreo_core.kernels:14 imports rreo_core.fem._DN",
-    "rreo_core.solver:664 uses rreo_core.metrics._signed_area_2d",
-]
+KNOWN_PRIVATE = []
 KNOWN_LAYER = [
     "rreo_core.blank:131 imports rreo_core.formats.dxf",
     "rreo_core.blank:150 imports rreo_core.formats.svg",
@@ -270,7 +266,6 @@ def _without_lines(items):
     return {it.split(" ", 1)[0].split(":")[0] + " " + it.split(" ", 1)[1] for it in items}
 
 
-@pytest.mark.xfail(strict=True, reason="private names used across modules: " + "; ".join(KNOWN_PRIVATE))
 def test_no_private_names_across_modules(source):
     _, _, private = source
     assert private == []

@@ -235,12 +235,15 @@ def test_cli_json_options_are_the_contract_of_the_flags(tmp_path, capsys):
     assert m["area_2d"] == pytest.approx(m["area_3d"], rel=1e-9)  # a cylinder develops exactly
 
 
-@pytest.mark.xfail(strict=True, reason="solver._run starts from the projection only for init='auto' "
-                   "(`initial.projection(mesh) if init == \"auto\"`): an explicit 'projection' runs LSCM; "
-                   "that line belongs to the solver rewrite")
 def test_explicit_projection_start_is_used():
     mesh, _ = cylinder_patch("tri", phi=1.0, nu=8, nv=4)  # a height field: the projection is a valid start
     assert flatten(mesh, init="projection").options["init"] == "projection"
+
+
+def test_explicit_projection_on_a_surface_it_does_not_fit_falls_back_with_a_warning():
+    mesh, _ = cylinder_patch("tri", phi=4.0, nu=16, nv=4)  # wraps past a half turn: the projection folds
+    r = flatten(mesh, init="projection")
+    assert r.options["init"] == "lscm" and any("projection start" in w for w in r.warnings)
 
 
 @pytest.mark.parametrize(

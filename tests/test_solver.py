@@ -310,7 +310,7 @@ def test_one_definition_of_a_flipped_element_for_metrics_and_certificate():
     flip = metrics.flipped_elements(mesh, P)
     assert 0 < flip.sum() < mesh.n_elements
     assert metrics.distortion(mesh, P)["flipped"] == flip.sum()
-    c = certify(mesh, P, outline(mesh, P))
+    c = certify(mesh, P, outline(mesh, P, allow_folded=True))
     assert not c.checks["no_flipped_elements"][0]
     assert f"{int(flip.sum())} of {mesh.n_elements} elements are flipped" in c.checks["no_flipped_elements"][1]
     # a dart (reflex corner at vertex 2) beside a triangle, in a tilted plane
