@@ -114,7 +114,9 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
     engine = [b.Proxy.blank(b) for b in blanks]
     tol = float(blanks[0].OutlineTolerance) if tolerance is None else float(tolerance)
     if len(engine) == 1:
-        return engine[0].to_dxf(path, version=version, tolerance=tol)
+        from rreo_core.formats.dxf import write_blank_dxf
+
+        return write_blank_dxf(path, engine[0], version=version, tolerance=tol)
     outlines, x = [], 0.0
     for eb in engine:  # one iteration per blank
         xmin, ymin, xmax, _ = eb.outline.bounds()

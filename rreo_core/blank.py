@@ -131,24 +131,6 @@ class Blank:
         out.update(self.info)
         return out
 
-    def to_dxf(self, path, version: str = "R2000", tolerance: float = 0.01, labels: bool = False, geometry: str = "arcs"):
-        """Write the blank's loops to a DXF (mm, CUT_OUTER / CUT_INNER layers, atomic).
-
-        ``geometry="arcs"`` writes lines, arcs and circles within ``tolerance`` of the developed
-        loops, ``"polyline"`` the loops as chords; see :func:`rreo_core.formats.dxf.write_dxf`.
-        """
-        from .formats.dxf import write_dxf
-
-        lab = [p.source or f"part {i + 1}" for i, p in enumerate(self.parts)] if labels else None
-        return write_dxf(path, [p.outline for p in self.parts], version=version, tolerance=tolerance, labels=lab,
-                         geometry=geometry)
-
-    def to_svg(self, path, tolerance: float = 0.01, geometry: str = "arcs"):
-        """Write the blank's loops to an SVG in mm (the DXF's geometry); see :func:`rreo_core.formats.svg.write_svg`."""
-        from .formats.svg import write_svg
-
-        return write_svg(path, [p.outline for p in self.parts], tolerance=tolerance, geometry=geometry)
-
 
 def _size(o: Outline):
     x0, y0, x1, y1 = o.bounds()

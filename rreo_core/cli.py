@@ -363,10 +363,14 @@ def write_outputs(blank, args, extra, opts):
         if args.output and everything:
             tol = _dxf_tolerance(blank, opts)
             if args.output.lower().endswith(".svg"):
-                info = _jsonable(blank.to_svg(stage.path(args.output), tolerance=tol, geometry=opts.geometry))
+                from .formats.svg import write_blank_svg
+
+                info = _jsonable(write_blank_svg(stage.path(args.output), blank, tolerance=tol, geometry=opts.geometry))
                 key = "svg"
             else:
-                info = _jsonable(blank.to_dxf(stage.path(args.output), version=opts.dxf_version, tolerance=tol,
+                from .formats.dxf import write_blank_dxf
+
+                info = _jsonable(write_blank_dxf(stage.path(args.output), blank, version=opts.dxf_version, tolerance=tol,
                                               labels=opts.labels, geometry=opts.geometry))
                 key = "dxf"
             info["path"] = args.output

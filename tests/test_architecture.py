@@ -256,10 +256,7 @@ def test_no_import_circles(source, package):
 #: turns red once they are all gone, so that the mark is removed with them; the subset tests
 #: keep new violations out meanwhile.
 KNOWN_PRIVATE = []
-KNOWN_LAYER = [
-    "rreo_core.blank:131 imports rreo_core.formats.dxf",
-    "rreo_core.blank:150 imports rreo_core.formats.svg",
-]
+KNOWN_LAYER = []
 
 
 def _without_lines(items):
@@ -276,7 +273,6 @@ def test_no_new_private_names_across_modules(source):
     assert _without_lines(private) <= _without_lines(KNOWN_PRIVATE)
 
 
-@pytest.mark.xfail(strict=True, reason="ground floor importing a file format: " + "; ".join(KNOWN_LAYER))
 def test_layers_of_the_engine(source):
     modules, imports, _ = source
     assert layer_violations(modules, imports) == []

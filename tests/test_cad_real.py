@@ -35,7 +35,9 @@ LARGE_PART_DEFLECTION_MM = 0.1
 
 def dxf_loops(blank, tmp_path):
     path = tmp_path / "blank.dxf"
-    blank.to_dxf(path)
+    from rreo_core.formats.dxf import write_blank_dxf
+
+    write_blank_dxf(path, blank)
     loops = read_dxf_loops(path)
     outer = [p for layer, p in loops if layer == "CUT_OUTER"]
     inner = [p for layer, p in loops if layer == "CUT_INNER"]

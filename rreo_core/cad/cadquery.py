@@ -44,6 +44,18 @@ class CadBlank(Blank):
     ``angular_deflection``, ``tessellation`` (source, element counts per face, groups).
     """
 
+    def to_dxf(self, path, **kwargs):
+        """Write the blank as DXF: :func:`rreo_core.formats.dxf.write_blank_dxf` (same keywords)."""
+        from ..formats.dxf import write_blank_dxf
+
+        return write_blank_dxf(path, self, **kwargs)
+
+    def to_svg(self, path, **kwargs):
+        """Write the blank as SVG: :func:`rreo_core.formats.svg.write_blank_svg` (same keywords)."""
+        from ..formats.svg import write_blank_svg
+
+        return write_blank_svg(path, self, **kwargs)
+
     def to_cq(self, tolerance: float = DEFAULT_WIRE_TOLERANCE_MM):
         """The flat blank as CadQuery geometry in the XY plane, holes included.
 

@@ -311,3 +311,23 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
         "bounds": [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])],
         "labels": placed,
     }
+
+
+def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=False, geometry="arcs"):
+    """Write a :class:`rreo_core.blank.Blank`'s parts to a DXF, see :func:`write_dxf`.
+
+    ``labels=True`` writes each part's source (or "part N") on layer MARK.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from rreo_core import SurfaceMesh
+    >>> from rreo_core.blank import develop
+    >>> b = develop(SurfaceMesh([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], quads=[[0, 1, 2, 3]]))
+    >>> write_blank_dxf(os.path.join(tempfile.mkdtemp(), "b.dxf"), b)["n_loops"]
+    1
+    """
+    lab = [p.source or f"part {i + 1}" for i, p in enumerate(blank.parts)] if labels else None
+    return write_dxf(path, [p.outline for p in blank.parts], version=version, tolerance=tolerance, labels=lab,
+                     geometry=geometry)
+

@@ -149,3 +149,9 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
         "width": float(w),
         "height": float(h),
     }
+
+
+def write_blank_svg(path, blank, *, tolerance=0.01, geometry="arcs"):
+    """Write a :class:`rreo_core.blank.Blank`'s parts to an SVG in mm, see :func:`write_svg`."""
+    return write_svg(path, [p.outline for p in blank.parts], tolerance=tolerance, geometry=geometry)
+
