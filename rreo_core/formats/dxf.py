@@ -324,8 +324,9 @@ def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE
     >>> from rreo_core import SurfaceMesh
     >>> from rreo_core.blank import develop
     >>> b = develop(SurfaceMesh([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], quads=[[0, 1, 2, 3]]))
-    >>> write_blank_dxf(os.path.join(tempfile.mkdtemp(), "b.dxf"), b)["n_loops"]
-    1
+    >>> info = write_blank_dxf(os.path.join(tempfile.mkdtemp(), "b.dxf"), b)
+    >>> info["n_outer"], info["n_inner"], round(info["blank_area"], 6)
+    (1, 0, 100.0)
     """
     lab = [p.source or f"part {i + 1}" for i, p in enumerate(blank.parts)] if labels else None
     return write_dxf(path, [p.outline for p in blank.parts], version=version, tolerance=tolerance, labels=lab,
