@@ -297,7 +297,7 @@ def test_ctrl_c_mid_solve_keeps_previous_outputs(tmp_path, big_mesh):
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=slave, env=env)
     os.close(slave)
     try:
-        seen = _read_until(master, b"flattening [", timeout=60)
+        seen = _read_until(master, b"flattening [", timeout=240)  # generous: a loaded machine imports slowly
         assert b"flattening [" in seen, seen  # the bar appears on a terminal for a long run
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
@@ -313,11 +313,28 @@ def test_ctrl_c_mid_solve_keeps_previous_outputs(tmp_path, big_mesh):
     assert snapshot(out) == before  # same names (no temporary left) and same bytes
 
 
+def _wait_cpu_seconds(proc, seconds, timeout=300.0):
+    """Until the process has used ``seconds`` of CPU time (user + system), or ended."""
+    tick = os.sysconf("SC_CLK_TCK")
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            fields = open(f"/proc/{proc.pid}/stat").read().rsplit(")", 1)[1].split()
+        except OSError:
+            return
+        if (int(fields[11]) + int(fields[12])) / tick >= seconds:
+            return
+        time.sleep(0.05)
+
+
 def test_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path, big_mesh):
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     proc = subprocess.Popen([sys.executable, "-m", "rreo_core.cli", "flatten", str(big_mesh), "--mode", "paper",
                              "-o", str(tmp_path / "b.dxf")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    time.sleep(4.0)  # reading, repair and several solver iterations: past the progress delay
+    # reading, repair and several solver iterations, past the progress delay: wait for the CPU time
+    # that takes on an idle machine rather than for a wall-clock guess, which a loaded machine spends
+    # still importing numpy
+    _wait_cpu_seconds(proc, 4.0)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
