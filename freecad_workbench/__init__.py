@@ -117,11 +117,10 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
         from rreo_core.formats.dxf import write_blank_dxf
 
         return write_blank_dxf(path, engine[0], version=version, tolerance=tol)
-    outlines, x = [], 0.0
-    for eb in engine:  # one iteration per blank
-        xmin, ymin, xmax, _ = eb.outline.bounds()
-        outlines.append(eb.outline.translated((x - xmin, -ymin)))
-        x += (xmax - xmin) + DXF_GAP_MM
+    from rreo_core.layout import side_by_side
+
+    offsets = side_by_side([eb.outline.bounds() for eb in engine], DXF_GAP_MM)
+    outlines = [eb.outline.translated(off) for eb, off in zip(engine, offsets)]
     return write_dxf(path, outlines, version=version, tolerance=tol)
 
 
