@@ -220,6 +220,21 @@ def stiffness(kind, X, Y, D, out=None):
 #: The same derivatives as (gauss point, node) arrays per xi / eta.
 _DXI = np.ascontiguousarray(Q4_DN[:, 0, :])
 _DETA = np.ascontiguousarray(Q4_DN[:, 1, :])
+_DXI_T = np.ascontiguousarray(_DXI.T)
+_DETA_T = np.ascontiguousarray(_DETA.T)
+
+
+def _rows(A, X):
+    """``A @ X`` for a small constant ``A`` (4 x 4) and a block ``X`` (4, m), as sums of scaled rows.
+
+    Not ``@``: numpy's matmul hands these products to its BLAS, whose worker threads then spin on
+    the cores that the local step's threads and the sparse solver need (a 1e5-element mixed flatten
+    took 1.5x as long); the library does not cap BLAS threads for its host, so it avoids BLAS here.
+    """
+    out = A[:, 0, None] * X[0]
+    for j in range(1, A.shape[1]):  # the 4 columns of A, not elements
+        out += A[:, j, None] * X[j]
+    return out
 
 
 def _dot(a, b):
@@ -247,19 +262,19 @@ def q4_residual_forces(X, Y, vx, vy, c, s, D):
     """
     ux = c * vx - s * vy
     uy = s * vx + c * vy
-    j00, j01, j10, j11 = _DXI @ X, _DXI @ Y, _DETA @ X, _DETA @ Y  # (gauss, m)
+    j00, j01, j10, j11 = _rows(_DXI, X), _rows(_DXI, Y), _rows(_DETA, X), _rows(_DETA, Y)  # (gauss, m)
     det = j00 * j11 - j01 * j10
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / det
-    uxi, ueta, vxi, veta = _DXI @ ux, _DETA @ ux, _DXI @ uy, _DETA @ uy
+    uxi, ueta, vxi, veta = _rows(_DXI, ux), _rows(_DETA, ux), _rows(_DXI, uy), _rows(_DETA, uy)
     exx = (j11 * uxi - j01 * ueta) * inv - 1.0
     eyy = (j00 * veta - j10 * vxi) * inv - 1.0
     gxy = (j00 * ueta - j10 * uxi + j11 * vxi - j01 * veta) * inv
     w = np.abs(det)
     sxx, syy, sxy = _stress(exx, eyy, gxy, w, D)
     # f_i = sum_g B_gi^T sigma_g with dN/dx = (j11 dxi - j01 deta) / det, dN/dy = (j00 deta - j10 dxi) / det
-    fx = _DXI.T @ ((j11 * sxx - j10 * sxy) * inv) + _DETA.T @ ((j00 * sxy - j01 * sxx) * inv)
-    fy = _DXI.T @ ((j11 * sxy - j10 * syy) * inv) + _DETA.T @ ((j00 * syy - j01 * sxy) * inv)
+    fx = _rows(_DXI_T, (j11 * sxx - j10 * sxy) * inv) + _rows(_DETA_T, (j00 * sxy - j01 * sxx) * inv)
+    fy = _rows(_DXI_T, (j11 * sxy - j10 * syy) * inv) + _rows(_DETA_T, (j00 * syy - j01 * sxy) * inv)
     return fx, fy
 
 
