@@ -118,3 +118,17 @@ def procrustes_error(uv, exact):
     u, _, vt = np.linalg.svd(a.T @ b)
     R = u @ vt
     return float(np.linalg.norm(a @ R - b, axis=1).max()), float(np.sign(np.linalg.det(R)))
+
+
+def plate_with_hole(r_hole=12.0, half=40.0, n_around=96, n_rings=10):
+    """A flat square plate with a round hole, meshed in quads: rings from the hole out to the square."""
+    t = 2 * np.pi * np.arange(n_around) / n_around
+    d = np.column_stack([np.cos(t), np.sin(t)])
+    square = d / np.abs(d).max(axis=1, keepdims=True) * half  # the ray's point on the square
+    f = np.linspace(0, 1, n_rings + 1)
+    xy = (d * r_hole)[None] * (1 - f)[:, None, None] + square[None] * f[:, None, None]
+    v = np.column_stack([xy.reshape(-1, 2), np.zeros(xy.shape[0] * xy.shape[1])])
+    i = np.arange(n_rings)[:, None] * n_around + np.arange(n_around)[None]
+    j = np.arange(n_rings)[:, None] * n_around + (np.arange(n_around)[None] + 1) % n_around
+    quads = np.stack([i, j, j + n_around, i + n_around], axis=-1).reshape(-1, 4)
+    return SurfaceMesh(v, quads=quads)

@@ -12,6 +12,7 @@ from rreo_core.arcfit import fit_loop, fit_outlines
 from rreo_core.errors import InputError
 from rreo_core.mesh import SurfaceMesh
 from rreo_core.outline import Loop, Outline, polygon_area
+from surfaces import plate_with_hole
 
 TOL = 0.01
 
@@ -178,25 +179,11 @@ def test_zero_tolerance_keeps_every_chord_and_bad_input_is_refused():
         fit_outlines(Outline((Loop(p, np.arange(50), True),)), TOL, "spline")
 
 
-def _plate_with_hole(r_hole=12.0, half=40.0, n_around=96, n_rings=10):
-    """A flat square plate with a round hole, meshed in quads: rings from the hole out to the square."""
-    t = 2 * np.pi * np.arange(n_around) / n_around
-    d = np.column_stack([np.cos(t), np.sin(t)])
-    square = d / np.abs(d).max(axis=1, keepdims=True) * half  # the ray's point on the square
-    f = np.linspace(0, 1, n_rings + 1)
-    xy = (d * r_hole)[None] * (1 - f)[:, None, None] + square[None] * f[:, None, None]
-    v = np.column_stack([xy.reshape(-1, 2), np.zeros(xy.shape[0] * xy.shape[1])])
-    i = np.arange(n_rings)[:, None] * n_around + np.arange(n_around)[None]
-    j = np.arange(n_rings)[:, None] * n_around + (np.arange(n_around)[None] + 1) % n_around
-    quads = np.stack([i, j, j + n_around, i + n_around], axis=-1).reshape(-1, 4)
-    return SurfaceMesh(v, quads=quads)
-
-
 def test_a_round_hole_in_a_developed_plane_comes_out_as_a_true_circle():
     from rreo_core.blank import develop
 
     r_hole = 12.0
-    mesh = _plate_with_hole(r_hole)
+    mesh = plate_with_hole(r_hole)
     # tilt the plate in 3D: the development must undo a rigid motion, not just drop z
     a = 0.6
     rot = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])

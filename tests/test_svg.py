@@ -12,6 +12,7 @@ import pytest
 
 from rreo_core.errors import InputError, OutputError
 from rreo_core.formats.svg import write_svg
+from surfaces import plate_with_hole
 from rreo_core.outline import Loop, Outline, polygon_area
 
 NS = {"s": "http://www.w3.org/2000/svg"}
@@ -180,19 +181,10 @@ def test_cli_writes_svg_for_an_svg_output_name_and_refuses_other_endings(tmp_pat
     from rreo_core.cli import main
     from rreo_core.formats.meshfiles import write_obj
 
-    # a flat square plate with a round hole of radius 12 mm, meshed in quads ring by ring
-    n_around, n_rings, r_hole, half = 96, 8, 12.0, 40.0
-    t = 2 * np.pi * np.arange(n_around) / n_around
-    d = np.column_stack([np.cos(t), np.sin(t)])
-    square = d / np.abs(d).max(axis=1, keepdims=True) * half
-    f = np.linspace(0, 1, n_rings + 1)
-    xy = (d * r_hole)[None] * (1 - f)[:, None, None] + square[None] * f[:, None, None]
-    v = np.column_stack([xy.reshape(-1, 2), np.zeros(xy.shape[0] * xy.shape[1])])
-    i = np.arange(n_rings)[:, None] * n_around + np.arange(n_around)[None]
-    j = np.arange(n_rings)[:, None] * n_around + (np.arange(n_around)[None] + 1) % n_around
-    quads = np.stack([i, j, j + n_around, i + n_around], axis=-1).reshape(-1, 4)
+    r_hole = 12.0
+    m = plate_with_hole(r_hole=r_hole, half=40.0, n_around=96, n_rings=8)  # a flat plate, round hole
     inp = tmp_path / "plate.obj"
-    write_obj(inp, v, quads=quads)
+    write_obj(inp, m.vertices, quads=m.quads)
     out, js = tmp_path / "blank.svg", tmp_path / "m.json"
     assert main(["flatten", str(inp), "-o", str(out), "--json", str(js)]) == 0
     m = json.loads(js.read_text())

@@ -298,9 +298,15 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     except OSError as exc:
         raise OutputError(f"cannot write DXF {os.fspath(path)!r}: {exc}") from exc
 
+    return dict(written_summary(path, tolerance, geometry, loops, lo, hi), version=version, labels=placed)
+
+
+def written_summary(path, tolerance, geometry, loops, lo, hi) -> dict:
+    """What every blank writer (DXF, SVG) reports of the file it wrote: path, units, tolerance,
+    geometry, the loops' summaries (:func:`loop_summary`), their counts per layer, the blank area
+    (the sum of the loops' signed areas) and the bounds ``[xmin, ymin, xmax, ymax]``."""
     return {
         "path": os.fspath(path),
-        "version": version,
         "units": "mm",
         "tolerance": float(tolerance),
         "geometry": geometry,
@@ -309,7 +315,6 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
         "n_inner": sum(lp["layer"] == LAYER_INNER for lp in loops),
         "blank_area": float(sum(lp["area"] for lp in loops)),
         "bounds": [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])],
-        "labels": placed,
     }
 
 

@@ -22,7 +22,7 @@ from xml.sax.saxutils import escape
 
 
 from .atomic import check_output_path, write_text_atomic
-from .dxf import LAYER_INNER, LAYER_MARK, LAYER_OUTER, geometry_bounds, loop_summary
+from .dxf import LAYER_INNER, LAYER_MARK, LAYER_OUTER, geometry_bounds, loop_summary, written_summary
 from ..arcfit import GEOMETRIES, fit_outlines
 from ..errors import InputError, OutputError
 from ..outline import DEFAULT_TOLERANCE_MM
@@ -136,19 +136,7 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
         write_text_atomic(path, "\n".join(lines) + "\n")
     except OSError as exc:
         raise OutputError(f"cannot write SVG {os.fspath(path)!r}: {exc}") from exc
-    return {
-        "path": os.fspath(path),
-        "units": "mm",
-        "tolerance": float(tolerance),
-        "geometry": geometry,
-        "loops": loops,
-        "n_outer": sum(lp["layer"] == LAYER_OUTER for lp in loops),
-        "n_inner": sum(lp["layer"] == LAYER_INNER for lp in loops),
-        "blank_area": float(sum(lp["area"] for lp in loops)),
-        "bounds": [float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])],
-        "width": float(w),
-        "height": float(h),
-    }
+    return dict(written_summary(path, tolerance, geometry, loops, lo, hi), width=float(w), height=float(h))
 
 
 def write_blank_svg(path, blank, *, tolerance=0.01, geometry="arcs"):
