@@ -1,13 +1,19 @@
 # FreeCAD exec's this file (no reliable __file__): keep it tiny, the real code lives in
 # the freecad_workbench package, imported inside Initialize().
+import FreeCAD
 import FreeCADGui as Gui
+
+# the GUI tests (TestRreoGui.py beside this file) join the headless ones registered in Init.py
+FreeCAD.__unit_test__ += ["TestRreoGui"]
 
 
 class RreoWorkbench(Gui.Workbench):
     """rreo: develop sheet-metal blanks from selected faces."""
 
-    MenuText = "RREO Blanks"
-    ToolTip = "Flatten selected faces into a parametric sheet-metal blank (RR/EO solver), Sketch and DXF"
+    MenuText = FreeCAD.Qt.translate("Workbench", "RREO Blanks")
+    ToolTip = FreeCAD.Qt.translate(
+        "Workbench", "Flatten selected faces into a parametric sheet-metal blank (RR/EO solver), Sketch and DXF"
+    )
 
     def __init__(self):
         import freecad_workbench
@@ -19,7 +25,15 @@ class RreoWorkbench(Gui.Workbench):
 
         commands.register()
         self.appendToolbar("RREO", commands.COMMAND_NAMES)
-        self.appendMenu("&RREO", commands.COMMAND_NAMES)
+        self.appendMenu(commands.MENU, commands.COMMAND_NAMES)
+
+    def ContextMenu(self, recipient):
+        # right click in the 3D view or the tree: the commands that apply to the selection
+        from freecad_workbench import commands
+
+        names = commands.context_commands()
+        if names:
+            self.appendContextMenu("", ["Separator"] + names)
 
     def GetClassName(self):
         return "Gui::PythonWorkbench"

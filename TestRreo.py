@@ -11,4 +11,5 @@ _HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "tests", "freec
 if _HERE not in sys.path:
     sys.path.insert(0, _HERE)
 
-from test_headless import *  # noqa: E402,F401,F403  (the test cases, for unittest's loader)
+from test_conventions import *  # noqa: E402,F401,F403  (the test cases, for unittest's loader)
+from test_headless import *  # noqa: E402,F401,F403

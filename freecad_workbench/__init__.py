@@ -16,7 +16,7 @@ commands (for :func:`export_dxf`).
 
 from __future__ import annotations
 
-from .common import ICON_DIR, WORKBENCH_ICON, icon, recompute_blank  # noqa: F401
+from .common import ICON_DIR, WORKBENCH_ICON, icon, part_labels, recompute_blank  # noqa: F401
 
 #: Gap between blanks written to one DXF file, in mm.
 DXF_GAP_MM = 10.0
@@ -94,7 +94,8 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
     Parameters
     ----------
     blank_or_list : FlatBlank object or list of them
-        Several blanks are placed side by side, :data:`DXF_GAP_MM` apart.
+        Several blanks are placed side by side, :data:`DXF_GAP_MM` apart, each part labelled
+        with its blank's Label (TEXT on layer ``MARK``).
     path : str
         Output ``.dxf`` (written atomically, millimetres, closed LWPOLYLINE per loop on
         ``CUT_OUTER`` / ``CUT_INNER``).
@@ -121,7 +122,9 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
 
     offsets = side_by_side([eb.outline.bounds() for eb in engine], DXF_GAP_MM)
     outlines = [eb.outline.translated(off) for eb, off in zip(engine, offsets)]
-    return write_dxf(path, outlines, version=version, tolerance=tol)
+    # several blanks in one file: each part labelled (layer MARK) so the cutter knows which is which
+    labels = part_labels([b.Label for b in blanks], outlines)
+    return write_dxf(path, outlines, version=version, tolerance=tol, labels=labels)
 
 
 __all__ = ["flatten_faces", "export_dxf", "recompute_blank", "icon", "WORKBENCH_ICON"]

@@ -204,11 +204,23 @@ def seam_cut_edges(vertices, triangles, polylines, tolerance):
 
 
 # ----------------------------------------------------------------------------- FreeCAD side
-def _face_index(name: str) -> int:
-    """'Face12' -> 11, with a CadError for anything else."""
-    if not (isinstance(name, str) and name.startswith("Face") and name[4:].isdigit()):
+def face_of(shape, name):
+    """The face ``name`` ("Face12") of ``shape`` (``Shape.getElement``), with a CadError for anything else."""
+    try:
+        element = shape.getElement(name) if isinstance(name, str) else None
+    except Exception:  # OCCError (index out of range) or ValueError (not an element name)
+        element = None
+        if isinstance(name, str) and name.startswith("Face"):
+            raise CadError(f"{name} does not exist: the shape has {len(shape.Faces)} faces") from None
+    if getattr(element, "ShapeType", None) != "Face":
         raise CadError(f"{name!r} is not a face name such as 'Face1': select faces, not edges or vertices")
-    return int(name[4:]) - 1
+    return element
+
+
+def face_numbers(shape, faces):
+    """1-based numbers (``FaceN``) of ``faces`` in ``shape.Faces``."""
+    number = {f.hashCode(): i + 1 for i, f in enumerate(shape.Faces)}
+    return [number[f.hashCode()] for f in faces]
 
 
 def _arrays(points, facets):
@@ -266,15 +278,11 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto"):
         raise CadError(f"seams must be one of {', '.join(repr(m) for m in SEAM_MODES)}, got {seams!r}")
     # a deep copy without triangulation: display meshes must not change the result
     shape = shape.copy(True, False)
-    n_faces = len(shape.Faces)
-    idx = []
+    faces = []
     for name in face_names:  # one iteration per selected face
-        i = _face_index(name)
-        if i >= n_faces:
-            raise CadError(f"{name} does not exist: the shape has {n_faces} faces")
-        if i not in idx:
-            idx.append(i)
-    faces = [shape.Faces[i] for i in idx]
+        face = face_of(shape, name)
+        if not any(face.isSame(f) for f in faces):
+            faces.append(face)
     comp = Part.makeCompound(faces)
     diag = comp.BoundBox.DiagonalLength
     defl = default_deflection(diag) if not deflection else float(deflection)
@@ -344,7 +352,7 @@ def _quad_meshes(shape, face_names, size, deflection, seams="auto"):
         path = os.path.join(tmp, "part.brep")
         shape.exportBrep(path)
         occ_shape = load_shape(path)
-    numbers = [_face_index(n) + 1 for n in face_names]
+    numbers = face_numbers(shape, [face_of(shape, n) for n in face_names])
     meshes, _ = mesh_faces(
         occ_shape, numbers, element="quad", size=size or None, linear_deflection=deflection or None, seams=seams
     )

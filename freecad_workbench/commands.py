@@ -1,13 +1,19 @@
-"""Toolbar/menu commands of the workbench (GUI only; imported in ``Initialize()``)."""
+"""Toolbar, menu and context-menu commands of the workbench (GUI only; imported in ``Initialize()``).
+
+Command texts are marked with ``QT_TRANSLATE_NOOP`` in the command's own context (its name),
+where FreeCAD looks them up; messages go through :func:`common.translate`.
+"""
 
 from __future__ import annotations
 
 import FreeCAD as App
 import FreeCADGui as Gui
 
-from .common import icon, report_error
+from .common import QT_TRANSLATE_NOOP, dialog_folder, ezdxf_unavailable, icon, remember_folder, report_error, translate
 
 COMMAND_NAMES = ["RREO_Flatten", "RREO_ExportDXF"]
+#: Title of the workbench's menu and of its context-menu entries.
+MENU = QT_TRANSLATE_NOOP("Workbench", "&RREO")
 
 
 def selected_faces():
@@ -24,8 +30,13 @@ def selected_blanks():
     return [o for o in Gui.Selection.getSelection() if type(getattr(o, "Proxy", None)).__name__ == "FlatBlank"]
 
 
+def context_commands():
+    """The commands the context menu offers for the current selection (cheap, like ``IsActive``)."""
+    return [cmd.NAME for cmd in COMMANDS if cmd.IsActive()]
+
+
 class _Command:
-    """Data-only subclasses set NAME, MENU, TIP."""
+    """Data-only subclasses set NAME, MENU, TIP (marked for translation in their NAME context)."""
 
     NAME = MENU = TIP = ""
 
@@ -35,8 +46,13 @@ class _Command:
 
 class FlattenCommand(_Command):
     NAME = "RREO_Flatten"
-    MENU = "Flatten faces"
-    TIP = "Develop the selected faces into a parametric flat blank (select one or more faces)"
+    MENU = QT_TRANSLATE_NOOP("RREO_Flatten", "Flatten faces")
+    TIP = QT_TRANSLATE_NOOP(
+        "RREO_Flatten",
+        "Develop the selected faces into a parametric flat blank with its Sketch.\n"
+        "Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and "
+        "solver parameters in the task panel.",
+    )
 
     def IsActive(self):
         # cheap: only looks at the selection's sub-element names
@@ -48,46 +64,66 @@ class FlattenCommand(_Command):
         from . import feature
         from .taskpanel import FlattenTaskPanel
 
+        title = translate("Flatten faces")
         source = selected_faces()
         if not source:
-            report_error("Flatten faces", "select one or more faces first")
+            report_error(title, translate("select one or more faces first"))
             return
         try:
             FlattenTaskPanel.start_new(source, feature.create)
         except Exception as exc:  # shown to the user, the transaction is aborted by the panel
-            report_error("Flatten faces", exc)
+            report_error(title, exc)
 
 
 class ExportDxfCommand(_Command):
     NAME = "RREO_ExportDXF"
-    MENU = "Export blank to DXF"
-    TIP = "Write the selected blank(s) to a DXF file (mm, closed polylines on CUT_OUTER/CUT_INNER)"
+    MENU = QT_TRANSLATE_NOOP("RREO_ExportDXF", "Export blank to DXF")
+    TIP = QT_TRANSLATE_NOOP(
+        "RREO_ExportDXF",
+        "Write the selected blank(s) to one DXF file: millimetres, closed polylines on CUT_OUTER / "
+        "CUT_INNER; several blanks side by side, each labelled on layer MARK. Needs ezdxf.",
+    )
 
     def IsActive(self):
         return bool(App.ActiveDocument is not None and selected_blanks())
 
     def Activated(self):
-        from PySide2 import QtWidgets
+        from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui
 
         from . import export_dxf
 
+        title = translate("Export blank to DXF")
+        # before the file dialog: a user must not choose a file only to learn it cannot be written
+        why = ezdxf_unavailable()
+        if why:
+            report_error(title, why)
+            return
         blanks = selected_blanks()
-        path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            Gui.getMainWindow(), "Export blank to DXF", blanks[0].Label + ".dxf", "DXF (*.dxf)"
+        start = dialog_folder(blanks[0].Document)
+        path, _ = QtGui.QFileDialog.getSaveFileName(
+            Gui.getMainWindow(), title, f"{start}/{blanks[0].Label}.dxf", translate("DXF drawing (*.dxf)")
         )
         if not path:
             return
+        remember_folder(path)
         try:
             summary = export_dxf(blanks, path)
-            App.Console.PrintMessage(
-                f"RREO: wrote {path}: {summary['n_outer']} outer and {summary['n_inner']} inner loops, "
-                f"area {summary['blank_area']:.2f} mm^2\n"
-            )
         except Exception as exc:
-            report_error("Export blank to DXF", exc)
+            report_error(title, exc)
+            return
+        App.Console.PrintMessage(
+            translate("RREO: wrote {path}: {outer} outer and {inner} inner loops, area {area:.2f} mm^2").format(
+                path=path, outer=summary["n_outer"], inner=summary["n_inner"], area=summary["blank_area"]
+            )
+            + "\n"
+        )
+
+
+#: One instance of each command, in the order of :data:`COMMAND_NAMES`.
+COMMANDS = [FlattenCommand(), ExportDxfCommand()]
 
 
 def register():
     """Add the commands to FreeCAD (idempotent)."""
-    for cls in (FlattenCommand, ExportDxfCommand):  # one iteration per command
-        Gui.addCommand(cls.NAME, cls())
+    for cmd in COMMANDS:  # one iteration per command
+        Gui.addCommand(cmd.NAME, cmd)

@@ -68,10 +68,10 @@ class SolverProgress:
         text = f"RREO {self.label}: iteration {iteration}, step {step:.1e}, {now - self.t0:.1f} s"
         if App.GuiUp:
             import FreeCADGui as Gui
-            from PySide2 import QtWidgets  # FreeCAD 0.20-1.x ship PySide2 (or its shim)
+            from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui
 
             Gui.getMainWindow().statusBar().showMessage(text)
-            QtWidgets.QApplication.processEvents()
+            QtGui.QApplication.processEvents()
         else:
             App.Console.PrintLog(text + "\n")
         return False

@@ -6,18 +6,27 @@ or restores an edited one.  Errors go to the report view and a message box.
 
 from __future__ import annotations
 
+import re
+
 import FreeCAD as App
 import FreeCADGui as Gui
-from PySide2 import QtWidgets
+from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui
 
-from .common import recompute_blank, report_error
+from .common import quads_unavailable, recompute_blank, report_error, translate
 from .parameters import PARAMETERS
 
 #: The panel on screen, if any (macros and the GUI test accept it through this).
 ACTIVE = None
 
-#: Widget kind of each property type (the rest are number fields).
-WIDGETS = {"App::PropertyEnumeration": "enum", "App::PropertyBool": "bool", "App::PropertyInteger": "int"}
+#: Widget kind of each property type (the rest are plain number fields).
+WIDGETS = {
+    "App::PropertyEnumeration": "enum",
+    "App::PropertyBool": "bool",
+    "App::PropertyInteger": "int",
+    "App::PropertyLength": "length",
+}
+#: Unit of the quantity fields (FreeCAD shows it in the user's unit schema).
+UNITS = {"length": "mm"}
 # (property, widget kind, minimum, maximum, decimals or None), from the FlatBlank's parameters
 FIELDS = [(p.name, WIDGETS.get(p.type, "float"), p.low, p.high, p.decimals) for p in PARAMETERS]
 
@@ -27,43 +36,112 @@ def _value(obj, name):
     return v.Value if hasattr(v, "Value") else v
 
 
+def field_label(name):
+    """The row label of a property: "ElementSize" -> "Element size" (translated)."""
+    words = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", " ", name).split()
+    return translate(" ".join(words[:1] + [w.lower() for w in words[1:]]))
+
+
+def offered_choices(obj, name):
+    """``(labels, why_not)``: the enumeration labels the panel offers, and why some are left out.
+
+    Quads are offered only where they can be made (OCP and gmsh import in FreeCAD's Python).
+    """
+    labels = list(obj.getEnumerationsOfProperty(name))
+    why = quads_unavailable() if name == "ElementType" else ""
+    if why:
+        labels = [c for c in labels if c != "Quads"]
+    return labels, why
+
+
+def make_field(obj, name, kind, lo, hi, dec):
+    """The editor widget of one property, filled with its value, tooltip from its documentation."""
+    tip = obj.getDocumentationOfProperty(name)
+    if kind == "enum":
+        w = QtGui.QComboBox()
+        labels, why = offered_choices(obj, name)
+        w.addItems(labels)
+        current = str(getattr(obj, name))
+        w.setCurrentIndex(labels.index(current) if current in labels else 0)
+        tip = f"{tip}\n{why}" if why else tip
+    elif kind == "bool":
+        w = QtGui.QCheckBox()
+        w.setChecked(bool(getattr(obj, name)))
+    elif kind == "int":
+        w = QtGui.QSpinBox()
+        w.setRange(int(lo), int(hi))
+        w.setValue(int(getattr(obj, name)))
+    elif kind in UNITS:
+        # a quantity field: the value with its unit, expressions (f(x)) bound to the property
+        w = Gui.UiLoader().createWidget("Gui::QuantitySpinBox")
+        w.setProperty("unit", UNITS[kind])
+        w.setProperty("minimum", float(lo))
+        w.setProperty("maximum", float(hi))
+        w.setProperty("rawValue", float(_value(obj, name)))
+        Gui.ExpressionBinding(w).bind(obj, name)
+    else:
+        w = QtGui.QDoubleSpinBox()
+        w.setRange(lo, hi)
+        w.setDecimals(dec)
+        w.setValue(float(_value(obj, name)))
+    w.setToolTip(tip)
+    return w
+
+
+def field_value(kind, w):
+    """The property value a field holds (a quantity field's value in its unit, mm)."""
+    if kind == "enum":
+        return w.currentText()
+    if kind == "bool":
+        return w.isChecked()
+    if kind in UNITS:
+        return float(w.property("rawValue"))
+    return w.value()
+
+
+def set_field(kind, w, value):
+    """Put ``value`` (a property value) into a field, as a user typing it would."""
+    if kind == "enum":
+        w.setCurrentIndex(w.findText(str(value)))
+    elif kind == "bool":
+        w.setChecked(bool(value))
+    elif kind in UNITS:
+        w.setProperty("rawValue", float(value))
+    else:
+        w.setValue(value)
+
+
 class FlattenTaskPanel:
     """Edit a FlatBlank's parameters; ``Preview`` recomputes and shows the metrics."""
 
     def __init__(self, obj, new):
         self.obj = obj
         self.new = new
-        self.form = QtWidgets.QWidget()
-        self.form.setWindowTitle("Flatten faces" if new else "Edit blank")
-        lay = QtWidgets.QFormLayout(self.form)
+        self.form = QtGui.QWidget()
+        self.form.setWindowTitle(translate("Flatten faces") if new else translate("Edit blank"))
+        lay = QtGui.QFormLayout(self.form)
         self.widgets = {}
+        self.kinds = {}
         for name, kind, lo, hi, dec in FIELDS:  # one iteration per parameter
-            if kind == "enum":
-                w = QtWidgets.QComboBox()
-                w.addItems(obj.getEnumerationsOfProperty(name))
-                w.setCurrentText(str(getattr(obj, name)))
-            elif kind == "bool":
-                w = QtWidgets.QCheckBox()
-                w.setChecked(bool(getattr(obj, name)))
-            elif kind == "int":
-                w = QtWidgets.QSpinBox()
-                w.setRange(int(lo), int(hi))
-                w.setValue(int(getattr(obj, name)))
-            else:
-                w = QtWidgets.QDoubleSpinBox()
-                w.setRange(lo, hi)
-                w.setDecimals(dec)
-                w.setValue(float(_value(obj, name)))
-            w.setToolTip(obj.getDocumentationOfProperty(name))
-            lay.addRow(name, w)
+            w = make_field(obj, name, kind, lo, hi, dec)
+            lay.addRow(field_label(name), w)
             self.widgets[name] = w
-        self.preview_button = QtWidgets.QPushButton("Preview")
+            self.kinds[name] = kind
+        self.preview_button = QtGui.QPushButton(translate("Preview"))
         self.preview_button.clicked.connect(self.preview)
         lay.addRow(self.preview_button)
-        self.metrics = QtWidgets.QLabel()
+        self.metrics = QtGui.QLabel()
         self.metrics.setWordWrap(True)
         lay.addRow(self.metrics)
         self.show_metrics()
+
+    def field(self, name):
+        """The value of the field of property ``name``."""
+        return field_value(self.kinds[name], self.widgets[name])
+
+    def set(self, name, value):
+        """Set the field of property ``name`` (macros, tests)."""
+        set_field(self.kinds[name], self.widgets[name], value)
 
     # ------------------------------------------------------------------ entry points
     @classmethod
@@ -98,14 +176,8 @@ class FlattenTaskPanel:
 
     # ------------------------------------------------------------------ work
     def apply(self):
-        for name, kind, *_ in FIELDS:  # one iteration per parameter
-            w = self.widgets[name]
-            if kind == "enum":
-                setattr(self.obj, name, w.currentText())
-            elif kind == "bool":
-                setattr(self.obj, name, w.isChecked())
-            else:
-                setattr(self.obj, name, w.value())
+        for name, *_ in FIELDS:  # one iteration per parameter
+            setattr(self.obj, name, self.field(name))
 
     def preview(self):
         """Apply the values and recompute; True on success."""
@@ -113,7 +185,7 @@ class FlattenTaskPanel:
             self.apply()
             recompute_blank(self.obj)
         except Exception as exc:
-            self.metrics.setText(f"<b>Error:</b> {exc}")
+            self.metrics.setText(f"<b>{translate('Error')}:</b> {exc}")
             App.Console.PrintError(f"RREO: {exc}\n")
             return False
         self.show_metrics()
@@ -122,7 +194,7 @@ class FlattenTaskPanel:
     def show_metrics(self):
         o = self.obj
         if o.Shape.isNull():
-            self.metrics.setText("Press Preview to compute the blank.")
+            self.metrics.setText(translate("Press Preview to compute the blank."))
             return
         bb = o.Shape.BoundBox
         warn = "<br>".join(o.Warnings)
@@ -139,7 +211,7 @@ class FlattenTaskPanel:
     def accept(self):
         global ACTIVE
         if not self.preview():
-            report_error("Flatten faces", self.metrics.text().replace("<b>Error:</b> ", ""))
+            report_error(translate("Flatten faces"), self.metrics.text().replace(f"<b>{translate('Error')}:</b> ", ""))
             return False
         self.obj.Document.commitTransaction()
         self._close()

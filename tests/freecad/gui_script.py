@@ -15,7 +15,7 @@ import traceback
 
 import FreeCAD as App
 import FreeCADGui as Gui
-from PySide2 import QtCore
+from PySide import QtCore
 
 RESULT = os.environ["RREO_FC_RESULT"]
 SHOT = os.environ["RREO_FC_SHOT"]
@@ -46,7 +46,7 @@ def run():
         Gui.runCommand("RREO_Flatten")
         panel = taskpanel.ACTIVE
         check(panel is not None, "task panel shown", report)
-        panel.widgets["Deflection"].setValue(0.01)
+        panel.set("Deflection", 0.01)
         check(panel.accept(), "task panel accepted", report)
         blanks = [o for o in doc.Objects if type(getattr(o, "Proxy", None)).__name__ == "FlatBlank"]
         check(len(blanks) == 1, "one FlatBlank created", report)

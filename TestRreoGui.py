@@ -1,0 +1,14 @@
+"""The add-on's GUI tests, for ``freecad -t TestRreoGui`` (registered in InitGui.py).
+
+They live in ``tests/freecad/`` beside the headless ones; this module only puts them where
+FreeCAD's test runner looks (a module on the Mod folder's path).
+"""
+
+import os
+import sys
+
+_HERE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "tests", "freecad")
+if _HERE not in sys.path:
+    sys.path.insert(0, _HERE)
+
+from test_gui import *  # noqa: E402,F401,F403  (the test cases, for unittest's loader)

@@ -1,0 +1,178 @@
+"""GUI tests of the workbench, run inside ``freecad`` (``freecad -t TestRreoGui``, under Xvfb in CI).
+
+Commands with icons and tooltips, the context menu, task-panel fields with units generated from
+the option contract, quads offered only where they can be made, and the DXF export checking
+ezdxf before its file dialog opens in the document's folder.
+"""
+
+import os
+import sys
+import tempfile
+import unittest
+
+import FreeCAD as App
+import FreeCADGui as Gui
+from PySide import QtCore, QtGui
+
+from freecad_workbench import common
+from freecad_workbench.parameters import PARAMETERS
+
+#: Chord deflection of the tests' blanks (mm): coarse, these tests are about the GUI.
+DEFLECTION_MM = 0.05
+#: How long a test waits for a modal dialog before giving up (ms).
+MODAL_WAIT_MS = 200
+
+
+def close_next_modal(seen):
+    """Record and close the next modal dialog (message box or file dialog) once it is up."""
+
+    def grab():
+        w = QtGui.QApplication.activeModalWidget()
+        if w is None:
+            QtCore.QTimer.singleShot(MODAL_WAIT_MS, grab)
+            return
+        seen.append({"class": type(w).__name__, "text": w.text() if hasattr(w, "text") else "",
+                     "folder": w.directory().absolutePath() if hasattr(w, "directory") else None})
+        w.reject()
+
+    QtCore.QTimer.singleShot(MODAL_WAIT_MS, grab)
+
+
+class GuiCase(unittest.TestCase):
+    def setUp(self):
+        Gui.activateWorkbench("RreoWorkbench")
+        self.doc = App.newDocument("rreo_gui_test")
+        self.tmp = tempfile.mkdtemp(prefix="rreo_gui_")
+        c = self.doc.addObject("Part::Cylinder", "Cylinder")
+        c.Radius, c.Height, c.Angle = 20.0, 40.0, 150.0
+        self.doc.recompute()
+        self.cyl = c
+
+    def tearDown(self):
+        from freecad_workbench import taskpanel
+
+        if taskpanel.ACTIVE is not None:
+            taskpanel.ACTIVE.reject()
+        Gui.Selection.clearSelection()
+        App.closeDocument(self.doc.Name)
+
+    def select_face(self):
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(self.doc.Name, self.cyl.Name, "Face1")
+
+    def open_panel(self):
+        from freecad_workbench import taskpanel
+
+        self.select_face()
+        return taskpanel.FlattenTaskPanel.start_new([(self.cyl, ["Face1"])], _create)
+
+
+def _create(source, doc):
+    from freecad_workbench import feature
+
+    return feature.create(source, doc=doc, Deflection=DEFLECTION_MM)
+
+
+class TestCommands(GuiCase):
+    def test_commands_have_icons_tooltips_and_menu_texts(self):
+        from freecad_workbench import commands
+
+        self.assertTrue(set(commands.COMMAND_NAMES) <= set(Gui.listCommands()))
+        for cmd in commands.COMMANDS:  # each command
+            res = cmd.GetResources()
+            self.assertTrue(os.path.getsize(res["Pixmap"]) > 100, res["Pixmap"])
+            self.assertTrue(res["MenuText"] and len(res["ToolTip"]) > len(res["MenuText"]))
+
+    def test_context_menu_offers_what_applies_to_the_selection(self):
+        from freecad_workbench import commands
+
+        Gui.Selection.clearSelection()
+        self.assertEqual(commands.context_commands(), [])
+        self.select_face()
+        self.assertEqual(commands.context_commands(), ["RREO_Flatten"])
+
+    def test_right_click_in_the_tree_offers_flatten(self):
+        self.select_face()
+        tree = [t for t in Gui.getMainWindow().findChildren(QtGui.QTreeWidget) if t.isVisible()][0]
+        seen = []
+
+        def grab():
+            menu = QtGui.QApplication.activePopupWidget()
+            if menu is None:
+                QtCore.QTimer.singleShot(MODAL_WAIT_MS, grab)
+                return
+            seen.extend(a.text() for a in menu.actions())
+            menu.close()
+
+        QtCore.QTimer.singleShot(MODAL_WAIT_MS, grab)
+        pos = tree.viewport().rect().center()
+        event = QtGui.QContextMenuEvent(QtGui.QContextMenuEvent.Mouse, pos, tree.viewport().mapToGlobal(pos))
+        QtGui.QApplication.sendEvent(tree.viewport(), event)
+        self.assertIn("Flatten faces", seen)
+
+
+class TestTaskPanel(GuiCase):
+    def test_fields_are_the_contract_s_with_units_on_lengths(self):
+        panel = self.open_panel()
+        self.assertEqual(set(panel.widgets), {p.name for p in PARAMETERS})
+        for p in PARAMETERS:  # each field
+            w = panel.widgets[p.name]
+            self.assertTrue(w.toolTip(), p.name)
+            if p.type == "App::PropertyLength":
+                self.assertEqual(w.metaObject().className(), "Gui::QuantitySpinBox", p.name)
+                shown = App.Units.Quantity(w.text()).getValueAs("mm")  # in the user's unit schema
+                self.assertAlmostEqual(float(shown), getattr(panel.obj, p.name).Value, delta=0.01 * shown + 1e-12)
+        panel.set("Deflection", 0.02)
+        self.assertAlmostEqual(panel.field("Deflection"), 0.02)
+        self.assertTrue(panel.preview())
+        self.assertAlmostEqual(panel.obj.Deflection.Value, 0.02)
+
+    def test_quads_are_offered_only_where_they_can_be_made(self):
+        panel = self.open_panel()
+        box = panel.widgets["ElementType"]
+        items = [box.itemText(i) for i in range(box.count())]
+        why = common.quads_unavailable()
+        if why:
+            self.assertEqual(items, ["Triangles"])
+            self.assertIn(why, box.toolTip())
+        else:
+            self.assertEqual(items, ["Triangles", "Quads"])
+
+
+class TestExport(GuiCase):
+    def blank(self):
+        import freecad_workbench as rw
+
+        b = rw.flatten_faces(self.cyl, ["Face1"], Deflection=DEFLECTION_MM, with_sketch=False)
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(b)
+        return b
+
+    def test_without_ezdxf_the_hint_comes_before_any_file_dialog(self):
+        self.blank()
+        saved = sys.modules.get("ezdxf")
+        sys.modules["ezdxf"] = None  # what Python does for a package that is not installed: ImportError
+        seen = []
+        try:
+            close_next_modal(seen)
+            Gui.runCommand("RREO_ExportDXF")
+        finally:
+            if saved is None:
+                del sys.modules["ezdxf"]
+            else:
+                sys.modules["ezdxf"] = saved
+        self.assertEqual([s["class"] for s in seen], ["QMessageBox"])
+        self.assertIn("--no-deps", seen[0]["text"])
+
+    def test_file_dialog_opens_in_the_document_s_folder(self):
+        try:
+            import ezdxf  # noqa: F401
+        except ImportError:
+            self.skipTest("ezdxf is not installed in this FreeCAD")
+        self.doc.saveAs(os.path.join(self.tmp, "part.FCStd"))
+        self.blank()
+        seen = []
+        close_next_modal(seen)
+        Gui.runCommand("RREO_ExportDXF")
+        self.assertEqual(len(seen), 1)
+        self.assertEqual(os.path.realpath(seen[0]["folder"]), os.path.realpath(self.tmp))
