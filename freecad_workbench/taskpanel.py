@@ -12,7 +12,9 @@ import FreeCAD as App
 import FreeCADGui as Gui
 from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui
 
-from .common import quads_unavailable, recompute_blank, report_error, translate
+from rreo_core.options import freecad_fields
+
+from .common import icon, quads_unavailable, recompute_blank, report_error, translate
 from .parameters import PARAMETERS
 
 #: The panel on screen, if any (macros and the GUI test accept it through this).
@@ -27,8 +29,19 @@ WIDGETS = {
 }
 #: Unit of the quantity fields (FreeCAD shows it in the user's unit schema).
 UNITS = {"length": "mm"}
+#: A number field with more decimals than this shows its value in scientific notation (1e-09).
+SCIENTIFIC_DECIMALS = 6
+#: Properties whose value 0 stands for "automatic" (the contract's None), said in their row label.
+AUTOMATIC = {prop.name for _, prop in freecad_fields() if prop.none_as == 0}
+
+
+def _kind(p):
+    kind = WIDGETS.get(p.type, "float")
+    return "scientific" if kind == "float" and (p.decimals or 0) > SCIENTIFIC_DECIMALS else kind
+
+
 # (property, widget kind, minimum, maximum, decimals or None), from the FlatBlank's parameters
-FIELDS = [(p.name, WIDGETS.get(p.type, "float"), p.low, p.high, p.decimals) for p in PARAMETERS]
+FIELDS = [(p.name, _kind(p), p.low, p.high, p.decimals) for p in PARAMETERS]
 
 
 def _value(obj, name):
@@ -39,7 +52,8 @@ def _value(obj, name):
 def field_label(name):
     """The row label of a property: "ElementSize" -> "Element size" (translated)."""
     words = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", " ", name).split()
-    return translate(" ".join(words[:1] + [w.lower() for w in words[1:]]))
+    label = translate(" ".join(words[:1] + [w.lower() for w in words[1:]]))
+    return label + " " + translate("(0 = auto)") if name in AUTOMATIC else label
 
 
 def offered_choices(obj, name):
@@ -79,6 +93,12 @@ def make_field(obj, name, kind, lo, hi, dec):
         w.setProperty("maximum", float(hi))
         w.setProperty("rawValue", float(_value(obj, name)))
         Gui.ExpressionBinding(w).bind(obj, name)
+    elif kind == "scientific":
+        # a spin box would show 1e-9 as 0.000000001000: a validated text field instead
+        w = QtGui.QLineEdit(f"{float(_value(obj, name)):g}")
+        validator = QtGui.QDoubleValidator(float(lo), float(hi), int(dec), w)
+        validator.setNotation(QtGui.QDoubleValidator.ScientificNotation)
+        w.setValidator(validator)
     else:
         w = QtGui.QDoubleSpinBox()
         w.setRange(lo, hi)
@@ -96,6 +116,8 @@ def field_value(kind, w):
         return w.isChecked()
     if kind in UNITS:
         return float(w.property("rawValue"))
+    if kind == "scientific":
+        return float(w.text())
     return w.value()
 
 
@@ -107,6 +129,8 @@ def set_field(kind, w, value):
         w.setChecked(bool(value))
     elif kind in UNITS:
         w.setProperty("rawValue", float(value))
+    elif kind == "scientific":
+        w.setText(f"{float(value):g}")
     else:
         w.setValue(value)
 
@@ -119,6 +143,7 @@ class FlattenTaskPanel:
         self.new = new
         self.form = QtGui.QWidget()
         self.form.setWindowTitle(translate("Flatten faces") if new else translate("Edit blank"))
+        self.form.setWindowIcon(QtGui.QIcon(icon("RREO_Flatten")))
         lay = QtGui.QFormLayout(self.form)
         self.widgets = {}
         self.kinds = {}

@@ -2,9 +2,10 @@
 
 Installed as a user Mod (``$HOME/.local/share/FreeCAD/Mod/rreo`` -> the checkout), FreeCAD runs
 ``Init.py``, which registers ``TestRreo``; ``freecadcmd -t TestRreo`` then runs the add-on's own
-FreeCAD tests and must report OK.  On 1.0 the GUI test also runs under Xvfb and leaves a
-screenshot.  Skipped with a reason where FreeCAD (or the 1.0 chroot, built by
-``bash tools/freecad1.sh build``) is absent; mandatory under ``CI=true``.
+FreeCAD tests and must report OK; ``InitGui.py`` registers ``TestRreoGui``, which ``freecad -t``
+runs under Xvfb.  On 1.0 the GUI script also runs and leaves a screenshot.  Skipped with a
+reason where FreeCAD (or the 1.0 chroot, built by ``bash tools/freecad1.sh build``) is absent;
+mandatory under ``CI=true``.
 """
 
 import json
@@ -33,16 +34,33 @@ def _unittest_ok(text):
     return bool(ran) and int(ran[-1]) > 0 and re.search(r"^OK\b", text, flags=re.M) is not None
 
 
-def test_freecad_0_20_runs_TestRreo_as_a_user_mod(tmp_path):
-    exe = shutil.which("freecadcmd")
-    if exe is None:
-        _absent("freecadcmd not found: apt-get install freecad")
+def _user_mod_env(tmp_path):
+    """The environment of a fresh user whose Mod folder links the checkout (nothing on PYTHONPATH)."""
     mod = tmp_path / "home" / ".local" / "share" / "FreeCAD" / "Mod"
     mod.mkdir(parents=True)
     os.symlink(REPO, mod / "rreo")
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     env["HOME"] = str(tmp_path / "home")
-    proc = subprocess.run([exe, "-t", "TestRreo"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    return env
+
+
+def test_freecad_0_20_runs_TestRreo_as_a_user_mod(tmp_path):
+    exe = shutil.which("freecadcmd")
+    if exe is None:
+        _absent("freecadcmd not found: apt-get install freecad")
+    proc = subprocess.run([exe, "-t", "TestRreo"], env=_user_mod_env(tmp_path), cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert _unittest_ok(out), out[-4000:]
+
+
+def test_freecad_0_20_runs_TestRreoGui_under_xvfb_as_a_user_mod(tmp_path):
+    exe, xvfb = shutil.which("freecad"), shutil.which("xvfb-run")
+    if exe is None or xvfb is None:
+        _absent("freecad or xvfb-run not found: apt-get install freecad xvfb")
+    env = _user_mod_env(tmp_path)
+    env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"  # as root the Start page aborts without it
+    cmd = [xvfb, "-a", "-s", "-screen 0 1600x1000x24", exe, "-t", "TestRreoGui"]
+    proc = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     out = proc.stdout + proc.stderr
     assert _unittest_ok(out), out[-4000:]
 
@@ -58,6 +76,8 @@ def test_freecad_1_0_headless_and_gui_in_its_chroot(tmp_path):
     assert version.startswith("FreeCAD 1."), version
     headless = (out / "headless.txt").read_text(errors="replace")
     assert _unittest_ok(headless), headless[-4000:]
+    gui_tests = (out / "guitests.txt").read_text(errors="replace")
+    assert _unittest_ok(gui_tests), gui_tests[-4000:]
     assert (out / "gui.json").exists(), (out / "gui.txt").read_text(errors="replace")[-3000:]
     report = json.loads((out / "gui.json").read_text())
     assert report["ok"], json.dumps(report, indent=1)

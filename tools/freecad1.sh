@@ -2,8 +2,9 @@
 # FreeCAD 1.0 (Debian 13's freecad 1.0.0, Python 3.13, numpy 2) in a chroot, for the workbench tests.
 #
 #   bash tools/freecad1.sh build          build the chroot once (about 3.5 min, 2 GB), reuse it after
-#   bash tools/freecad1.sh test OUTDIR    run the add-on's FreeCAD tests inside it: `freecadcmd -t TestRreo`
-#                                         and the GUI test under Xvfb; reports and screenshot in OUTDIR
+#   bash tools/freecad1.sh test OUTDIR    run the add-on's FreeCAD tests inside it: `freecadcmd -t TestRreo`,
+#                                         `freecad -t TestRreoGui` and the GUI script under Xvfb; reports
+#                                         and screenshot in OUTDIR
 #
 # Root only (debootstrap, chroot).  Every mount is made inside a private mount namespace
 # (unshare -m --propagation private), so nothing is left mounted and nothing leaks into the host.
@@ -57,6 +58,8 @@ run_tests() {
                 ln -s /rreo /tmp/home/.local/share/FreeCAD/Mod/rreo
                 cd /tmp
                 freecadcmd -t TestRreo > /out/headless.txt 2>&1; echo \$? > /out/headless.rc
+                timeout 300 xvfb-run -a -s \"-screen 0 1600x1000x24\" freecad -t TestRreoGui \
+                    > /out/guitests.txt 2>&1; echo \$? > /out/guitests.rc
                 RREO_FC_RESULT=/out/gui.json RREO_FC_SHOT=/out/screenshot.png timeout 300 \
                     xvfb-run -a -s \"-screen 0 1600x1000x24\" freecad /rreo/tests/freecad/gui_script.py \
                     > /out/gui.txt 2>&1; echo \$? > /out/gui.rc

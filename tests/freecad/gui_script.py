@@ -1,7 +1,8 @@
 """GUI test, run by ``freecad`` under Xvfb (see ``tests/test_freecad.py``).
 
 Activates the workbench, selects a face, runs ``RREO_Flatten``, accepts the task panel,
-checks the created objects and Undo, and saves a screenshot of the 3D view.  The event
+checks the created objects and Undo, and saves a screenshot of the 3D view (and one of the
+whole window with the task panel, ``<shot>_window.png``).  The event
 loop starts after this script, so the work is deferred with a timer; the result goes to
 ``RREO_FC_RESULT`` (JSON) and the process ends with ``os._exit``.
 
@@ -47,6 +48,11 @@ def run():
         panel = taskpanel.ACTIVE
         check(panel is not None, "task panel shown", report)
         panel.set("Deflection", 0.01)
+        check(panel.preview(), "preview computed", report)
+        # the whole window with the task panel, for a person to look at (fields, units, metrics)
+        Gui.updateGui()
+        window_shot = os.path.splitext(SHOT)[0] + "_window.png"
+        check(Gui.getMainWindow().grab().save(window_shot), "window screenshot written", report)
         check(panel.accept(), "task panel accepted", report)
         blanks = [o for o in doc.Objects if type(getattr(o, "Proxy", None)).__name__ == "FlatBlank"]
         check(len(blanks) == 1, "one FlatBlank created", report)

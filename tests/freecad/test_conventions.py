@@ -71,7 +71,7 @@ class TestAddonMetadata(unittest.TestCase):
         self.assertTrue(os.path.exists(os.path.join(REPO, wb.Subdirectory, wb.Icon)))
         self.assertTrue(wb.supportsCurrentFreeCAD())
         if hasattr(wb, "PythonMin"):  # FreeCAD 0.21+ reads it
-            self.assertEqual(str(wb.PythonMin), "3.10")
+            self.assertEqual(str(wb.PythonMin).split(".")[:2], ["3", "10"])  # "3.10.0" on 1.0
         self.assertGreaterEqual(tuple(sys.version_info[:2]), (3, 10))
 
     def test_init_registers_the_tests_for_freecadcmd_t(self):

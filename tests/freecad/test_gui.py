@@ -122,10 +122,17 @@ class TestTaskPanel(GuiCase):
                 self.assertEqual(w.metaObject().className(), "Gui::QuantitySpinBox", p.name)
                 shown = App.Units.Quantity(w.text()).getValueAs("mm")  # in the user's unit schema
                 self.assertAlmostEqual(float(shown), getattr(panel.obj, p.name).Value, delta=0.01 * shown + 1e-12)
+        self.assertEqual(panel.widgets["Tolerance"].text(), "1e-09")  # not 0.000000001000
+        panel.set("Tolerance", 2.5e-10)
+        self.assertEqual(panel.field("Tolerance"), 2.5e-10)
+        labels = {panel.form.layout().labelForField(w).text(): n for n, w in panel.widgets.items()}
+        self.assertEqual(labels["Deflection (0 = auto)"], "Deflection")
+        self.assertEqual(labels["Element size (0 = auto)"], "ElementSize")
         panel.set("Deflection", 0.02)
         self.assertAlmostEqual(panel.field("Deflection"), 0.02)
         self.assertTrue(panel.preview())
         self.assertAlmostEqual(panel.obj.Deflection.Value, 0.02)
+        self.assertEqual(panel.obj.Tolerance, 2.5e-10)
 
     def test_quads_are_offered_only_where_they_can_be_made(self):
         panel = self.open_panel()
