@@ -10,6 +10,8 @@ from __future__ import annotations
 import functools
 import importlib
 import os
+import shutil
+import sys
 
 ICON_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "icons")
 WORKBENCH_ICON = os.path.join(ICON_DIR, "rreo_workbench.svg")
@@ -97,6 +99,19 @@ def additional_packages_dir():
     return os.path.join(App.getUserAppDataDir(), "AdditionalPythonPackages")
 
 
+def python_exe():
+    """The Python interpreter of this FreeCAD (``sys.executable`` is FreeCAD itself), for pip commands.
+
+    Wheels with compiled parts (fonttools) must match FreeCAD's Python: the interpreter beside
+    FreeCAD's ``sys.prefix`` (``/usr/bin/python3`` on Debian, ``bin/python.exe`` in Windows builds).
+    """
+    for rel in (("bin", "python3"), ("bin", "python"), ("bin", "python.exe"), ("python.exe",)):  # 4 layouts
+        path = os.path.join(sys.prefix, *rel)
+        if os.path.isfile(path):
+            return path
+    return shutil.which("python3") or "python3"
+
+
 def ezdxf_unavailable():
     """Why a DXF cannot be written here (ezdxf does not import, with the install command), or ""."""
     missing = missing_modules(["ezdxf"])
@@ -104,8 +119,9 @@ def ezdxf_unavailable():
         return ""
     return (
         f"DXF export needs the Python package ezdxf, which FreeCAD's Python cannot import "
-        f"({missing['ezdxf']}). Install it without touching FreeCAD's numpy, then restart FreeCAD:\n"
-        f'python3 -m pip install --no-deps --target "{additional_packages_dir()}" {" ".join(EZDXF_PACKAGES)}'
+        f"({missing['ezdxf']}). Install it without touching FreeCAD's numpy (Debian and Ubuntu: "
+        f"apt-get install python3-ezdxf), then restart FreeCAD:\n"
+        f'"{python_exe()}" -m pip install --no-deps --target "{additional_packages_dir()}" {" ".join(EZDXF_PACKAGES)}'
     )
 
 

@@ -145,6 +145,8 @@ class FlattenTaskPanel:
         self.form.setWindowTitle(translate("Flatten faces") if new else translate("Edit blank"))
         self.form.setWindowIcon(QtGui.QIcon(icon("RREO_Flatten")))
         lay = QtGui.QFormLayout(self.form)
+        # the combo view is narrow: a label that leaves no room for its field puts it below
+        lay.setRowWrapPolicy(QtGui.QFormLayout.WrapLongRows)
         self.widgets = {}
         self.kinds = {}
         for name, kind, lo, hi, dec in FIELDS:  # one iteration per parameter

@@ -15,6 +15,7 @@ import Part
 
 import freecad_workbench as rw
 from freecad_workbench import adapter, common
+from fchelpers import without_module
 from rreo_core.errors import CadError
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(common.__file__)))
@@ -94,18 +95,23 @@ class TestCapabilities(unittest.TestCase):
             self.assertIn(m, why)
 
     def test_ezdxf_missing_gives_the_no_deps_install_command(self):
-        saved = sys.modules.get("ezdxf")
-        sys.modules["ezdxf"] = None  # what Python does for a package that is not installed: ImportError
-        try:
-            why = common.ezdxf_unavailable()
-        finally:
-            if saved is None:
-                del sys.modules["ezdxf"]
-            else:
-                sys.modules["ezdxf"] = saved
+        why = self._hint()
         self.assertIn("--no-deps", why)
         self.assertIn(common.additional_packages_dir(), why)
         self.assertNotIn("numpy", why.split("\n")[-1])  # never installs a numpy beside FreeCAD's
+
+    def test_the_pip_of_the_hint_is_freecad_s_own_python(self):
+        import subprocess
+
+        exe = common.python_exe()
+        self.assertIn(f'"{exe}" -m pip', self._hint())
+        out = subprocess.run([exe, "-c", "import sys; print(sys.version_info[0], sys.version_info[1])"],
+                             capture_output=True, text=True, check=True).stdout.split()
+        self.assertEqual([int(x) for x in out], list(sys.version_info[:2]))  # compiled wheels must match
+
+    def _hint(self):
+        with without_module("ezdxf"):
+            return common.ezdxf_unavailable()
 
     def test_ezdxf_present_is_no_obstacle(self):
         try:

@@ -6,7 +6,6 @@ ezdxf before its file dialog opens in the document's folder.
 """
 
 import os
-import sys
 import tempfile
 import unittest
 
@@ -14,6 +13,7 @@ import FreeCAD as App
 import FreeCADGui as Gui
 from PySide import QtCore, QtGui
 
+from fchelpers import without_module
 from freecad_workbench import common
 from freecad_workbench.parameters import PARAMETERS
 
@@ -157,17 +157,10 @@ class TestExport(GuiCase):
 
     def test_without_ezdxf_the_hint_comes_before_any_file_dialog(self):
         self.blank()
-        saved = sys.modules.get("ezdxf")
-        sys.modules["ezdxf"] = None  # what Python does for a package that is not installed: ImportError
         seen = []
-        try:
+        with without_module("ezdxf"):
             close_next_modal(seen)
             Gui.runCommand("RREO_ExportDXF")
-        finally:
-            if saved is None:
-                del sys.modules["ezdxf"]
-            else:
-                sys.modules["ezdxf"] = saved
         self.assertEqual([s["class"] for s in seen], ["QMessageBox"])
         self.assertIn("--no-deps", seen[0]["text"])
 
