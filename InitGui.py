@@ -24,7 +24,7 @@ class RreoWorkbench(Gui.Workbench):
         from freecad_workbench import commands
 
         commands.register()
-        self.appendToolbar("RREO", commands.COMMAND_NAMES)
+        self.appendToolbar(commands.TOOLBAR, commands.COMMAND_NAMES)
         self.appendMenu(commands.MENU, commands.COMMAND_NAMES)
 
     def ContextMenu(self, recipient):

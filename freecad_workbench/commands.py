@@ -12,8 +12,9 @@ import FreeCADGui as Gui
 from .common import QT_TRANSLATE_NOOP, dialog_folder, ezdxf_unavailable, icon, remember_folder, report_error, translate
 
 COMMAND_NAMES = ["RREO_Flatten", "RREO_ExportDXF"]
-#: Title of the workbench's menu and of its context-menu entries.
+#: Title of the workbench's menu and toolbar.
 MENU = QT_TRANSLATE_NOOP("Workbench", "&RREO")
+TOOLBAR = QT_TRANSLATE_NOOP("Workbench", "RREO")
 
 
 def selected_faces():
@@ -105,6 +106,8 @@ class ExportDxfCommand(_Command):
         )
         if not path:
             return
+        if not path.lower().endswith(".dxf"):  # Qt's own dialog keeps a name typed without the suffix
+            path += ".dxf"
         remember_folder(path)
         try:
             summary = export_dxf(blanks, path)

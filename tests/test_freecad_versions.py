@@ -83,6 +83,9 @@ def test_freecad_1_0_headless_and_gui_in_its_chroot(tmp_path):
     assert report["ok"], json.dumps(report, indent=1)
     shot = (out / "screenshot.png").read_bytes()
     assert shot[:8] == b"\x89PNG\r\n\x1a\n" and len(shot) > 10000
+    window = (out / "screenshot_window.png").read_bytes()  # the window with the task panel
+    assert window[:8] == b"\x89PNG\r\n\x1a\n" and len(window) > 10000
     keep = os.environ.get("RREO_FREECAD1_SHOT")
-    if keep:  # CI keeps the screenshot for a person to look at
+    if keep:  # CI keeps the screenshots for a person to look at
         shutil.copy(out / "screenshot.png", keep)
+        shutil.copy(out / "screenshot_window.png", os.path.splitext(keep)[0] + "_window.png")

@@ -23,8 +23,11 @@ DEFLECTION_MM = 0.05
 MODAL_WAIT_MS = 200
 
 
-def close_next_modal(seen):
-    """Record and close the next modal dialog (message box or file dialog) once it is up."""
+def close_next_modal(seen, answer=None):
+    """Record and close the next modal dialog (message box or file dialog) once it is up.
+
+    A file dialog is answered with the file ``answer`` when given, else cancelled.
+    """
 
     def grab():
         w = QtGui.QApplication.activeModalWidget()
@@ -33,7 +36,11 @@ def close_next_modal(seen):
             return
         seen.append({"class": type(w).__name__, "text": w.text() if hasattr(w, "text") else "",
                      "folder": w.directory().absolutePath() if hasattr(w, "directory") else None})
-        w.reject()
+        if answer and isinstance(w, QtGui.QFileDialog):
+            w.selectFile(answer)
+            w.accept()
+        else:
+            w.reject()
 
     QtCore.QTimer.singleShot(MODAL_WAIT_MS, grab)
 
@@ -147,6 +154,15 @@ class TestTaskPanel(GuiCase):
 
 
 class TestExport(GuiCase):
+    def setUp(self):
+        super().setUp()
+        self.param = App.ParamGet(common.GENERAL_PREFERENCES)
+        self.saved_folder = self.param.GetString("FileOpenSavePath")
+
+    def tearDown(self):
+        self.param.SetString("FileOpenSavePath", self.saved_folder)
+        super().tearDown()
+
     def blank(self):
         import freecad_workbench as rw
 
@@ -164,15 +180,22 @@ class TestExport(GuiCase):
         self.assertEqual([s["class"] for s in seen], ["QMessageBox"])
         self.assertIn("--no-deps", seen[0]["text"])
 
-    def test_file_dialog_opens_in_the_document_s_folder(self):
+    def test_file_dialog_opens_in_the_document_s_folder_and_writes_the_dxf(self):
         try:
-            import ezdxf  # noqa: F401
+            import ezdxf
         except ImportError:
             self.skipTest("ezdxf is not installed in this FreeCAD")
         self.doc.saveAs(os.path.join(self.tmp, "part.FCStd"))
-        self.blank()
+        b = self.blank()
         seen = []
-        close_next_modal(seen)
+        close_next_modal(seen, answer=os.path.join(self.tmp, "flat"))  # typed without the suffix
         Gui.runCommand("RREO_ExportDXF")
         self.assertEqual(len(seen), 1)
         self.assertEqual(os.path.realpath(seen[0]["folder"]), os.path.realpath(self.tmp))
+        polys = ezdxf.readfile(os.path.join(self.tmp, "flat.dxf")).modelspace().query("LWPOLYLINE")
+        self.assertEqual(len(polys), len(b.Shape.Wires))
+        other = App.newDocument("rreo_unsaved")
+        try:
+            self.assertEqual(common.dialog_folder(other), self.tmp)  # remembered as FreeCAD's last folder
+        finally:
+            App.closeDocument(other.Name)
