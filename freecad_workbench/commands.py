@@ -65,10 +65,10 @@ class FlattenCommand(_Command):
         from . import feature
         from .taskpanel import FlattenTaskPanel
 
-        title = translate("Flatten faces")
+        title = translate("RREO", "Flatten faces")
         source = selected_faces()
         if not source:
-            report_error(title, translate("select one or more faces first"))
+            report_error(title, translate("RREO", "select one or more faces first"))
             return
         try:
             FlattenTaskPanel.start_new(source, feature.create)
@@ -93,7 +93,7 @@ class ExportDxfCommand(_Command):
 
         from . import export_dxf
 
-        title = translate("Export blank to DXF")
+        title = translate("RREO", "Export blank to DXF")
         # before the file dialog: a user must not choose a file only to learn it cannot be written
         why = ezdxf_unavailable()
         if why:
@@ -102,7 +102,7 @@ class ExportDxfCommand(_Command):
         blanks = selected_blanks()
         start = dialog_folder(blanks[0].Document)
         path, _ = QtGui.QFileDialog.getSaveFileName(
-            Gui.getMainWindow(), title, f"{start}/{blanks[0].Label}.dxf", translate("DXF drawing (*.dxf)")
+            Gui.getMainWindow(), title, f"{start}/{blanks[0].Label}.dxf", translate("RREO", "DXF drawing (*.dxf)")
         )
         if not path:
             return
@@ -115,7 +115,7 @@ class ExportDxfCommand(_Command):
             report_error(title, exc)
             return
         App.Console.PrintMessage(
-            translate("RREO: wrote {path}: {outer} outer and {inner} inner loops, area {area:.2f} mm^2").format(
+            translate("RREO", "RREO: wrote {path}: {outer} outer and {inner} inner loops, area {area:.2f} mm^2").format(
                 path=path, outer=summary["n_outer"], inner=summary["n_inner"], area=summary["blank_area"]
             )
             + "\n"

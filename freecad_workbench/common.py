@@ -15,8 +15,6 @@ import sys
 
 ICON_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "icons")
 WORKBENCH_ICON = os.path.join(ICON_DIR, "rreo_workbench.svg")
-#: Translation context of the workbench's strings (lupdate collects them under this name).
-CONTEXT = "RREO"
 #: Modules the quad path (``rreo_core.cad``: BREP -> gmsh) needs in FreeCAD's Python.
 QUAD_MODULES = ("OCP", "gmsh")
 #: What ezdxf needs besides numpy (which FreeCAD ships and must keep).
@@ -35,8 +33,11 @@ def QT_TRANSLATE_NOOP(context, text):  # noqa: N802  (Qt's name, found by lupdat
     return text
 
 
-def translate(text, context=CONTEXT):
-    """``text`` in the user's language (FreeCAD's translator; unchanged without one)."""
+def translate(context, text):
+    """``text`` in the user's language (FreeCAD's translator; unchanged without one).
+
+    Qt's argument order, so that ``lupdate`` collects ``translate("RREO", "...")`` calls.
+    """
     import FreeCAD as App
 
     return App.Qt.translate(context, text)

@@ -52,8 +52,8 @@ def _value(obj, name):
 def field_label(name):
     """The row label of a property: "ElementSize" -> "Element size" (translated)."""
     words = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", " ", name).split()
-    label = translate(" ".join(words[:1] + [w.lower() for w in words[1:]]))
-    return label + " " + translate("(0 = auto)") if name in AUTOMATIC else label
+    label = translate("RREO", " ".join(words[:1] + [w.lower() for w in words[1:]]))
+    return label + " " + translate("RREO", "(0 = auto)") if name in AUTOMATIC else label
 
 
 def offered_choices(obj, name):
@@ -141,8 +141,10 @@ class FlattenTaskPanel:
     def __init__(self, obj, new):
         self.obj = obj
         self.new = new
+        #: The message of the last failed preview.
+        self.last_error = ""
         self.form = QtGui.QWidget()
-        self.form.setWindowTitle(translate("Flatten faces") if new else translate("Edit blank"))
+        self.form.setWindowTitle(translate("RREO", "Flatten faces") if new else translate("RREO", "Edit blank"))
         self.form.setWindowIcon(QtGui.QIcon(icon("RREO_Flatten")))
         lay = QtGui.QFormLayout(self.form)
         # the combo view is narrow: a label that leaves no room for its field puts it below
@@ -154,7 +156,7 @@ class FlattenTaskPanel:
             lay.addRow(field_label(name), w)
             self.widgets[name] = w
             self.kinds[name] = kind
-        self.preview_button = QtGui.QPushButton(translate("Preview"))
+        self.preview_button = QtGui.QPushButton(translate("RREO", "Preview"))
         self.preview_button.clicked.connect(self.preview)
         lay.addRow(self.preview_button)
         self.metrics = QtGui.QLabel()
@@ -212,7 +214,8 @@ class FlattenTaskPanel:
             self.apply()
             recompute_blank(self.obj)
         except Exception as exc:
-            self.metrics.setText(f"<b>{translate('Error')}:</b> {exc}")
+            self.last_error = str(exc)
+            self.metrics.setText(f"<b>{translate('RREO', 'Error')}:</b> {exc}")
             App.Console.PrintError(f"RREO: {exc}\n")
             return False
         self.show_metrics()
@@ -221,7 +224,7 @@ class FlattenTaskPanel:
     def show_metrics(self):
         o = self.obj
         if o.Shape.isNull():
-            self.metrics.setText(translate("Press Preview to compute the blank."))
+            self.metrics.setText(translate("RREO", "Press Preview to compute the blank."))
             return
         bb = o.Shape.BoundBox
         warn = "<br>".join(o.Warnings)
@@ -238,7 +241,7 @@ class FlattenTaskPanel:
     def accept(self):
         global ACTIVE
         if not self.preview():
-            report_error(translate("Flatten faces"), self.metrics.text().replace(f"<b>{translate('Error')}:</b> ", ""))
+            report_error(translate("RREO", "Flatten faces"), self.last_error)
             return False
         self.obj.Document.commitTransaction()
         self._close()

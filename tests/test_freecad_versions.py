@@ -48,7 +48,8 @@ def test_freecad_0_20_runs_TestRreo_as_a_user_mod(tmp_path):
     exe = shutil.which("freecadcmd")
     if exe is None:
         _absent("freecadcmd not found: apt-get install freecad")
-    proc = subprocess.run([exe, "-t", "TestRreo"], env=_user_mod_env(tmp_path), cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    env = _user_mod_env(tmp_path)
+    proc = subprocess.run([exe, "-t", "TestRreo"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     out = proc.stdout + proc.stderr
     assert _unittest_ok(out), out[-4000:]
 
