@@ -291,7 +291,21 @@ def test_flatten_faces_with_selectors_to_cq_and_plugin(tmp_path):
     pb = rc.flatten_faces(plate, ">Z")
     pf = pb.to_cq()
     assert len(pf.innerWires()) == 2
-    assert pf.Area() == pytest.approx(80 * 50 - 2 * np.pi * 16, rel=1e-3)
+    # the same fitted geometry as the DXF: true circles for the holes, four lines outside
+    assert [e.geomType() for w in pf.innerWires() for e in w.Edges()] == ["CIRCLE", "CIRCLE"]
+    assert [e.geomType() for e in pf.outerWire().Edges()] == ["LINE"] * 4
+    radii = sorted(e.radius() for w in pf.innerWires() for e in w.Edges())
+    assert radii == pytest.approx([4.0, 4.0], abs=0.01)
+    assert pf.Area() == pytest.approx(80 * 50 - 2 * np.pi * 16, rel=1e-5)
+    poly = pb.to_cq(geometry="polyline")
+    assert all(e.geomType() == "LINE" for e in poly.Edges())
+    # a plate with rounded corners: four lines and four quarter arcs of the fillet's radius
+    rounded = cq.Workplane().box(80, 50, 4).edges("|Z").fillet(6)
+    rf = rc.flatten_faces(rounded, ">Z").to_cq()
+    kinds = sorted(e.geomType() for e in rf.Edges())
+    assert kinds == ["CIRCLE"] * 4 + ["LINE"] * 4
+    assert [e.radius() for e in rf.Edges() if e.geomType() == "CIRCLE"] == pytest.approx([6.0] * 4, abs=0.01)
+    assert rf.Area() == pytest.approx(80 * 50 - (4 - np.pi) * 36, rel=1e-5)
     # two separate faces -> two parts side by side, a Workplane of two faces
     two = rc.flatten_faces(plate, [">Z", "<Z"])
     assert two.metrics["n_parts"] == 2

@@ -16,10 +16,13 @@ from __future__ import annotations
 import dataclasses
 import os
 
+import numpy as np
+
+from ..arcfit import fit_outlines
 from ..blank import Blank
 from ..errors import CadError
 from ..options import FlattenOptions, cadquery_keywords
-from ..outline import DEFAULT_TOLERANCE_MM, simplify_outline
+from ..outline import DEFAULT_TOLERANCE_MM
 from .meshing import develop_cad_meshes, mesh_faces
 from .shapes import face_map, load_shape, parse_face_list
 
@@ -56,11 +59,12 @@ class CadBlank(Blank):
 
         return write_blank_svg(path, self, **kwargs)
 
-    def to_cq(self, tolerance: float = DEFAULT_WIRE_TOLERANCE_MM):
+    def to_cq(self, tolerance: float = DEFAULT_WIRE_TOLERANCE_MM, geometry: str = "arcs"):
         """The flat blank as CadQuery geometry in the XY plane, holes included.
 
-        Each loop becomes a closed polyline wire (simplified within ``tolerance`` mm by
-        :func:`rreo_core.outline.simplify_outline`) and each part one
+        The edges are those the DXF and SVG writers put into their files: the lines, arcs and
+        circles of :func:`rreo_core.arcfit.fit_outlines` within ``tolerance`` mm of the dense
+        developed loops (``geometry="polyline"``: straight chords only).  Each part becomes one
         ``cq.Face.makeFromWires(outer, holes)``.
 
         Returns
@@ -70,15 +74,15 @@ class CadBlank(Blank):
             either is ready to ``extrude`` to the sheet thickness.
         """
         cq = _cq()
-        faces = []
         by_part = {}
-        for lp in simplify_outline(self.outline, tolerance).loops:
-            by_part.setdefault(lp.part, []).append(lp)
+        for fl in fit_outlines(self.outline, tolerance, geometry):
+            by_part.setdefault(fl.part, []).append(fl)
+        faces = []
         for part in sorted(by_part):  # one iteration per part
             wires_out, wires_in = None, []
-            for lp in by_part[part]:  # one iteration per loop
-                wire = cq.Wire.makePolygon([cq.Vector(float(x), float(y), 0.0) for x, y in lp.points], close=True)
-                if lp.is_outer:
+            for fl in by_part[part]:  # one iteration per loop
+                wire = cq.Wire.assembleEdges(_cq_edges(cq, fl))
+                if fl.is_outer:
                     wires_out = wire
                 else:
                     wires_in.append(wire)
@@ -89,6 +93,30 @@ class CadBlank(Blank):
         if len(faces) == 1:
             return faces[0]
         return cq.Workplane("XY").add(faces)
+
+
+def _cq_edges(cq, fl):
+    """CadQuery edges of one fitted loop: a circle, or its lines and arcs end to end."""
+    seg = fl.segments()
+    if fl.is_circle:
+        cx, cy = seg["centre"][0]
+        return [cq.Edge.makeCircle(float(seg["radius"][0]), cq.Vector(float(cx), float(cy), 0.0))]
+    start, end, centre = seg["start"], seg["end"], seg["centre"]
+    # arc midpoints: the start point turned by half the sweep about the centre
+    half = 0.5 * seg["sweep"]
+    rel = start - np.nan_to_num(centre)
+    cos, sin = np.cos(half), np.sin(half)
+    mid = np.nan_to_num(centre) + np.column_stack([cos * rel[:, 0] - sin * rel[:, 1], sin * rel[:, 0] + cos * rel[:, 1]])
+    # end points shared exactly between neighbours, so the wire closes without gaps
+    pts = [cq.Vector(float(x), float(y), 0.0) for x, y in start]
+    edges = []
+    for j, is_arc in enumerate(seg["is_arc"].tolist()):  # one iteration per entity (an OCC edge each)
+        a, b = pts[j], pts[(j + 1) % len(pts)]
+        if is_arc:
+            edges.append(cq.Edge.makeThreePointArc(a, cq.Vector(float(mid[j, 0]), float(mid[j, 1]), 0.0), b))
+        else:
+            edges.append(cq.Edge.makeLine(a, b))
+    return edges
 
 
 def _as_topods(shape):
