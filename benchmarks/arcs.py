@@ -7,10 +7,13 @@ built-in demo panel, then fits every loop with :func:`rreo_core.arcfit.fit_outli
 a Markdown table: chords of the dense loop, entities written as polylines today (Douglas-Peucker
 within the tolerance), entities after the fit (lines + arcs, circles), the largest Hausdorff
 deviation of the fit measured independently by dense sampling, joints that are not tangent at
-smooth vertices, and the time of the fit next to the time of the development.
+smooth vertices, and the CPU time of the fit (least of ``FIT_REPEAT`` runs) next to the CPU
+time of the development (``develop`` or ``flatten_faces``, CAD meshing included), as CPU time
+because the machine these run on is shared and wall time there measures the neighbours.
 """
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -25,6 +28,8 @@ from benchlib import md_table  # noqa: E402
 
 DATA = next((d for d in (os.path.join(HERE, "..", "..", "shared", "data", "real"), "/work/shared/data/real") if os.path.isdir(d)), "")
 MESH_EXT = (".obj", ".off", ".stl", ".inp", ".nas", ".bdf", ".k")
+#: Fits timed per part (the least CPU time is reported).
+FIT_REPEAT = 3
 #: CAD parts: (file, faces, linear deflection in mm or None for the default).
 CAD = [
     ("machina-labs__application_engineer_hw_2.stp", [1], 0.1),
@@ -60,9 +65,11 @@ def rows_for(name, blank, solve_s, tol):
     from rreo_core.arcfit import fit_outlines
 
     outlines = [p.outline for p in blank.parts]
-    t = time.perf_counter()
-    fitted = fit_outlines(outlines, tol, "arcs")
-    fit_s = time.perf_counter() - t
+    fit_s = math.inf
+    for _ in range(FIT_REPEAT):  # the least CPU time of a few runs: the machine is shared
+        t = time.process_time()
+        fitted = fit_outlines(outlines, tol, "arcs")
+        fit_s = min(fit_s, time.process_time() - t)
     poly = fit_outlines(outlines, tol, "polyline")
     dense = [lp.points for o in outlines for lp in o.loops]
     n_dense = [len(p) for p in dense]
@@ -73,7 +80,7 @@ def rows_for(name, blank, solve_s, tol):
     dev = max(hausdorff(f, p) for f, p in zip(fitted, dense))
     kinks = sum(f.n_kinks for f in fitted)
     return [name, len(dense), sum(n_dense), sum(n_poly), sum(n_arc), n_arcs, circles,
-            f"{dev:.4f}", kinks, f"{fit_s:.2f}", f"{solve_s:.2f}"]
+            f"{dev:.4f}", kinks, f"{fit_s:.3f}", f"{solve_s:.2f}", f"{100 * fit_s / solve_s:.1f} %"]
 
 
 def main():
@@ -94,9 +101,9 @@ def main():
         jobs += [(n, os.path.join(DATA, n)) for n in sorted(names, key=lambda n: os.path.getsize(os.path.join(DATA, n)))]
     for name, path in jobs:
         try:
-            t = time.perf_counter()
+            t = time.process_time()
             blank = develop([read_mesh(path)])
-            solve = time.perf_counter() - t
+            solve = time.process_time() - t
         except Exception as exc:  # meshes that do not develop are listed, not measured
             print(f"{name}: {type(exc).__name__}: {exc}", file=sys.stderr)
             continue
@@ -107,18 +114,18 @@ def main():
 
         for fname, faces, defl in [c for c in CAD if c[0] not in a.skip]:
             opts = {} if defl is None else {"linear_deflection": defl}
-            t = time.perf_counter()
+            t = time.process_time()
             try:
                 blank = flatten_faces(os.path.join(DATA, fname), faces, **opts)
             except Exception as exc:
                 print(f"{fname}: {type(exc).__name__}: {exc}", file=sys.stderr)
                 continue
-            solve = time.perf_counter() - t
+            solve = time.process_time() - t
             label = fname + (f" faces {','.join(map(str, faces))}" if faces else "")
             rows.append(rows_for(label, blank, solve, a.tolerance))
             print(" | ".join(map(str, rows[-1])), file=sys.stderr)
     print(md_table(["part", "loops", "dense chords", "polyline entities (today)", "entities after fit",
-                    "arcs", "circles", "max deviation (mm)", "kinks", "fit (s)", "develop (s)"], rows))
+                    "arcs", "circles", "max deviation (mm)", "kinks", "fit CPU (s)", "develop CPU (s)", "fit / develop"], rows))
 
 
 if __name__ == "__main__":

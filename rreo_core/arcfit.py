@@ -193,7 +193,7 @@ def _arc_params(a, b, bulge):
     """Centre (NaN for lines), radius (0 for lines), start angle and sweep of bulge segments."""
     a, b, bulge = np.atleast_2d(a), np.atleast_2d(b), np.atleast_1d(np.asarray(bulge, dtype=float))
     d = b - a
-    h = 0.5 * np.linalg.norm(d, axis=1)
+    h = 0.5 * np.hypot(d[:, 0], d[:, 1])
     is_arc = bulge != 0
     safe = np.where(is_arc, bulge, 1.0)
     n = _perp(d) / np.where(h > 0, 2 * h, 1.0)[:, None]
@@ -207,7 +207,7 @@ def _arc_params(a, b, bulge):
 def _end_tangents(a, b, bulge):
     """Unit tangents at the start and the end of bulge segments, each (m, 2)."""
     d = b - a
-    u = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    u = d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)[:, None]
     half = 2 * np.arctan(bulge)  # half the sweep
 
     def rot(v, ang):
@@ -219,11 +219,14 @@ def _end_tangents(a, b, bulge):
 
 def _segment_distance(p, a, b):
     """Distance of points ``p`` (..., 2) to segments ``a``-``b`` broadcast against them."""
-    d = b - a
-    ln2 = np.sum(d * d, axis=-1)
-    t = np.sum((p - a) * d, axis=-1) / np.where(ln2 > 0, ln2, 1.0)
-    t = np.clip(np.where(ln2 > 0, t, 0.0), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[..., None] * d), axis=-1)
+    # written with elementwise ufuncs only: these arrays are small and called often, so numpy's
+    # per-call overhead (norm, clip, sum with axis) costs more than the arithmetic
+    dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+    px, py = p[..., 0] - a[..., 0], p[..., 1] - a[..., 1]
+    ln2 = dx * dx + dy * dy
+    t = (px * dx + py * dy) / np.where(ln2 > 0, ln2, 1.0)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)
+    return np.hypot(px - t * dx, py - t * dy)
 
 
 def corners(points) -> np.ndarray:
@@ -258,7 +261,7 @@ def _distance_to_arc(x, c, r, th0, sweep, a, b):
     """Distance of points ``x`` (k, 2) to the arc (exact)."""
     _, inside = _arc_param(x, c, r, th0, sweep)
     radial = np.abs(np.hypot(x[:, 0] - c[0], x[:, 1] - c[1]) - r)
-    ends = np.minimum(np.linalg.norm(x - a, axis=1), np.linalg.norm(x - b, axis=1))
+    ends = np.minimum(np.hypot(x[:, 0] - a[0], x[:, 1] - a[1]), np.hypot(x[:, 0] - b[0], x[:, 1] - b[1]))
     return np.where(inside, radial, ends)
 
 
@@ -269,10 +272,10 @@ def _line_deviation(q, tol=math.inf) -> float:
     ln2 = float(d @ d)
     if ln2 == 0:
         return math.inf
-    t = np.clip(((q - a) @ d) / ln2, 0.0, 1.0)
+    t = np.minimum(np.maximum(((q - a) @ d) / ln2, 0.0), 1.0)
     foot = a + t[:, None] * d
     # polyline -> line: distance to a segment is convex along a chord, extreme at its vertices
-    d1 = np.linalg.norm(q - foot, axis=1).max()
+    d1 = np.hypot(q[:, 0] - foot[:, 0], q[:, 1] - foot[:, 1]).max()
     if d1 > tol:
         return float(d1)
     # line -> polyline: the line's piece between the feet of chord k's ends against chord k
@@ -290,10 +293,10 @@ def _arc_deviation(q, c, r, th0, sweep, tol=math.inf) -> float:
     # polyline -> arc: along a chord |x - c| is convex, so the distance to the circle is extreme
     # at the chord's ends or at the foot of the centre on it
     d = q[1:] - q[:-1]
-    ln2 = np.einsum("ij,ij->i", d, d)
-    t = np.clip(((c - q[:-1]) * d).sum(axis=1) / np.where(ln2 > 0, ln2, 1.0), 0.0, 1.0)
-    feet = q[:-1] + t[:, None] * d
-    d1 = max(_distance_to_arc(q, c, r, th0, sweep, a, b).max(), _distance_to_arc(feet, c, r, th0, sweep, a, b).max())
+    ln2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+    t = ((c[0] - q[:-1, 0]) * d[:, 0] + (c[1] - q[:-1, 1]) * d[:, 1]) / np.where(ln2 > 0, ln2, 1.0)
+    feet = q[:-1] + np.minimum(np.maximum(t, 0.0), 1.0)[:, None] * d
+    d1 = max(d0, _distance_to_arc(feet, c, r, th0, sweep, a, b).max())
     # arc -> polyline: the arc between the angles of chord k's ends, sampled, against chord k
     tau, _ = _arc_param(q, c, r, th0, sweep)
     tau[0], tau[-1] = 0.0, 1.0
