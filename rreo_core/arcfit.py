@@ -31,7 +31,8 @@ the centre on a chord) against the segment, and the segment against the chords i
 (exactly for lines, at ``ARC_SAMPLES`` points per chord for arcs).  The loop's Hausdorff deviation
 is the largest of these; it is at most ``tol``.
 
-Only numpy; loops run over produced segments and over the bisection of a span, never over points.
+Only numpy; loops run over produced segments and over the doubling and bisection steps (which
+check every start of a loop at once up to ``BATCH_REACH`` chords), never over points.
 """
 
 from __future__ import annotations
@@ -368,41 +369,167 @@ def _two_chord_spans(p, tol):
     return (line <= tol) | ~(sag > tol)
 
 
-def _greedy(p, start, length, tol, max_len, can_grow):
-    """Spans ``[(i, j, bulge, dev)]`` covering vertices ``start .. start + length`` (cyclic)."""
+def _fit_spans(p, starts, lens, tol):
+    """:func:`_fit_span` for many spans at once: ``(ok, bulge, dev)``, each (S,).
+
+    Span ``s`` runs over ``lens[s] >= 1`` chords from vertex ``starts[s]`` (cyclic).  The spans
+    are padded to the longest by repeating their end vertex: a repeated end adds zero-length
+    chords at the end, which change no distance and add nothing to the arc's least-squares sums.
+    """
     n = len(p)
+    width = int(lens.max()) + 1
+    q = p[(starts[:, None] + np.minimum(np.arange(width)[None], lens[:, None])) % n]  # (S, width, 2)
+    a, b = q[:, 0], q[:, -1]
+    d = b - a
+    ln2 = d[:, 0] ** 2 + d[:, 1] ** 2
+    safe = np.where(ln2 > 0, ln2, 1.0)
+    # the line: both ways, as in _line_deviation
+    t = ((q[..., 0] - a[:, None, 0]) * d[:, None, 0] + (q[..., 1] - a[:, None, 1]) * d[:, None, 1]) / safe[:, None]
+    foot = a[:, None] + np.minimum(np.maximum(t, 0.0), 1.0)[..., None] * d[:, None]
+    d1 = np.hypot(q[..., 0] - foot[..., 0], q[..., 1] - foot[..., 1]).max(axis=1)
+    c0, c1 = q[:, :-1], q[:, 1:]
+    d2 = np.maximum(_segment_distance(foot[:, :-1], c0, c1), _segment_distance(foot[:, 1:], c0, c1)).max(axis=1)
+    line = np.where(ln2 > 0, np.maximum(d1, d2), math.inf)
+    ok = line <= tol
+    bulge = np.zeros(len(starts))
+    dev = np.where(ok, line, math.inf)
+    arc = ~ok & (lens >= 2) & (ln2 > 0)
+    if not arc.any():
+        return ok, bulge, dev
+    q, a, b, d, ln2 = q[arc], a[arc], b[arc], d[arc], ln2[arc]
+    # the least-squares arc through the ends, as in _arc_bulge
+    m = 0.5 * (a + b)
+    h = 0.5 * np.sqrt(ln2)
+    nrm = _perp(d) / (2 * h)[:, None]
+    rx, ry = q[:, 1:-1, 0] - m[:, None, 0], q[:, 1:-1, 1] - m[:, None, 1]
+    w = rx * nrm[:, None, 0] + ry * nrm[:, None, 1]
+    g = rx * rx + ry * ry - (h * h)[:, None]
+    ww = (w * w).sum(axis=1)
+    sc = (w * g).sum(axis=1) / (2 * np.where(ww > 0, ww, 1.0))
+    r = np.hypot(h, sc)
+    side = np.where(w.sum(axis=1) >= 0, 1.0, -1.0)
+    sag = side * np.where(side * sc < 0, h * h / (r + np.abs(sc)), r + np.abs(sc))
+    bul = np.where(ww > 0, -sag / h, 0.0)
+    good = (bul != 0) & np.isfinite(bul) & (np.abs(4 * np.arctan(bul)) <= MAX_SWEEP)
+    c, rad, th0, sweep = _arc_params(a, b, np.where(good, bul, 1.0))
+    # both ways, as in _arc_deviation
+    sgn = np.where(sweep >= 0, 1.0, -1.0)
+    wabs = np.abs(sweep)
+
+    def to_arc(x):  # distance of points x (S', k, 2) to each span's arc, and their angle parameter
+        u = np.mod((np.arctan2(x[..., 1] - c[:, None, 1], x[..., 0] - c[:, None, 0]) - th0[:, None]) * sgn[:, None], 2 * math.pi)
+        inside = u <= wabs[:, None]
+        radial = np.abs(np.hypot(x[..., 0] - c[:, None, 0], x[..., 1] - c[:, None, 1]) - rad[:, None])
+        ends = np.minimum(np.hypot(x[..., 0] - a[:, None, 0], x[..., 1] - a[:, None, 1]),
+                          np.hypot(x[..., 0] - b[:, None, 0], x[..., 1] - b[:, None, 1]))
+        tau = np.where(inside, u / wabs[:, None], np.where(u - wabs[:, None] < 2 * math.pi - u, 1.0, 0.0))
+        return np.where(inside, radial, ends), tau
+
+    dq, tau = to_arc(q)
+    e = q[:, 1:] - q[:, :-1]
+    el2 = e[..., 0] ** 2 + e[..., 1] ** 2
+    te = ((c[:, None, 0] - q[:, :-1, 0]) * e[..., 0] + (c[:, None, 1] - q[:, :-1, 1]) * e[..., 1]) / np.where(el2 > 0, el2, 1.0)
+    feet = q[:, :-1] + np.minimum(np.maximum(te, 0.0), 1.0)[..., None] * e
+    da1 = np.maximum(dq.max(axis=1), to_arc(feet)[0].max(axis=1))
+    tau[:, 0] = 0.0
+    tau[np.arange(q.shape[1])[None] >= lens[arc][:, None]] = 1.0  # the end and its padding
+    f = np.linspace(0.0, 1.0, ARC_SAMPLES + 2)
+    tt = tau[:, :-1, None] + (tau[:, 1:] - tau[:, :-1])[..., None] * f
+    ang = th0[:, None, None] + tt * sweep[:, None, None]
+    x = np.stack([c[:, None, None, 0] + rad[:, None, None] * np.cos(ang), c[:, None, None, 1] + rad[:, None, None] * np.sin(ang)], axis=-1)
+    da2 = _segment_distance(x, q[:, :-1, None], q[:, 1:, None]).max(axis=(1, 2))
+    da = np.where(good, np.maximum(da1, da2), math.inf)
+    fits = da <= tol
+    where = np.flatnonzero(arc)
+    ok[where] = fits
+    bulge[where] = np.where(fits, bul, 0.0)
+    dev[where] = np.where(fits, da, math.inf)
+    return ok, bulge, dev
+
+
+#: Span lengths (chords) the reach of every vertex is found for at once; longer spans are grown
+#: one start at a time, where the walk needs them.
+BATCH_REACH = 16
+
+
+def _reach_table(p, tol, limit, can_grow):
+    """For every vertex, the longest span the greedy would take from it, up to ``BATCH_REACH`` chords.
+
+    The same doubling-then-bisection as the one-start search of :func:`_greedy`, run for all
+    starts together (one :func:`_fit_spans` call per step): ``(reach, bulge, dev, open)``, where
+    ``open`` marks starts whose span still fits at ``BATCH_REACH`` chords and short of ``limit``.
+    """
+    n = len(p)
+    reach = np.ones(n, dtype=np.int64)
+    bulge = np.zeros(n)
+    dev = np.zeros(n)
+    bad = np.full(n, -1, dtype=np.int64)
+    alive = can_grow & (limit >= 2)
+    step = 2
+    while alive.any() and step <= BATCH_REACH:  # one batched check per doubling
+        i = np.flatnonzero(alive)
+        k = np.minimum(limit[i], step)
+        ok, bu, de = _fit_spans(p, i, k, tol)
+        good, fail = i[ok], i[~ok]
+        reach[good], bulge[good], dev[good] = k[ok], bu[ok], de[ok]
+        bad[fail] = k[~ok]
+        alive[fail] = False
+        alive[good[reach[good] >= limit[good]]] = False
+        step *= 2
+    open_ = alive.copy()
+    todo = (bad > 0) & (bad - reach > 1)
+    while todo.any():  # one batched check per bisection step
+        i = np.flatnonzero(todo)
+        k = (reach[i] + bad[i]) // 2
+        ok, bu, de = _fit_spans(p, i, k, tol)
+        good, fail = i[ok], i[~ok]
+        reach[good], bulge[good], dev[good] = k[ok], bu[ok], de[ok]
+        bad[fail] = k[~ok]
+        todo = (bad > 0) & (bad - reach > 1)
+    return reach, bulge, dev, open_
+
+
+def _greedy(p, start, length, tol, max_len, can_grow, table):
+    """Spans ``[(i, j, bulge, dev)]`` covering vertices ``start .. start + length`` (cyclic).
+
+    ``table`` is :func:`_reach_table` for these limits; a span that is still open there is grown
+    further here by the same doubling and bisection.
+    """
+    n = len(p)
+    reach, t_bulge, t_dev, t_open = table
     out = []
     cur = 0
     while cur < length:  # one iteration per produced segment
         limit = min(length, cur + max_len)
-        if not can_grow[(start + cur) % n] or limit - cur < 2:
-            i = (start + cur) % n
-            out.append([i, (i + 1) % n, 0.0, 0.0])
+        i0 = (start + cur) % n
+        if not can_grow[i0] or limit - cur < 2:
+            out.append([i0, (i0 + 1) % n, 0.0, 0.0])
             cur += 1
             continue
+        ok_k, ok = cur + int(reach[i0]), (float(t_bulge[i0]), float(t_dev[i0]))
+        if t_open[i0]:
 
-        def fit(k):
-            return _fit_span(p[(start + np.arange(cur, k + 1)) % n], tol)
+            def fit(k):
+                return _fit_span(p[(start + np.arange(cur, k + 1)) % n], tol)
 
-        ok_k, ok = cur + 1, fit(cur + 1)
-        step = 2
-        bad_k = None
-        while ok_k < limit:  # doubling, then bisection: O(log span) checks
-            k = min(limit, cur + step)
-            r = fit(k)
-            if r is None:
-                bad_k = k
-                break
-            ok_k, ok = k, r
-            step *= 2
-        while bad_k is not None and bad_k - ok_k > 1:
-            k = (ok_k + bad_k) // 2
-            r = fit(k)
-            if r is None:
-                bad_k = k
-            else:
+            step = 2 * BATCH_REACH
+            bad_k = None
+            while ok_k < limit:  # doubling, then bisection: O(log span) checks
+                k = min(limit, cur + step)
+                r = fit(k)
+                if r is None:
+                    bad_k = k
+                    break
                 ok_k, ok = k, r
-        out.append([(start + cur) % n, (start + ok_k) % n, ok[0], ok[1]])
+                step *= 2
+            while bad_k is not None and bad_k - ok_k > 1:
+                k = (ok_k + bad_k) // 2
+                r = fit(k)
+                if r is None:
+                    bad_k = k
+                else:
+                    ok_k, ok = k, r
+        out.append([i0, (start + ok_k) % n, ok[0], ok[1]])
         cur = ok_k
     return out
 
@@ -680,8 +807,15 @@ def fit_loop(points, tol: float, *, is_outer: bool = True, part: int = 0, tangen
             return FittedLoop(np.empty((0, 2)), np.empty(0), circ[0], circ[1], deviation=circ[2], **common)
     gtol = tol * TANGENT_SLACK if tangent else tol
     grow = _two_chord_spans(p, gtol)
+    # chords from each vertex to the next break (corner, or vertex 0 of a smooth loop), capped
+    # as the greedy caps them
+    brk = idx if len(idx) else np.zeros(1, dtype=np.int64)
+    nxt = brk[np.searchsorted(brk, np.arange(n), side="right") % len(brk)]
+    limit = np.minimum((nxt - np.arange(n)) % n, n - 1)
+    limit[limit == 0] = n - 1
+    table = _reach_table(p, gtol, limit, grow)
     if len(idx) == 0:
-        spans = _greedy(p, 0, n, gtol, n - 1, grow)
+        spans = _greedy(p, 0, n, gtol, n - 1, grow, table)
         if len(spans) >= 3:  # the seam at vertex 0 is arbitrary: join the last and first spans if they fit
             i, k = spans[-1][0], spans[0][1]
             r = _fit_span(_span(p, i, k), gtol)
@@ -691,7 +825,7 @@ def fit_loop(points, tol: float, *, is_outer: bool = True, part: int = 0, tangen
         spans = []
         for s, e in zip(idx, np.roll(idx, -1)):  # one iteration per corner
             length = (e - s) % n or n
-            spans += _greedy(p, s, length, gtol, n - 1, grow)
+            spans += _greedy(p, s, length, gtol, n - 1, grow, table)
     if tangent and len(spans) >= 2:
         pieces, dev = _make_tangent(p, spans, corner, tol)
     else:

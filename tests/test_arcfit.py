@@ -219,3 +219,25 @@ def test_the_demo_panels_hole_is_not_round_in_the_flat_and_stays_within_toleranc
     # at a tolerance the hole's out-of-roundness fits in, it is one circle
     g = fit_loop(hole.points, 0.5, is_outer=False)
     assert g.is_circle and hausdorff(g, hole.points) <= 0.5 * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_batched_reach_gives_the_one_start_search_s_segments(monkeypatch, seed):
+    """All starts grown together (arcfit.BATCH_REACH chords) make the same spans as growing each start alone."""
+    import rreo_core.arcfit as af
+
+    rng = np.random.default_rng(seed)
+    n = 150
+    t = np.sort(rng.uniform(0, 2 * np.pi, n))
+    r = 30 + 4 * np.cos(3 * t + seed) + 1.5 * np.sin(5 * t)
+    pts = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    pts[:: 37] *= 1.02  # a few corners
+    fits = []
+    for reach in (af.BATCH_REACH, 1):  # 1: every start open, grown one at a time
+        monkeypatch.setattr(af, "BATCH_REACH", reach)
+        fits.append(fit_loop(pts, 0.01, tangent=False))
+    a, b = fits
+    assert a.n_entities == b.n_entities and a.n_entities < n
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_allclose(a.bulges, b.bulges, rtol=1e-12, atol=1e-15)
+    assert a.deviation == pytest.approx(b.deviation, rel=1e-9) and a.deviation <= 0.01
