@@ -70,6 +70,8 @@ class Blank:
     options: dict
     time_s: float = 0.0
     info: dict = dataclasses.field(default_factory=dict)
+    #: list of :class:`rreo_core.marks.Mark` (bend lines, feature edges, points, user curves)
+    marks: list = dataclasses.field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -82,6 +84,45 @@ class Blank:
         for i, p in enumerate(self.parts):
             loops += [dataclasses.replace(lp, part=i) for lp in p.outline.loops]
         return Outline(tuple(loops))
+
+    def mark_tolerance(self) -> float:
+        """Largest distance (mm) of a mark from the surface: the ``mark_tolerance`` option, or
+        :data:`rreo_core.marks.MARK_TOLERANCE_MM` plus the mesh's deviation from the exact surface."""
+        from .marks import MARK_TOLERANCE_MM
+
+        given = (self.options or {}).get("mark_tolerance")
+        return float(given) if given is not None else MARK_TOLERANCE_MM + float(self.info.get("surface_deviation", 0.0))
+
+    def to_2d(self, xyz, tolerance=None):
+        """(n, 2) flat positions (mm, the outline's frame) of points (3,) or (n, 3) on the surface.
+
+        ``xyz`` is in the input's unit; points farther than ``tolerance`` (default
+        :meth:`mark_tolerance`) from the surface raise :class:`rreo_core.errors.MarkError`
+        naming them.  See :mod:`rreo_core.marks`.
+        """
+        from .marks import SurfaceMap
+
+        return SurfaceMap.of_blank(self).to_2d(xyz, self.mark_tolerance() if tolerance is None else tolerance)
+
+    def to_3d(self, uv, tolerance=None):
+        """(n, 3) surface points (the input's unit) of flat points (2,) or (n, 2) of the blank (mm).
+
+        Points farther than ``tolerance`` (default :meth:`mark_tolerance`) from the blank
+        (outside it, inside a hole) raise :class:`rreo_core.errors.MarkError`.
+        """
+        from .marks import SurfaceMap
+
+        return SurfaceMap.of_blank(self).to_3d(uv, self.mark_tolerance() if tolerance is None else tolerance)
+
+    def add_marks(self, items, tolerance=None, kind="mark"):
+        """Map points (3,) and polylines (k, 3) on the surface onto the blank and append them to
+        :attr:`marks` (labelled ``marks[i]``, ``i`` the index in ``items``); returns the new marks."""
+        from .marks import SurfaceMap, user_marks
+
+        tol = self.mark_tolerance() if tolerance is None else tolerance
+        new = user_marks(SurfaceMap.of_blank(self), items, tol, kind)
+        self.marks.extend(new)
+        return new
 
     @property
     def metrics(self) -> dict:
@@ -128,6 +169,7 @@ class Blank:
                 for p in self.parts
             ],
         }
+        out["marks"] = [m.to_dict() for m in self.marks]
         out.update(self.info)
         return out
 

@@ -176,7 +176,23 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
     f.add_argument("--report", metavar="REPORT.png", help="write a strain-map report (PNG, or SVG by extension)")
     add_command_arguments(f)
+    f.add_argument("--marks", action="append", metavar="auto|none|FILE",
+                   help="marks carried onto the blank (DXF layers BEND and MARK, listed in --json): auto (default) "
+                   "bend lines, feature edges and round-hole centres of CAD faces; none; or a file of curves and "
+                   "points (STEP/IGES/BREP, or CSV x,y,z rows, a blank line between polylines); repeat to combine, "
+                   "e.g. --marks auto --marks trim.csv")
     f.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+
+    mb = sub.add_parser("map-back", help="map flat points of a blank back onto the 3D surface",
+                        description="Map u,v points of a blank (mm, the DXF's frame) back onto the 3D surface "
+                        "it was developed from, using the BLANK.map.npz that 'rreo flatten --json BLANK.json' "
+                        "writes beside the JSON. POINTS.csv has u,v rows (a blank line separates polylines); "
+                        "the output has x,y,z rows in the same order, in the input's unit, on the exact CAD "
+                        "surface when the CAD file is still there.")
+    mb.add_argument("blank_json", metavar="BLANK.json")
+    mb.add_argument("points", metavar="POINTS.csv")
+    mb.add_argument("-o", "--output", metavar="OUT.csv", help="write here (default: standard output)")
+    mb.add_argument("--debug", action="store_true", help="show tracebacks")
 
     b = sub.add_parser(
         "batch",
@@ -356,6 +372,8 @@ def write_outputs(blank, args, extra, opts):
     """
     metrics = _jsonable(blank.metrics)
     metrics.update(_jsonable(extra))
+    if args.json:
+        metrics["map_file"] = os.path.basename(_map_file(args.json))
     metrics["ok"] = bool(blank.ok)
     metrics["forced"] = bool(opts.force and not blank.ok)
     everything = blank.ok or opts.force
@@ -383,11 +401,102 @@ def write_outputs(blank, args, extra, opts):
 
             write_blank_report(stage.path(args.report), blank, title=os.path.basename(args.input))
         if args.json:
+            from .marks import SurfaceMap
+
+            with open(stage.path(_map_file(args.json)), "wb") as fh:
+                import numpy as np
+
+                np.savez_compressed(fh, **SurfaceMap.of_blank(blank).arrays())
             text = json.dumps(metrics, indent=2, allow_nan=False) + "\n"
             with open(stage.path(args.json), "w", encoding="utf-8") as fh:
                 fh.write(text)
         stage.commit()
     return metrics
+
+
+def _map_file(json_path) -> str:
+    """The sidecar of ``--json X.json`` that ``rreo map-back`` reads: ``X.map.npz``."""
+    base = json_path[:-5] if json_path.lower().endswith(".json") else json_path
+    return base + ".map.npz"
+
+
+def _read_marks(args, kind):
+    """The ``--marks`` values as items for the mark mappers (files read before any flattening)."""
+    values = getattr(args, "marks", None) or ["auto"]
+    if "none" in values:
+        if len(values) > 1:
+            raise UsageError("--marks none cannot be combined with other --marks")
+        return []
+    items = []
+    for v in values:  # one per --marks
+        if v == "auto":
+            items.append("auto")
+            continue
+        from .formats.atomic import check_input_file
+
+        check_input_file(v)
+        if os.path.splitext(v)[1].lower() in CAD_EXTENSIONS:
+            from .cad.marks import read_marks_file
+
+            items += read_marks_file(v)
+        else:
+            from .marks import read_points_csv
+
+            items += read_points_csv(v)
+    return items
+
+
+def _add_marks(blank, args, items, extra, opts):
+    """Carry the marks onto the blank (CAD: from the B-rep; mesh: the user's items only)."""
+    if not items:
+        return
+    if extra["input"]["kind"] == "cad":
+        from .cad import load_shape
+        from .cad.marks import attach_marks
+
+        attach_marks(blank, load_shape(args.input), extra["input"], items)
+    elif any(not isinstance(it, str) for it in items):
+        from .cad.defaults import DEFAULT_MAX_DEFLECTION_MM
+        from .cad.marks import mesh_blank_marks
+
+        blank.marks = mesh_blank_marks(blank, items, DEFAULT_MAX_DEFLECTION_MM)
+
+
+def cmd_map_back(args):
+    from .formats.atomic import check_input_file
+    from .marks import map_back
+
+    check_input_file(args.blank_json)
+    check_input_file(args.points)
+    text = map_back(args.blank_json, args.points, project=_exact_surface(args.blank_json))
+    if args.output:
+        with Staging(hold_signals=True) as stage:
+            with open(stage.path(args.output), "w", encoding="utf-8") as fh:
+                fh.write(text)
+            stage.commit()
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _exact_surface(json_path):
+    """A projector onto the CAD faces a blank was developed from, if its CAD file is still there."""
+    try:
+        with open(json_path, encoding="utf-8") as fh:
+            inp = json.load(fh).get("input") or {}
+    except (OSError, ValueError, AttributeError):
+        return None  # map_back says what is wrong with the file
+    path = inp.get("path")
+    if inp.get("kind") != "cad" or not path:
+        return None
+    path = path if os.path.isabs(path) else os.path.join(os.path.dirname(os.path.abspath(json_path)), path)
+    if not os.path.isfile(path) and os.path.isfile(inp["path"]):
+        path = inp["path"]  # relative to the folder flatten ran in
+    if not os.path.isfile(path):
+        return None
+    from .cad.marks import faces_projector
+
+    return faces_projector(path, inp.get("faces"))
 
 
 def _dxf_tolerance(blank, opts) -> float:
@@ -432,6 +541,7 @@ def cmd_flatten(args):
     t0 = time.perf_counter()
     opts = options_from_args(args)
     meshes, labels, extra = _load(args, opts)
+    mark_items = _read_marks(args, extra["input"]["kind"])
     # the JSON says what the user asked for, before the CLI's own resolutions below
     extra["options"] = opts.to_dict()
     prog = Progress(not args.quiet, tol=opts.tol, max_iter=opts.max_iter)
@@ -449,6 +559,7 @@ def cmd_flatten(args):
             blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
     finally:
         prog.close()
+    _add_marks(blank, args, mark_items, extra, opts)
     blank.time_s = time.perf_counter() - t0
     metrics = write_outputs(blank, args, extra, opts)
     if not blank.ok:
@@ -604,7 +715,8 @@ def _dispatch(argv, debug) -> int:
             build_parser().print_usage(sys.stderr)
             _say("rreo: error: give a command: flatten, batch, faces or demo (see 'rreo --help')")
             return EXIT_INPUT
-        return {"flatten": cmd_flatten, "batch": cmd_batch, "faces": cmd_faces, "demo": cmd_demo}[args.command](args)
+        return {"flatten": cmd_flatten, "batch": cmd_batch, "faces": cmd_faces, "demo": cmd_demo,
+                "map-back": cmd_map_back}[args.command](args)
     except KeyboardInterrupt:
         _say("rreo: interrupted: no output file was written or changed")
         return EXIT_INTERRUPT

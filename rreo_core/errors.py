@@ -45,6 +45,10 @@ class CadError(InputError):
     """A CAD file or face selection could not be used."""
 
 
+class MarkError(InputError):
+    """A mark (point or curve to carry onto the blank) is off the surface or malformed."""
+
+
 class OutputError(InputError):
     """An output path cannot be written (missing folder, equals the input...)."""
 

@@ -237,6 +237,10 @@ class FlattenOptions:
     repair: Optional[bool] = option(None, "weld, drop degenerate elements and orient the mesh first (default: "
                                     "mesh files yes, CAD meshes no, their seams are cut on purpose)",
                                     group="input", kind="flag", optional=True)
+    mark_tolerance: Optional[float] = option(None, "largest distance of a mark's points from the surface (default "
+                                             "0.05 mm, plus the tessellation's deviation in the CAD path)",
+                                             group="input", kind="real", low=0.0, low_open=True, optional=True,
+                                             unit="mm")
     # output: rreo_core.blank.Blank.to_dxf and the certificate
     tolerance: Optional[float] = option(None, "chord deviation allowed when simplifying DXF loops (default "
                                         "0.01 mm, or 1e-3 x the blank's size for parts smaller than that allows)",

@@ -201,7 +201,44 @@ def simplify_closed(points, tolerance: float) -> np.ndarray:
     keep = np.zeros(k + 1, dtype=bool)
     keep[[0, far, k]] = True
     q = np.concatenate([p, p[:1]])
-    stack = [(0, far), (far, k)]
+    _douglas_peucker(q, keep, [(0, far), (far, k)], tolerance)
+    idx = np.flatnonzero(keep[:k])
+    return idx
+
+
+def simplify_open(points, tolerance: float) -> np.ndarray:
+    """Indices of the points of an open polyline kept by Douglas-Peucker within ``tolerance``.
+
+    Both ends are always kept, so the simplified line starts and ends where the original does.
+
+    Parameters
+    ----------
+    points : (k, 2) float
+    tolerance : float
+        Maximum chord deviation (same unit as the points); 0 keeps every point.
+
+    Returns
+    -------
+    (j,) int
+        Sorted indices of kept points.
+
+    Examples
+    --------
+    >>> simplify_open(np.array([[0, 0], [1, 0], [2, 0], [2, 1]], dtype=float), 0.01).tolist()
+    [0, 2, 3]
+    """
+    p = np.asarray(points, dtype=float)
+    k = len(p)
+    if tolerance <= 0 or k <= 2:
+        return np.arange(k)
+    keep = np.zeros(k, dtype=bool)
+    keep[[0, k - 1]] = True
+    _douglas_peucker(p, keep, [(0, k - 1)], tolerance)
+    return np.flatnonzero(keep)
+
+
+def _douglas_peucker(q, keep, stack, tolerance):
+    """Mark in ``keep`` the points of ``q`` that spans ``(i, j)`` of ``stack`` need within ``tolerance``."""
     while stack:  # one iteration per kept point; distances are vectorised
         i, j = stack.pop()
         if j - i < 2:
@@ -221,8 +258,6 @@ def simplify_closed(points, tolerance: float) -> np.ndarray:
             keep[i + 1 + m] = True
             stack.append((i, i + 1 + m))
             stack.append((i + 1 + m, j))
-    idx = np.flatnonzero(keep[:k])
-    return idx
 
 
 def simplify_outline(outline: Outline, tolerance: float) -> Outline:

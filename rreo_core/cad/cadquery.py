@@ -42,7 +42,19 @@ class CadBlank(Blank):
 
     ``metrics`` additionally holds ``deflection`` (the linear deflection used, mm),
     ``angular_deflection``, ``tessellation`` (source, element counts per face, groups).
+    ``surface`` is the compound of the developed faces: :meth:`to_3d` lands on it exactly.
     """
+
+    surface: object = None
+
+    def to_3d(self, uv, tolerance=None):
+        """:meth:`rreo_core.blank.Blank.to_3d`, then projected onto the exact B-rep faces."""
+        xyz = super().to_3d(uv, tolerance)
+        if self.surface is None:
+            return xyz
+        from .marks import project_to_faces
+
+        return project_to_faces(xyz, self.surface)
 
     def to_dxf(self, path, **kwargs):
         """Write the blank as DXF: :func:`rreo_core.formats.dxf.write_blank_dxf` (same keywords)."""
@@ -191,7 +203,8 @@ def select_faces(shape, faces=None):
     return topo, list(dict.fromkeys(numbers))
 
 
-def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, progress=None, **kwargs) -> CadBlank:
+def flatten_faces(shape, faces=None, *, marks="auto", options: FlattenOptions | None = None, progress=None,
+                  **kwargs) -> CadBlank:
     """Develop faces of a CAD shape into a flat blank.
 
     Parameters
@@ -200,6 +213,11 @@ def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, p
         The part, in mm.  A path is read with :func:`rreo_core.cad.load_shape`.
     faces : None, int, str or list
         See :func:`select_faces`: 1-based numbers (FreeCAD's ``FaceN``), selector strings.
+    marks : "auto", "none" or list
+        Marks carried onto ``blank.marks`` (:mod:`rreo_core.cad.marks`): ``"auto"`` bend lines,
+        feature edges and centres of round holes; a list of ``cq.Edge`` / ``cq.Wire`` /
+        ``cq.Vertex`` / OCP shapes, ``(x, y, z)`` points and ``(n, 3)`` polylines (the item
+        ``"auto"`` adds the automatic ones); points off the surface raise ``MarkError``.
     options : FlattenOptions, optional
         All options at once; ``kwargs`` override single ones.
     progress : callable, optional
@@ -249,6 +267,9 @@ def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, p
             "tessellation": {k: v for k, v in info.items() if k not in ("linear_deflection", "angular_deflection")},
         }
     )
+    from .marks import attach_marks
+
+    attach_marks(out, topo, info, marks)
     return out
 
 

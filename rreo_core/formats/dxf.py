@@ -13,6 +13,9 @@ Conventions (what laser, water-jet and punching software expects):
   lets the laser cut it in one motion.  ``geometry="polyline"`` writes the dense loop as straight
   chords (simplified by Douglas-Peucker within the tolerance), as older rreo did;
 * outer contours on layer ``CUT_OUTER``, holes on ``CUT_INNER``, part labels (TEXT) on ``MARK``;
+  marks (:mod:`rreo_core.marks`): bend lines on ``BEND``, other marks on ``MARK``, as open
+  polylines (simplified within the tolerance), points as ``POINT`` on ``MARK``; cutters keep
+  ``BEND`` and ``MARK`` off the cut (SheetMetal's users: bend lines must not be cut);
 * never SPLINE (unsupported or approximated by many cutters); no duplicate entities;
 * ``audit()`` clean, written atomically (temporary file in the same folder, then rename).
 
@@ -38,6 +41,9 @@ LAYER_OUTER = "CUT_OUTER"
 LAYER_INNER = "CUT_INNER"
 LAYER_MARK = "MARK"
 LAYER_COLORS = {LAYER_OUTER: 7, LAYER_INNER: 1, LAYER_MARK: 3}
+#: Layer of bend lines (ACI 5 blue), made only when a blank has bend lines.
+LAYER_BEND = "BEND"
+LAYER_BEND_COLOR = 5
 
 #: DXF versions accepted: R12 (2D POLYLINE) and the LWPOLYLINE-capable ones.
 LWPOLYLINE_VERSIONS = ("R2000", "R2004", "R2007", "R2010", "R2013", "R2018")
@@ -166,7 +172,8 @@ def geometry_bounds(fitted):
     return np.min(lo, axis=0), np.max(hi, axis=0)
 
 
-def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=None, geometry="arcs") -> dict:
+def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=None, geometry="arcs",
+              marks=()) -> dict:
     """Write the blank's loops to a DXF file in millimetres, atomically.
 
     Parameters
@@ -186,6 +193,10 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     geometry : {"arcs", "polyline"}
         Lines, arcs and circles fitted within ``tolerance`` (default), or the dense loops as
         straight chords simplified within ``tolerance``.
+    marks : sequence of Mark, optional
+        :class:`rreo_core.marks.Mark` (or objects with ``kind``, ``points`` (k, 2), ``closed``):
+        kind ``"bend"`` on layer ``BEND``, others on ``MARK``; one point as ``POINT``, else an
+        open (or closed) polyline simplified within ``tolerance``.
 
     Returns
     -------
@@ -194,7 +205,7 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
         "part", "kind" ("polyline" or "circle"), "n_points", "n_entities", "n_arcs",
         "n_points_original", "area", "closed", "max_deviation", "n_kinks"}, ...], "n_outer",
         "n_inner", "blank_area", "bounds": [xmin, ymin, xmax, ymax], "labels": [{"text", "part",
-        "x", "y", "height"}, ...]}``.  ``area`` is the signed area enclosed by the written loop
+        "x", "y", "height"}, ...], "marks": [{"layer", "kind", "source", "n_points"}, ...]}``.  ``area`` is the signed area enclosed by the written loop
         (outer positive, holes negative, arcs counted exactly), so ``blank_area`` is their sum.
 
     Raises
@@ -287,6 +298,8 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
             )
             placed.append({"text": labels[i], "part": i, "x": xy[0], "y": xy[1], "height": h})
 
+    written_marks = _add_marks(doc, msp, marks, version, tolerance)
+
     auditor = doc.audit()
     if auditor.has_errors:
         msgs = "; ".join(str(e.message) for e in auditor.errors[:3])
@@ -298,7 +311,32 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     except OSError as exc:
         raise OutputError(f"cannot write DXF {os.fspath(path)!r}: {exc}") from exc
 
-    return dict(written_summary(path, tolerance, geometry, loops, lo, hi), version=version, labels=placed)
+    return dict(written_summary(path, tolerance, geometry, loops, lo, hi), version=version, labels=placed,
+                marks=written_marks)
+
+
+def _add_marks(doc, msp, marks, version, tolerance):
+    """Draw marks on their layers; their summaries."""
+    from ..outline import simplify_open
+
+    out = []
+    for m in marks or ():  # one per mark
+        layer = LAYER_BEND if m.kind == "bend" else LAYER_MARK
+        if layer == LAYER_BEND and LAYER_BEND not in doc.layers:
+            doc.layers.add(LAYER_BEND, color=LAYER_BEND_COLOR)
+        pts = np.asarray(m.points, dtype=float).reshape(-1, 2)
+        closed = bool(getattr(m, "closed", False))
+        if len(pts) == 1:
+            msp.add_point((float(pts[0, 0]), float(pts[0, 1])), dxfattribs={"layer": layer})
+        else:
+            keep = simplify_open(pts, tolerance)
+            pts = [(float(x), float(y)) for x, y in pts[keep]]
+            if version == "R12":
+                msp.add_polyline2d(pts, close=closed, dxfattribs={"layer": layer})
+            else:
+                msp.add_lwpolyline(pts, close=closed, dxfattribs={"layer": layer})
+        out.append({"layer": layer, "kind": m.kind, "source": getattr(m, "source", ""), "n_points": len(pts)})
+    return out
 
 
 def written_summary(path, tolerance, geometry, loops, lo, hi) -> dict:
@@ -318,10 +356,12 @@ def written_summary(path, tolerance, geometry, loops, lo, hi) -> dict:
     }
 
 
-def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=False, geometry="arcs"):
+def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=False, geometry="arcs",
+                    marks=True):
     """Write a :class:`rreo_core.blank.Blank`'s parts to a DXF, see :func:`write_dxf`.
 
-    ``labels=True`` writes each part's source (or "part N") on layer MARK.
+    ``labels=True`` writes each part's source (or "part N") on layer MARK; ``marks=True``
+    writes ``blank.marks`` on layers BEND and MARK.
 
     Examples
     --------
@@ -335,5 +375,5 @@ def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE
     """
     lab = [p.source or f"part {i + 1}" for i, p in enumerate(blank.parts)] if labels else None
     return write_dxf(path, [p.outline for p in blank.parts], version=version, tolerance=tolerance, labels=lab,
-                     geometry=geometry)
+                     geometry=geometry, marks=getattr(blank, "marks", ()) if marks else ())
 
