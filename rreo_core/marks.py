@@ -503,7 +503,7 @@ def read_points_csv(path, dim=3):
     FileFormatError
         A row that is not ``dim`` numbers (its line number is given), or no rows at all.
     """
-    out, cur = [], []
+    out, cur, first = [], [], True
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
             text = fh.read()
@@ -518,11 +518,12 @@ def read_points_csv(path, dim=3):
                 out.append(np.array(cur))
                 cur = []
             continue
+        header, first = first, False
         try:
             row = [float(c) for c in cells]
         except ValueError:
-            if no == 1 or (not out and not cur):
-                continue  # a header
+            if header:
+                continue
             raise FileFormatError(f"{os.fspath(path)}: line {no} is not {dim} numbers: {line.strip()!r}") from None
         if len(row) != dim or not np.isfinite(row).all():
             raise FileFormatError(f"{os.fspath(path)}: line {no} has {len(row)} value(s), expected {dim} "

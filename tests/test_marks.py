@@ -182,6 +182,9 @@ def test_points_csv_header_blank_lines_points_and_errors(tmp_path):
     f.write_text("x,y,z\n0,0,0\nfoo,1,2\n")
     with pytest.raises(FileFormatError, match="line 3"):
         read_points_csv(f)
+    f.write_text("x,y,z\ncomment\n1,2,3\n")
+    with pytest.raises(FileFormatError, match="line 2"):  # a header is the first line only
+        read_points_csv(f)
     f.write_text("u,v\n")
     with pytest.raises(FileFormatError, match="no points"):
         read_points_csv(f, dim=2)
