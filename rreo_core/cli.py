@@ -175,6 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--mesh-out", metavar="FLAT.obj", help="write the flat mesh (z = 0) as OBJ")
     f.add_argument("--surface-out", metavar="SURFACE.obj", help="write the 3D mesh that was flattened as OBJ")
     f.add_argument("--report", metavar="REPORT.png", help="write a strain-map report (PNG, or SVG by extension)")
+    f.add_argument("--map-out", metavar="MAP.npz", help="write the 2D <-> 3D map of the blank, for 'rreo map-back' "
+                   "(named in --json)")
     add_command_arguments(f)
     f.add_argument("--marks", action="append", metavar="auto|none|FILE",
                    help="marks carried onto the blank (DXF layers BEND and MARK, listed in --json): auto (default) "
@@ -185,8 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     mb = sub.add_parser("map-back", help="map flat points of a blank back onto the 3D surface",
                         description="Map u,v points of a blank (mm, the DXF's frame) back onto the 3D surface "
-                        "it was developed from, using the BLANK.map.npz that 'rreo flatten --json BLANK.json' "
-                        "writes beside the JSON. POINTS.csv has u,v rows (a blank line separates polylines); "
+                        "it was developed from, using the map that 'rreo flatten --json BLANK.json --map-out "
+                        "BLANK.npz' wrote. POINTS.csv has u,v rows (a blank line separates polylines); "
                         "the output has x,y,z rows in the same order, in the input's unit, on the exact CAD "
                         "surface when the CAD file is still there.")
     mb.add_argument("blank_json", metavar="BLANK.json")
@@ -300,7 +302,7 @@ class Progress:
 
 
 def _outputs(args):
-    outs = [getattr(args, k) for k in ("output", "json", "mesh_out", "surface_out", "report")]
+    outs = [getattr(args, k, None) for k in ("output", "json", "mesh_out", "surface_out", "report", "map_out")]
     return [x for x in outs if x]
 
 
@@ -372,11 +374,12 @@ def write_outputs(blank, args, extra, opts):
     """
     metrics = _jsonable(blank.metrics)
     metrics.update(_jsonable(extra))
-    if args.json:
-        metrics["map_file"] = os.path.basename(_map_file(args.json))
     metrics["ok"] = bool(blank.ok)
     metrics["forced"] = bool(opts.force and not blank.ok)
     everything = blank.ok or opts.force
+    map_out = getattr(args, "map_out", None) if everything else None
+    if map_out and args.json:
+        metrics["map_file"] = os.path.relpath(os.path.abspath(map_out), os.path.dirname(os.path.abspath(args.json)))
     with Staging(hold_signals=True) as stage:
         if args.output and everything:
             tol = _dxf_tolerance(blank, opts)
@@ -400,24 +403,19 @@ def write_outputs(blank, args, extra, opts):
             from .formats.report import write_blank_report
 
             write_blank_report(stage.path(args.report), blank, title=os.path.basename(args.input))
-        if args.json:
+        if map_out:
+            import numpy as np
+
             from .marks import SurfaceMap
 
-            with open(stage.path(_map_file(args.json)), "wb") as fh:
-                import numpy as np
-
+            with open(stage.path(map_out), "wb") as fh:
                 np.savez_compressed(fh, **SurfaceMap.of_blank(blank).arrays())
+        if args.json:
             text = json.dumps(metrics, indent=2, allow_nan=False) + "\n"
             with open(stage.path(args.json), "w", encoding="utf-8") as fh:
                 fh.write(text)
         stage.commit()
     return metrics
-
-
-def _map_file(json_path) -> str:
-    """The sidecar of ``--json X.json`` that ``rreo map-back`` reads: ``X.map.npz``."""
-    base = json_path[:-5] if json_path.lower().endswith(".json") else json_path
-    return base + ".map.npz"
 
 
 def _read_marks(args, kind):

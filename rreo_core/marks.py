@@ -550,8 +550,8 @@ def map_back(json_path, points_path, project=None) -> str:
     Parameters
     ----------
     json_path : str
-        The ``--json`` of ``rreo flatten``; its ``map_file`` (``X.map.npz`` beside it) holds
-        the map (:meth:`SurfaceMap.arrays`).
+        The ``--json`` of ``rreo flatten``; its ``map_file`` (the ``--map-out`` file, relative
+        to the JSON's folder) holds the map (:meth:`SurfaceMap.arrays`).
     points_path : str
         ``u,v`` rows in mm, the blank's frame (:func:`read_points_csv` with ``dim=2``).
     project : callable, optional
@@ -576,14 +576,14 @@ def map_back(json_path, points_path, project=None) -> str:
             meta = json.load(fh)
         name = meta["map_file"]
     except (OSError, ValueError, KeyError, TypeError):
-        raise FileFormatError(f"{os.fspath(json_path)}: not a blank's JSON with its map (write it with "
-                              "'rreo flatten ... --json BLANK.json')") from None
+        raise FileFormatError(f"{os.fspath(json_path)}: not a blank's JSON with its map (write them with "
+                              "'rreo flatten ... --json BLANK.json --map-out BLANK.npz')") from None
     path = os.path.join(os.path.dirname(os.path.abspath(json_path)), name)
     try:
         with np.load(path) as z:
             smap = SurfaceMap.from_arrays(dict(z))
     except (OSError, ValueError, KeyError) as exc:
-        raise FileFormatError(f"{path}: the blank's map cannot be read ({exc}); flatten again with --json") from None
+        raise FileFormatError(f"{path}: the blank's map cannot be read ({exc}); flatten again with --map-out") from None
     given = (meta.get("options") or {}).get("mark_tolerance")
     tol = float(given) if given is not None else MARK_TOLERANCE_MM + smap.deviation
     polys = read_points_csv(points_path, dim=2)

@@ -171,7 +171,7 @@ def test_cli_step_marks_dxf_layers_json_and_map_back_onto_the_exact_surface(tmp_
     csvm = tmp_path / "m.csv"
     csvm.write_text("x,y,z\n20,10,0\n20,40,0\n")
     assert main(["flatten", str(step), "--faces", ",".join(map(str, numbers)), "-o", str(out), "--json", str(js),
-                 "--marks", "auto", "--marks", str(csvm), "--quiet"]) == 0
+                 "--marks", "auto", "--marks", str(csvm), "--map-out", str(tmp_path / "b.npz"), "--quiet"]) == 0
     meta = json.loads(js.read_text())
     assert sorted(m["kind"] for m in meta["marks"]) == ["bend", "bend", "mark"]
     doc = ezdxf.readfile(out)

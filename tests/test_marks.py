@@ -234,7 +234,10 @@ def test_cli_marks_csv_json_and_map_back(tmp_path):
                      + ",".join(f"{c:.12g}" for c in xyz[2]) + "\n")
     out = tmp_path / "b.json"
     assert main(["flatten", str(src), "-o", str(tmp_path / "b.dxf"), "--json", str(out), "--marks", str(marks),
-                 "--quiet"]) == 0
+                 "--map-out", str(tmp_path / "maps" / "b.npz"), "--quiet"]) == 2  # no such folder: nothing written
+    assert not out.exists()
+    assert main(["flatten", str(src), "-o", str(tmp_path / "b.dxf"), "--json", str(out), "--marks", str(marks),
+                 "--map-out", str(tmp_path / "b.npz"), "--quiet"]) == 0
     meta = json.loads(out.read_text())
     assert [m["kind"] for m in meta["marks"]] == ["mark", "point"]
     assert os.path.isfile(tmp_path / meta["map_file"])
