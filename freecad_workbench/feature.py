@@ -109,6 +109,9 @@ class FlatBlank:
             if name not in have:
                 obj.addProperty(typ, name, "Results", tip)
             obj.setEditorMode(name, 1)  # read-only
+        from . import marks
+
+        marks.ensure_properties(obj)
 
     def onDocumentRestored(self, obj):
         self._blank = None
@@ -147,11 +150,15 @@ class FlatBlank:
         meshes, sources = self.meshes(obj, opts)
         blank = develop_cad_meshes(meshes, options=opts, sources=sources, progress=SolverProgress(obj.Label))
         self._meshes, self._blank = meshes, blank
+        from . import marks
+
+        marks.attach(obj, blank, opts.linear_deflection)
         loops = simplify_outline(blank.outline, float(obj.OutlineTolerance)).loops
         obj.Shape = outline_shape(loops)
         self._set_results(obj, blank, meshes)
         if obj.Sketch is not None:
             fill_sketch(obj.Sketch, loops, str(obj.OutlineMode))
+            marks.draw_in_sketch(obj.Sketch, blank.marks)
 
     def _set_results(self, obj, blank, meshes):
         m = blank.metrics

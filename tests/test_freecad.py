@@ -72,7 +72,7 @@ def freecadcmd():
 
 def test_headless_suite_in_freecadcmd(freecadcmd, tmp_path):
     result = tmp_path / "result.txt"
-    env = _env(RREO_FC_RESULT=str(result), RREO_FC_TESTS="test_headless", RREO_FC_HOME=str(tmp_path))
+    env = _env(RREO_FC_RESULT=str(result), RREO_FC_TESTS="test_headless,test_marks_fc", RREO_FC_HOME=str(tmp_path))
     proc = subprocess.run(
         [freecadcmd, os.path.join(HERE, "run_tests.py")], env=env, capture_output=True, text=True, timeout=600
     )
