@@ -20,7 +20,7 @@ import numpy as np
 import FreeCAD as App
 
 from rreo_core.errors import MarkError
-from rreo_core.marks import SAMPLE_FRACTION, Mark, SurfaceMap, polygon_centroid, resample
+from rreo_core.marks import SAMPLE_FRACTION, SurfaceMap, resample
 
 #: Two planes within this angle (rad) and offset (mm) are one plane (a split line, not a bend).
 COPLANAR_ANGLE = 1e-9
@@ -158,12 +158,10 @@ def attach(obj, blank, deflection=None):
     marks = []
     if obj.AutoMarks:
         for kind, src, pts, closed in auto_polylines(obj.Source, deflection):  # one per automatic mark
-            if kind == "hole":
-                rim = smap.map_polyline(pts, "mark", src, tol, closed=True)
-                if len(rim) == 1 and rim[0].closed:
-                    marks.append(Mark("point", polygon_centroid(rim[0].points)[None], rim[0].part, src))
-                continue
-            marks += smap.map_polyline(pts, kind, src, tol)
+            try:
+                marks += [smap.map_centre(pts, src, tol)] if kind == "hole" else smap.map_polyline(pts, kind, src, tol)
+            except MarkError as exc:  # an automatic mark never fails the blank: it is left out, said
+                blank.warnings.append(f"automatic mark left out: {exc}")
     for src, pts, closed in user_polylines(obj.Marks, deflection):  # one per linked mark
         marks += smap.map_polyline(pts, "mark", src, tol, closed=closed)
     blank.marks = marks

@@ -59,6 +59,11 @@ MARK_SIMPLIFY_MM = 1e-4
 EDGE_FIND_MM = 1e-6
 #: Candidate triangles per point in the first round of the closest-point search.
 CANDIDATES = 8
+#: A point this close (mm) to a triangle lies on the mesh: no other triangle can be closer by
+#: more than this, so the search stops there.
+ON_MESH_MM = 1e-9
+#: Ratio of triangle sizes (centroid-corner reach) within one tier of the closest-point search.
+REACH_TIER = 4.0
 #: Point-candidate pairs evaluated at once (bounds the temporaries' memory).
 PAIR_CHUNK = 2_000_000
 
@@ -164,44 +169,57 @@ def closest_on_triangles(p, a, b, c):
 
 
 class _Locator:
-    """Closest-point queries on one triangle soup (3D surface or flat blank)."""
+    """Closest-point queries on one triangle soup (3D surface or flat blank).
+
+    No triangle whose centroid is farther than ``d + reach`` from a point (``reach`` its
+    largest centroid-corner distance) can hold a point at distance ``d``; the triangles are
+    grouped by reach in tiers of :data:`REACH_TIER` (one k-d tree each), so that a few large
+    or sliver triangles do not widen the search among the many small ones.
+    """
 
     def __init__(self, X, T):
         self.X, self.T = X, T
         corners = X[T]
         cen = corners.mean(axis=1)
-        # no triangle whose centroid is farther than d + reach can hold a point at distance d
-        self.reach = float(np.linalg.norm(corners - cen[:, None], axis=2).max())
-        self.tree = cKDTree(cen)
+        reach = np.linalg.norm(corners - cen[:, None], axis=2).max(axis=1)
+        level = np.floor(np.log(np.maximum(reach, 1e-300) / max(float(reach.max()), 1e-300)) / np.log(REACH_TIER))
+        self.tiers = []
+        for lv in np.unique(level):  # one per tier of triangle sizes
+            ids = np.flatnonzero(level == lv)
+            self.tiers.append((ids, float(reach[ids].max()), cKDTree(cen[ids])))
 
     def locate(self, P):
         """``(triangle (n,) int, bary (n, 3), dist (n,))`` of the closest surface point to each of ``P``."""
-        n, nt = len(P), len(self.T)
+        n = len(P)
         tri = np.zeros(n, dtype=np.int64)
         bary = np.zeros((n, 3))
         dist = np.full(n, np.inf)
-        todo = np.arange(n)
-        k = min(CANDIDATES, nt)
-        while len(todo):  # rounds of a doubling candidate count, over the points not yet sure
-            rows = max(1, PAIR_CHUNK // k)
-            unsure = []
-            for s in range(0, len(todo), rows):  # chunks bound the (points, k) temporaries
-                ids = todo[s : s + rows]
-                dc, cand = self.tree.query(P[ids], k=k)
-                dc, cand = dc.reshape(len(ids), k), cand.reshape(len(ids), k)
-                corners = self.X[self.T[cand.ravel()]]
-                pp = np.repeat(P[ids], k, axis=0)
-                bb, dd = closest_on_triangles(pp, corners[:, 0], corners[:, 1], corners[:, 2])
-                dd = dd.reshape(len(ids), k)
-                best = np.argmin(dd, axis=1)
-                r = np.arange(len(ids))
-                tri[ids] = cand[r, best]
-                dist[ids] = dd[r, best]
-                bary[ids] = bb.reshape(len(ids), k, 3)[r, best]
-                sure = (k >= nt) | (dc[:, -1] - self.reach >= dist[ids])
-                unsure.append(ids[~sure])
-            todo = np.concatenate(unsure)
-            k = min(2 * k, nt)
+        for ids_t, reach, tree in self.tiers:  # the tiers, each searched for every point
+            nt = len(ids_t)
+            todo = np.arange(n)
+            k = min(CANDIDATES, nt)
+            while len(todo):  # rounds of a doubling candidate count, over the points not yet sure
+                rows = max(1, PAIR_CHUNK // k)
+                unsure = []
+                for s in range(0, len(todo), rows):  # chunks bound the (points, k) temporaries
+                    ids = todo[s : s + rows]
+                    dc, cand = tree.query(P[ids], k=k)
+                    dc, cand = dc.reshape(len(ids), k), ids_t[cand.reshape(len(ids), k)]
+                    corners = self.X[self.T[cand.ravel()]]
+                    pp = np.repeat(P[ids], k, axis=0)
+                    bb, dd = closest_on_triangles(pp, corners[:, 0], corners[:, 1], corners[:, 2])
+                    dd = dd.reshape(len(ids), k)
+                    best = np.argmin(dd, axis=1)
+                    r = np.arange(len(ids))
+                    better = dd[r, best] < dist[ids]
+                    w = ids[better]
+                    tri[w] = cand[r, best][better]
+                    dist[w] = dd[r, best][better]
+                    bary[w] = bb.reshape(len(ids), k, 3)[r, best][better]
+                    sure = (k >= nt) | (dc[:, -1] - reach >= dist[ids]) | (dist[ids] <= ON_MESH_MM)
+                    unsure.append(ids[~sure])
+                todo = np.concatenate(unsure)
+                k = min(2 * k, nt)
         return tri, bary, dist
 
 
@@ -416,6 +434,24 @@ class SurfaceMap:
             keep = simplify_open(piece, MARK_SIMPLIFY_MM)
             out.append(Mark(kind, piece[keep], int(PT[lo]), source, closed=whole and closed))
         return out
+
+    def map_centre(self, rim, source="", tolerance=MARK_TOLERANCE_MM):
+        """The centre of a hole as a point mark: the area centroid of its rim (k, 3) mapped flat.
+
+        The 3D centre of a hole is not on the surface; the centroid of the developed rim is
+        the centre of the flat hole, where a punch or a drill goes.
+
+        Raises
+        ------
+        MarkError
+            A rim point off the surface, or a rim over two parts.
+        """
+        what = f"mark {source}" if source else "mark"
+        uv, _, part, dist = self.locate_3d(_points(rim, 3, what) * self.scale)
+        _check_near(dist, tolerance, what, "surface")
+        if np.any(part != part[0]):
+            raise MarkError(f"{what}: the rim lies on two parts of the blank")
+        return Mark("point", polygon_centroid(uv)[None], int(part[0]), source)
 
     def _flat_crossing(self, A, B, t0, t1, inside0, rounds=50):
         """Parameter on flat segments ``A -> B`` where the blank's boundary lies between ``t0``

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MarkError
-from ..marks import Mark, SurfaceMap, polygon_centroid
+from ..marks import SurfaceMap
 from .shapes import get_faces, make_compound
 
 #: Relative tolerance under which two circles of a hole's rim have one centre and radius.
@@ -301,12 +301,10 @@ def cad_marks(blank, topo, numbers, marks="auto", *, deflection, tolerance=None)
     out = []
     if auto:
         for kind, src, P, closed in auto_polylines(topo, numbers, deflection):  # one per automatic mark
-            if kind == "hole":
-                rim = smap.map_polyline(P, "mark", src, tol, closed=True)
-                if len(rim) == 1 and rim[0].closed:
-                    out.append(Mark("point", polygon_centroid(rim[0].points)[None], rim[0].part, src))
-                continue
-            out += smap.map_polyline(P, kind, src, tol)
+            try:
+                out += [smap.map_centre(P, src, tol)] if kind == "hole" else smap.map_polyline(P, kind, src, tol)
+            except MarkError as exc:  # an automatic mark never fails the blank: it is left out, said
+                blank.warnings.append(f"automatic mark left out: {exc}")
     users = any(not (isinstance(it, str) and it == "auto") for it in items)
     return out + (mesh_blank_marks(blank, items, deflection, tol) if users else [])
 
