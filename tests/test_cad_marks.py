@@ -118,7 +118,7 @@ def test_hole_centres_are_points_and_user_marks_of_every_kind():
     for m in blank.marks:
         by.setdefault(m.source, []).append(m)
     x0, y0, _, _ = blank.outline.bounds()
-    (hole,) = by["hole of face 3"] if "hole of face 3" in by else [m for m in blank.marks if m.source.startswith("hole")]
+    (hole,) = [m for m in blank.marks if m.source.startswith("hole of face")]
     assert hole.kind == "point" and np.allclose(hole.points[0] - [x0, y0], [50.0, 30.0], atol=1e-6)
     assert np.allclose(by["marks[1]"][0].points[0] - [x0, y0], [40.0, 25.0], atol=1e-6)
     assert by["marks[4]"][0].kind == "point" and np.allclose(by["marks[4]"][0].points[0] - [x0, y0], [20, 35], atol=1e-6)
