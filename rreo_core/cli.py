@@ -711,7 +711,7 @@ def _dispatch(argv, debug) -> int:
         args = build_parser().parse_args(argv)
         if args.command is None:
             build_parser().print_usage(sys.stderr)
-            _say("rreo: error: give a command: flatten, batch, faces or demo (see 'rreo --help')")
+            _say("rreo: error: give a command: flatten, batch, faces, demo or map-back (see 'rreo --help')")
             return EXIT_INPUT
         return {"flatten": cmd_flatten, "batch": cmd_batch, "faces": cmd_faces, "demo": cmd_demo,
                 "map-back": cmd_map_back}[args.command](args)
