@@ -11,7 +11,7 @@ import FreeCADGui as Gui
 
 from .common import QT_TRANSLATE_NOOP, dialog_folder, ezdxf_unavailable, icon, remember_folder, report_error, translate
 
-COMMAND_NAMES = ["RREO_Flatten", "RREO_ExportDXF"]
+COMMAND_NAMES = ["RREO_Flatten", "RREO_ExportDXF", "RREO_MapSketchBack"]
 #: Title of the workbench's menu and toolbar.
 MENU = QT_TRANSLATE_NOOP("Workbench", "&RREO")
 TOOLBAR = QT_TRANSLATE_NOOP("Workbench", "RREO")
@@ -122,8 +122,45 @@ class ExportDxfCommand(_Command):
         )
 
 
+class MapSketchBackCommand(_Command):
+    NAME = "RREO_MapSketchBack"
+    MENU = QT_TRANSLATE_NOOP("RREO_MapSketchBack", "Map sketch back to 3D")
+    TIP = QT_TRANSLATE_NOOP(
+        "RREO_MapSketchBack",
+        "Map a sketch drawn on a flat blank back onto its 3D faces (trim lines designed in the flat).\n"
+        "Select one flat blank and one sketch.",
+    )
+
+    @staticmethod
+    def _picked():
+        sel = Gui.Selection.getSelection()
+        blanks = [o for o in sel if type(getattr(o, "Proxy", None)).__name__ == "FlatBlank"]
+        sketches = [o for o in sel if o.TypeId == "Sketcher::SketchObject"]
+        return blanks, sketches
+
+    def IsActive(self):
+        blanks, sketches = self._picked()
+        return len(blanks) == 1 and len(sketches) == 1
+
+    def Activated(self):
+        from .marks import map_sketch_back
+
+        title = translate("RREO", "Map sketch back to 3D")
+        blanks, sketches = self._picked()
+        if len(blanks) != 1 or len(sketches) != 1:
+            report_error(title, translate("RREO", "select one flat blank and one sketch drawn on it"))
+            return
+        try:
+            feat = map_sketch_back(blanks[0], sketches[0])
+        except Exception as exc:
+            report_error(title, exc)
+            return
+        App.Console.PrintMessage(translate("RREO", "RREO: mapped {sketch} onto the 3D faces as {feat}").format(
+            sketch=sketches[0].Label, feat=feat.Label) + "\n")
+
+
 #: One instance of each command, in the order of :data:`COMMAND_NAMES`.
-COMMANDS = [FlattenCommand(), ExportDxfCommand()]
+COMMANDS = [FlattenCommand(), ExportDxfCommand(), MapSketchBackCommand()]
 
 
 def register():

@@ -10,7 +10,8 @@ construction geometry in the blank's Sketch: bend lines as construction lines, t
 as construction polylines, points as construction points.
 
 :func:`sketch_to_3d` maps a sketch drawn on the flat blank back onto the 3D faces (a trim line
-designed in the flat), :class:`MapBackCommand` is its GUI command ``RREO_MapSketchBack``.
+designed in the flat), :func:`map_sketch_back` adds them to the document (the GUI command
+``RREO_MapSketchBack`` in :mod:`freecad_workbench.commands`).
 """
 
 from __future__ import annotations
@@ -211,47 +212,18 @@ def sketch_to_3d(blank_obj, sketch, deflection=MAP_BACK_DEFLECTION_MM):
     return wires
 
 
-class MapBackCommand:
-    """``RREO_MapSketchBack``: select a FlatBlank and a sketch drawn on its flat; adds the 3D wires."""
+def map_sketch_back(blank, sketch):
+    """Add a ``Part::Feature`` holding ``sketch``'s curves mapped onto ``blank``'s 3D faces (one undo step)."""
+    import Part
 
-    NAME = "RREO_MapSketchBack"
-
-    def GetResources(self):
-        return {"MenuText": "Map sketch back to 3D",
-                "ToolTip": "Select a flat blank and a sketch drawn on it: the sketch's curves are mapped back "
-                "onto the 3D faces (trim lines designed in the flat)"}
-
-    def IsActive(self):
-        import FreeCADGui as Gui
-
-        return len(Gui.Selection.getSelection()) == 2
-
-    def Activated(self):
-        import FreeCADGui as Gui
-        import Part
-
-        from .common import report_error
-
-        sel = Gui.Selection.getSelection()
-        blanks = [o for o in sel if type(getattr(o, "Proxy", None)).__name__ == "FlatBlank"]
-        sketches = [o for o in sel if o.TypeId == "Sketcher::SketchObject"]
-        if len(blanks) != 1 or len(sketches) != 1:
-            report_error("Map sketch back", "select one flat blank and one sketch drawn on it")
-            return
-        doc = App.ActiveDocument
-        doc.openTransaction("Map sketch back")
-        try:
-            feat = doc.addObject("Part::Feature", sketches[0].Name + "On3D")
-            feat.Shape = Part.makeCompound(sketch_to_3d(blanks[0], sketches[0]))
-            doc.commitTransaction()
-        except Exception as exc:  # shown to the user, the document is left as it was
-            doc.abortTransaction()
-            report_error("Map sketch back", exc)
-        doc.recompute()
-
-
-def register():
-    """Add the map-back command (GUI only)."""
-    import FreeCADGui as Gui
-
-    Gui.addCommand(MapBackCommand.NAME, MapBackCommand())
+    doc = blank.Document
+    doc.openTransaction("Map sketch back")
+    try:
+        feat = doc.addObject("Part::Feature", sketch.Name + "On3D")
+        feat.Shape = Part.makeCompound(sketch_to_3d(blank, sketch))
+        doc.commitTransaction()
+    except Exception:  # the document is left as it was; the caller shows the message
+        doc.abortTransaction()
+        raise
+    doc.recompute()
+    return feat

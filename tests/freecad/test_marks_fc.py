@@ -90,6 +90,10 @@ class MarksCase(unittest.TestCase):
         end = w.Vertexes[-1].Point
         self.assertAlmostEqual(end.y, 60.0, delta=EXACT_MM)
         self.assertAlmostEqual(end.z, 30.0 - (70.0 - 40.0 - 5 * math.pi), delta=0.05)
+        # the document gets it as one undoable feature of the same length
+        feat = fm.map_sketch_back(blank, sk)
+        self.assertIs(self.doc.getObject(feat.Name), feat)
+        self.assertAlmostEqual(feat.Shape.Length, 70.0, delta=0.05)
 
     def test_dxf_export_writes_the_marks(self):
         import ezdxf
