@@ -185,7 +185,8 @@ def _certify(mesh, uv, ol, result):
     return certify(mesh, uv, ol, result)
 
 
-def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sources=None, **kwargs) -> Blank:
+def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sources=None, neutral=None,
+            outward: bool = False, **kwargs) -> Blank:
     """Develop one or more surface meshes into a certified flat blank.
 
     Parameters
@@ -203,6 +204,14 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         ``progress(iteration, step) -> bool`` passed to the solver (True cancels).
     sources : list of str, optional
         A label per input mesh (file name, face numbers) kept on the parts.
+    neutral : dict, optional
+        The CAD path's record (:func:`rreo_core.cad.thickness.neutral_cad_vertices`): the
+        meshes are already the neutral surface; kept as ``info["sheet"]``.  Otherwise a
+        ``thickness`` option moves each mesh to its neutral surface here
+        (:func:`rreo_core.thickness.to_neutral`).
+    outward : bool
+        The meshes are faces of a solid oriented out of it (CAD tessellations), so
+        ``side="auto"`` puts the material behind their normals.
     **kwargs
         Fields of :class:`FlattenOptions`, e.g. ``nu=0.45, repair=False``.
 
@@ -232,6 +241,8 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
     sources = list(sources) if sources is not None else [""] * len(meshes)
     warnings = []
     patches = []
+    sheets = [] if neutral is None else [neutral]
+    warnings += list(neutral.get("warnings", [])) if neutral else []
     for k, mesh in enumerate(meshes):
         if not isinstance(mesh, SurfaceMesh):
             raise InputError(f"item {k} of meshes is {type(mesh).__name__}, not a SurfaceMesh")
@@ -255,6 +266,12 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
             warnings.append(f"{where}split {n_split} vertex(es) where separate fans of elements touch "
                             "(a hole touching the boundary, or parts touching at a corner)")
         mesh.check_topology()
+        if opts.thickness is not None and neutral is None:
+            from .thickness import to_neutral
+
+            mesh, rec = to_neutral(mesh, opts.thickness, opts.k_factor, opts.side, outward=outward, where=where)
+            sheets.append(rec)
+            warnings += [f"{where}{x}" for x in rec["warnings"]]
         comps = mesh.split_components()
         if len(comps) > 1:
             warnings.append(f"{src + ': ' if src else ''}{len(comps)} separate patches are flattened as separate parts")
@@ -299,6 +316,10 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         placed.append(BlankPart(sub, r, T, olp, src))
     cert = _merge_certificates(certs, placed)
     blank = Blank(placed, warnings, cert, opts.to_dict(), time.perf_counter() - t0)
+    if sheets:
+        from .thickness import merge_records
+
+        blank.info["sheet"] = merge_records(sheets)
     if not blank.ok and not force:
         raise QualityError("the blank failed its quality check: " + "; ".join(cert.failures), cert, blank)
     return blank

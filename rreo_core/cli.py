@@ -66,6 +66,8 @@ def _contract_type(spec):
     kind = int if spec.kind == "count" else float
 
     def conv(text):
+        if text in spec.words:  # --thickness auto
+            return text
         try:
             value = kind(text)
         except ValueError:
@@ -106,7 +108,8 @@ def add_flatten_arguments(parser, contract=FlattenOptions) -> dict:
         elif spec.kind == "choice":
             kw["choices"] = spec.choices
         else:
-            kw.update(type=_contract_type(spec), metavar=spec.unit.upper() if spec.unit else None)
+            metavar = spec.unit.upper() if spec.unit else None
+            kw.update(type=_contract_type(spec), metavar="|".join([metavar] + list(spec.words)) if metavar and spec.words else metavar)
         g.add_argument(_flag(f.name), **kw)
     return groups
 
@@ -317,9 +320,10 @@ def _load(args, opts):
             raise UsageError("--units and --units-scale apply to mesh files; CAD files carry their own units (read as mm)")
         from .cad import load_meshes
 
-        meshes, info = load_meshes(args.input, faces=args.faces, **opts.mesh_kwargs())
+        meshes, info = load_meshes(args.input, faces=args.faces, **opts.mesh_kwargs(), **opts.sheet_kwargs())
         labels = [f"{name} faces {','.join(map(str, g))}" for g in info.get("groups", [[]] * len(meshes))]
-        return meshes, labels, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}}
+        neutral = info.pop("sheet", None)  # reported by the blank as "sheet"
+        return meshes, labels, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}, "neutral": neutral}
     if args.faces is not None:
         raise UsageError(f"--faces applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
     for f in fields_of(type(opts), "mesh"):  # one per meshing option
@@ -441,7 +445,8 @@ def cmd_flatten(args):
             from .cad import develop_cad_meshes
 
             repair = False if opts.repair is None else opts.repair
-            blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels)
+            blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels,
+                                       neutral=extra.pop("neutral"))
         else:
             from .blank import develop
 

@@ -45,6 +45,10 @@ class CadError(InputError):
     """A CAD file or face selection could not be used."""
 
 
+class ThicknessError(InputError):
+    """The sheet's thickness cannot be used: not uniform, not measurable, or an offset that folds the sheet."""
+
+
 class OutputError(InputError):
     """An output path cannot be written (missing folder, equals the input...)."""
 

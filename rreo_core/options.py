@@ -37,7 +37,7 @@ from .errors import InputError
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
 
 #: The groups of options, in the order front ends show them.
-GROUPS = ("solver", "mesh", "input", "output")
+GROUPS = ("solver", "mesh", "input", "output", "sheet")
 
 #: Metadata key of a field's :class:`OptionSpec`.
 SPEC_KEY = "rreo"
@@ -95,6 +95,8 @@ class OptionSpec:
         None is accepted and means "automatic" (say what it does in ``doc``).
     unit : str, optional
         Unit of a number ("mm", "rad").
+    words : tuple of str
+        Words a number option also accepts (``"auto"`` for the thickness).
     cadquery : bool
         Accepted as a keyword by ``flatten_faces`` (CAD shapes carry their own units).
     freecad : FreeCADProperty, optional
@@ -111,6 +113,7 @@ class OptionSpec:
     high_open: bool = False
     optional: bool = False
     unit: Optional[str] = None
+    words: tuple = ()
     cadquery: bool = True
     freecad: Optional[FreeCADProperty] = None
 
@@ -134,7 +137,7 @@ class OptionSpec:
             what = f"a positive {'whole number' if self.kind == 'count' else 'number'}"
         elif lo is not None:
             what = f"{what} {'>' if self.low_open else '>='} {lo:g}"
-        return what
+        return what + "".join(f" or {w!r}" for w in self.words)
 
     def parse(self, value):
         """``(normalised value, None)``, or ``(None, why)`` when ``value`` is refused."""
@@ -142,6 +145,8 @@ class OptionSpec:
         refused = (None, f"must be {need}, got {value!r}")
         if value is None:
             return (None, None) if self.optional else refused
+        if isinstance(value, str) and value in self.words:
+            return value, None
         if self.kind == "flag":
             return (bool(value), None) if isinstance(value, (bool, np.bool_)) else refused
         if self.kind == "choice":
@@ -250,6 +255,23 @@ class FlattenOptions:
                            cadquery=False)
     force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
                          group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
+    # sheet: rreo_core.thickness (meshes) and rreo_core.cad.thickness (CAD faces)
+    thickness: Optional[float] = option(None, "sheet thickness: develop the neutral surface instead of the given "
+                                        "face; auto measures it on the solid the faces belong to (default: none, "
+                                        "the face itself is developed)", group="sheet", kind="real", low=0.0,
+                                        low_open=True, optional=True, unit="mm", words=("auto",),
+                                        freecad=_fc("Thickness", "App::PropertyLength", "Sheet", decimals=3,
+                                                    none_as=0.0))
+    # 0.5, the mid-surface, is the neutral surface of elastic bending and of the gentle curvature
+    # (R/t > 5) of formed panels; tight press-brake bends (R/t < 2) sit at 0.3-0.45
+    k_factor: float = option(0.5, "K-factor: the neutral surface's distance from the inner side of a bend, in "
+                             "thicknesses (0.5 the mid-surface; 0.3-0.45 for tight bends, R/t < 2)", group="sheet",
+                             kind="real", low=0.0, high=1.0,
+                             freecad=_fc("KFactor", "App::PropertyFloat", "Sheet", decimals=3))
+    side: str = option("auto", "which side of the sheet the surface is: inner or outer (of its bends), or already "
+                       "the neutral surface; auto: the faces of a solid know it, a mesh or shell must say",
+                       group="sheet", kind="choice", choices=("auto", "inner", "outer", "neutral"),
+                       freecad=_fc("Side", "App::PropertyEnumeration", "Sheet"))
 
     def __post_init__(self):
         for f in dataclasses.fields(self):  # one per option
@@ -300,6 +322,10 @@ class FlattenOptions:
     def mesh_kwargs(self) -> dict:
         """The keyword arguments of :func:`rreo_core.cad.mesh_faces`."""
         return self.group("mesh")
+
+    def sheet_kwargs(self) -> dict:
+        """``thickness``, ``k_factor`` and ``side``: the neutral-surface offset (:mod:`rreo_core.thickness`)."""
+        return self.group("sheet")
 
     @property
     def scale(self) -> float:

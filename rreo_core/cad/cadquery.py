@@ -210,7 +210,10 @@ def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, p
         ("tri" | "quad"), ``size`` (mm), ``linear_deflection`` (mm), ``angular_deflection``
         (rad), ``seams`` ("auto" | "cut" | "weld") of :func:`rreo_core.cad.mesh_faces`, and
         the solver's ``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``mode``, plus
-        ``repair`` and ``force`` of :func:`rreo_core.blank.develop`.  ``repair`` defaults
+        ``repair`` and ``force`` of :func:`rreo_core.blank.develop`, and the sheet's
+        ``thickness`` (mm or "auto": measured on the faces' solid), ``k_factor`` and
+        ``side`` ("auto" for faces of a solid): the neutral surface is developed
+        (``metrics["sheet"]`` holds its record).  ``repair`` defaults
         to False here: the meshes are welded by topology and cut open along the seams of
         developable faces (a full cylinder face unrolls into its rectangle, a spherical cap
         stays uncut), and a position weld would close those cuts.
@@ -234,10 +237,11 @@ def flatten_faces(shape, faces=None, *, options: FlattenOptions | None = None, p
     """
     opts = FlattenOptions.build(options, allowed=cadquery_keywords(), **kwargs)
     topo, numbers = select_faces(shape, faces)
-    meshes, info = mesh_faces(topo, numbers, **opts.mesh_kwargs())
+    meshes, info = mesh_faces(topo, numbers, **opts.mesh_kwargs(), **opts.sheet_kwargs())
     sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
     repair = False if opts.repair is None else opts.repair  # CAD meshes: see develop_cad_meshes
-    blank = develop_cad_meshes(meshes, options=opts, repair=repair, sources=sources, progress=progress)
+    blank = develop_cad_meshes(meshes, options=opts, repair=repair, sources=sources, progress=progress,
+                               neutral=info.pop("sheet", None))
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
     out.info = dict(out.info)
     out.info.update(

@@ -113,6 +113,9 @@ def mesh_faces(
     linear_deflection=None,
     angular_deflection=None,
     seams="auto",
+    thickness=None,
+    k_factor=0.5,
+    side="auto",
 ):
     """Tessellate selected faces into one conforming SurfaceMesh per connected group.
 
@@ -139,6 +142,13 @@ def mesh_faces(
         :func:`rreo_core.cad.seams.cut_seams_of_face`.  ``"cut"``: open every seam (a cap
         gets a slit from rim to pole).  ``"weld"``: keep every seam closed (a full cylinder
         face stays a tube, which no blank can represent).
+    thickness : float or "auto", optional
+        Sheet thickness (mm): the nodes are moved along the exact face normals to the
+        sheet's neutral surface (:func:`rreo_core.cad.thickness.neutral_cad_vertices`, with
+        ``k_factor`` and ``side``); "auto" measures it on the faces' solid.  Develop the
+        meshes with ``develop_cad_meshes(..., neutral=info["sheet"])``.
+    k_factor : float
+    side : {"auto", "inner", "outer", "neutral"}
 
     Returns
     -------
@@ -151,8 +161,8 @@ def mesh_faces(
         ``"gmsh"``), ``elements_per_face`` ({number: count}), ``time_s``,
         ``seam_edges_cut`` (mesh edges cut along seams, per mesh), ``seam_faces_cut``
         (numbers of the faces whose seams were cut), ``degenerate_removed``,
-        and ``exact`` (True: welded by topology with the seams cut; develop these meshes
-        with :func:`develop_cad_meshes`).
+        ``exact`` (True: welded by topology with the seams cut; develop these meshes
+        with :func:`develop_cad_meshes`), and ``sheet`` when a thickness was given.
 
     Raises
     ------
@@ -208,6 +218,11 @@ def mesh_faces(
         triangles = np.where(flip[tri_face][:, None], triangles[:, ::-1], triangles)
         quads = np.where(flip[quad_face][:, None], quads[:, ::-1], quads)
     info["flipped_faces"] = [numbers[i] for i in np.flatnonzero(flip)]
+    if thickness is not None:  # on the welded nodes, before the seams are cut: one normal per node
+        from .thickness import neutral_cad_vertices
+
+        vertices, info["sheet"] = neutral_cad_vertices(shape, fcs, vertices, [triangles, quads], [tri_face, quad_face],
+                                                       thickness=thickness, k_factor=k_factor, side=side, diagonal=diag)
     if seams == "weld" or len(seam_edges) == 0:
         cut_face = np.zeros(nf, dtype=bool)
     elif seams == "cut":
