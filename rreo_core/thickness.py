@@ -59,6 +59,13 @@ def vertex_normals(mesh: SurfaceMesh) -> np.ndarray:
     Each element contributes its vector area (triangles ``(b - a) x (c - a) / 2``, quads the
     Newell area ``(c - a) x (d - b) / 2``), so large elements weigh more and the normal of a
     vertex between a plane and a bend is the tangent plane's.  Unused vertices get zero.
+
+    On the boundary the mean is one-sided: it is the normal half an element inside, tilted
+    by half the element's bend, which would move a curved rim sideways by ``offset x tilt``.
+    Such a normal is reflected about the mean normal of the interior vertices it shares an
+    element with (``2 n_b - mean(n_j)``), the linear extrapolation to the rim, which is exact
+    on a strip of a cylinder or cone and leaves planar rims alone; rim vertices with no
+    interior vertex in their elements are then extrapolated from the corrected rim.
     """
     v = mesh.vertices
     acc = np.zeros_like(v)
@@ -68,7 +75,20 @@ def vertex_normals(mesh: SurfaceMesh) -> np.ndarray:
         va = 0.5 * np.cross(v[el[:, j]] - v[el[:, i]], v[el[:, l]] - v[el[:, k]])
         for c in range(el.shape[1]):  # one per corner of the element type
             np.add.at(acc, el[:, c], va)
-    return _unit(acc)
+    n = _unit(acc)
+    rim = np.zeros(len(v), dtype=bool)
+    rim[mesh.boundary_halfedges().ravel()] = True
+    pairs = mesh.node_pairs[0]  # vertices sharing an element (quad diagonals too)
+    a, b = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
+    known = ~rim
+    for _ in range(2):  # rim vertices beside the interior, then corners beside those
+        inner = ~known[a] & known[b]
+        mean = np.zeros_like(v)
+        np.add.at(mean, a[inner], n[b[inner]])
+        fix = np.flatnonzero(np.linalg.norm(mean, axis=1) > 0)
+        n[fix] = _unit(2.0 * n[fix] - _unit(mean[fix]))
+        known[fix] = True
+    return n
 
 
 def _unit(x):
