@@ -63,9 +63,10 @@ def vertex_normals(mesh: SurfaceMesh) -> np.ndarray:
     On the boundary the mean is one-sided: it is the normal half an element inside, tilted
     by half the element's bend, which would move a curved rim sideways by ``offset x tilt``.
     Such a normal is reflected about the mean normal of the interior vertices it shares an
-    element with (``2 n_b - mean(n_j)``), the linear extrapolation to the rim, which is exact
-    on a strip of a cylinder or cone and leaves planar rims alone; rim vertices with no
-    interior vertex in their elements are then extrapolated from the corrected rim.
+    element with (``2 n_b - mean(n_j)``, the linear extrapolation to the rim), in the
+    direction across the rim only (along the rim both sides are there): exact on a strip of
+    a cylinder or cone, nothing on planar rims.  Rim vertices with no interior vertex in
+    their elements are then extrapolated from the corrected rim.
     """
     v = mesh.vertices
     acc = np.zeros_like(v)
@@ -76,8 +77,14 @@ def vertex_normals(mesh: SurfaceMesh) -> np.ndarray:
         for c in range(el.shape[1]):  # one per corner of the element type
             np.add.at(acc, el[:, c], va)
     n = _unit(acc)
+    bhe = mesh.boundary_halfedges()
     rim = np.zeros(len(v), dtype=bool)
-    rim[mesh.boundary_halfedges().ravel()] = True
+    rim[bhe.ravel()] = True
+    tangent = np.zeros_like(v)  # along the rim at each rim vertex
+    step = v[bhe[:, 1]] - v[bhe[:, 0]]
+    np.add.at(tangent, bhe[:, 0], step)
+    np.add.at(tangent, bhe[:, 1], step)
+    across = _unit(np.cross(_unit(tangent), n))  # in the surface, square to the rim
     pairs = mesh.node_pairs[0]  # vertices sharing an element (quad diagonals too)
     a, b = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
     known = ~rim
@@ -86,7 +93,8 @@ def vertex_normals(mesh: SurfaceMesh) -> np.ndarray:
         mean = np.zeros_like(v)
         np.add.at(mean, a[inner], n[b[inner]])
         fix = np.flatnonzero(np.linalg.norm(mean, axis=1) > 0)
-        n[fix] = _unit(2.0 * n[fix] - _unit(mean[fix]))
+        tilt = np.einsum("ij,ij->i", n[fix] - _unit(mean[fix]), across[fix])
+        n[fix] = _unit(n[fix] + tilt[:, None] * across[fix])
         known[fix] = True
     return n
 
@@ -104,34 +112,26 @@ def _element_vector_areas(vertices, mesh):
 
 
 def mean_curvature(mesh: SurfaceMesh, normals: np.ndarray) -> np.ndarray:
-    """(n,) float signed mean curvature of each vertex along ``normals`` (1/mm).
+    """(n,) float signed mean curvature of each vertex along ``normals`` (1/mm), estimated.
 
-    The cotangent Laplacian of the positions (the mean-curvature normal ``2 H n`` of Meyer
-    et al. 2003, on the mesh split into triangles) divided by the barycentric vertex area and
-    projected on the normal: positive where the surface bends towards its normal (the centre
-    of curvature on the normal's side), e.g. ``-1/R`` on a sphere with outward normals.
+    The mean over the vertex's edges ``(i, j)`` of the normal curvature along the edge,
+    ``-(n_j - n_i) . (x_j - x_i) / |x_j - x_i|^2`` (exact on a sphere with exact normals):
+    positive where the surface bends towards its normal (the centre of curvature on the
+    normal's side), e.g. ``-1/R`` on a sphere with outward normals, zero on a plane.  It needs
+    no angles, so slivers (the seam and pole rows of a CAD tessellation) do not upset it; the
+    offset needs only its sign and whether it vanishes.
     """
-    tm = mesh.triangulated()
-    v, t = tm.vertices, tm.triangles
-    n = len(v)
-    rows, cols, w = [], [], []
-    area = np.zeros(n)
-    cr = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
-    twice = np.linalg.norm(cr, axis=1)
-    ok = twice > 0
-    t, twice = t[ok], twice[ok]
-    np.add.at(area, t.ravel(), np.repeat(twice / 6.0, 3))
-    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # the angle at corner c faces edge ab
-        e1 = v[t[:, a]] - v[t[:, c]]
-        e2 = v[t[:, b]] - v[t[:, c]]
-        cot = np.einsum("ij,ij->i", e1, e2) / twice
-        rows += [t[:, a], t[:, b]]
-        cols += [t[:, b], t[:, a]]
-        w += [0.5 * cot, 0.5 * cot]
-    L = sp.coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
-    lap = L @ v - np.asarray(L.sum(axis=1)).reshape(-1, 1) * v  # sum_j w_ij (x_j - x_i)
-    hn = np.divide(lap, area[:, None], out=np.zeros_like(lap), where=area[:, None] > 0)
-    return 0.5 * np.einsum("ij,ij->i", hn, normals)
+    v = mesh.vertices
+    n = np.asarray(normals, dtype=float)
+    e = mesh.edge_table[0]
+    d = v[e[:, 1]] - v[e[:, 0]]
+    len2 = np.einsum("ij,ij->i", d, d)
+    k = -np.einsum("ij,ij->i", n[e[:, 1]] - n[e[:, 0]], d) / np.where(len2 > 0, len2, 1.0)
+    k[len2 <= 0] = 0.0
+    ends = e.ravel()
+    total = np.bincount(ends, weights=np.repeat(k, 2), minlength=len(v))
+    count = np.bincount(ends, minlength=len(v))
+    return np.divide(total, count, out=np.zeros(len(v)), where=count > 0)
 
 
 def _harmonic_fill(mesh, values, known):
@@ -239,14 +239,14 @@ def neutral_surface(mesh: SurfaceMesh, thickness: float, k_factor: float, side: 
     after = _element_vector_areas(out, mesh)
     dots = np.concatenate([np.einsum("ij,ij->i", a, b) for a, b in zip(before, after)])
     size0 = np.concatenate([np.einsum("ij,ij->i", a, a) for a in before])
-    folded = int(np.count_nonzero(dots <= 0))
+    folded = int(np.count_nonzero((dots <= 0) & (size0 > 0)))  # zero-area elements have no orientation
     if folded:
         raise ThicknessError(
             f"moving the surface {dist.max():.4g} mm into the material folds {folded} element(s): the offset "
             "exceeds the radius of curvature on the concave side there; check the thickness, the side "
             "(inner / outer) and the units"
         )
-    shrunk = int(np.count_nonzero(dots < SHRINK_WARNING * size0))
+    shrunk = int(np.count_nonzero((dots < SHRINK_WARNING * size0) & (size0 > 0)))
     if shrunk:
         info["warnings"].append(f"the neutral-surface offset shrinks {shrunk} element(s) to less than "
                                 f"{SHRINK_WARNING:g} of their area: it exceeds half their radius of curvature")

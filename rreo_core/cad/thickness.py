@@ -31,6 +31,36 @@ THICKNESS_UNIFORMITY = 0.01
 THICKNESS_RAYS_PER_FACE = 24
 #: Hits closer than this fraction of the part's diagonal are the start face itself.
 RAY_START_REL = 1e-7
+#: A ray has reached the other side of the sheet when the face it leaves through faces the
+#: ray within this cosine (about 25 degrees); a ray that leaves through a rim face (a cut
+#: edge not square to the sheet) measures nothing.
+OPPOSITE_COS = 0.9
+#: Share of the rays that must reach the other side.
+OPPOSITE_HITS = 0.5
+
+
+def _opposite_distance(intersector, p, d, eps, diagonal):
+    """Distance along the ray ``p + w d`` to the first face it leaves through, if that is the
+    sheet's other side (its outward normal within :data:`OPPOSITE_COS` of ``d``), else NaN."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.BRepLProp import BRepLProp_SLProps
+    from OCP.gp import gp_Dir, gp_Lin, gp_Pnt
+    from OCP.TopAbs import TopAbs_REVERSED
+
+    intersector.Perform(gp_Lin(gp_Pnt(*p), gp_Dir(*d)), eps, 10.0 * diagonal)
+    if not intersector.IsDone():
+        return np.nan
+    w = [(intersector.WParameter(i), i) for i in range(1, intersector.NbPnt() + 1)]
+    w = [x for x in w if x[0] > eps]
+    if not w:
+        return np.nan
+    dist, i = min(w)
+    face = intersector.Face(i)
+    props = BRepLProp_SLProps(BRepAdaptor_Surface(face), intersector.UParameter(i), intersector.VParameter(i), 1, 1e-7)
+    if not props.IsNormalDefined():
+        return np.nan
+    n = np.array(props.Normal().Coord()) * (-1.0 if face.Orientation() == TopAbs_REVERSED else 1.0)
+    return dist if float(n @ np.asarray(d)) >= OPPOSITE_COS else np.nan
 
 
 def solids_of(shape, faces):
@@ -107,14 +137,15 @@ def measure_thickness(solids, faces, vertices, blocks, block_faces, diagonal):
 
     Rays start at element centres projected on the exact faces (tessellations of planes
     and cylinders have no interior nodes) and run along the inward normal; the first face
-    hit is the other side of the sheet.
+    hit is the other side of the sheet if it faces the ray (:data:`OPPOSITE_COS`), else the
+    ray left through a rim and is not counted.
 
     Raises
     ------
     ThicknessError
-        No solid, no ray that hits the opposite side, or a spread above :data:`THICKNESS_UNIFORMITY`.
+        No solid, fewer than :data:`OPPOSITE_HITS` of the rays reach the opposite side, or a
+        spread above :data:`THICKNESS_UNIFORMITY`.
     """
-    from OCP.gp import gp_Dir, gp_Lin, gp_Pnt
     from OCP.IntCurvesFace import IntCurvesFace_ShapeIntersector
 
     if any(s is None for s in solids):
@@ -134,14 +165,13 @@ def measure_thickness(solids, faces, vertices, blocks, block_faces, diagonal):
             it.Load(solid, 1e-7)
             inters.append((solid, it))
         for p, d in zip(points[ok].tolist(), (-normals[ok]).tolist()):  # one per ray (OCC API boundary)
-            it.Perform(gp_Lin(gp_Pnt(*p), gp_Dir(*d)), eps, 10.0 * diagonal)
-            w = [it.WParameter(i) for i in range(1, it.NbPnt() + 1)] if it.IsDone() else []
-            w = [x for x in w if x > eps]
-            found.append(min(w) if w else np.nan)
+            found.append(_opposite_distance(it, p, d, eps, diagonal))
     found = np.array(found)
-    if len(found) == 0 or np.isnan(found).any():
-        raise ThicknessError("thickness='auto': a ray into the solid from the selected faces found no opposite "
-                             "face (is the solid valid and closed?): give the thickness in mm")
+    hit = found[np.isfinite(found)]
+    if len(hit) < OPPOSITE_HITS * max(len(found), 1):
+        raise ThicknessError("thickness='auto': the rays into the solid from the selected faces do not reach an "
+                             "opposite face (the faces are not one side of a sheet?): give the thickness in mm")
+    found = hit
     t = float(np.median(found))
     lo, hi = float(found.min()), float(found.max())
     if hi - lo > THICKNESS_UNIFORMITY * t:
@@ -185,7 +215,9 @@ def neutral_cad_vertices(shape, faces, vertices, blocks, block_faces, *, thickne
                              "they are: give side='inner', 'outer' or 'neutral' (--side)")
     face_vertices = _face_vertices(blocks, block_faces, len(faces))
     normals, defined = exact_normals(faces, vertices, face_vertices)
-    mesh = SurfaceMesh(vertices, blocks[0], blocks[1])
+    whole = SurfaceMesh(vertices, blocks[0], blocks[1])
+    # without the collapsed elements at poles (mesh_faces drops them later): they have no normal
+    mesh = SurfaceMesh(vertices, *[b[a > 0] for b, a in zip(blocks, whole.element_areas())])
     fallback = vertex_normals(mesh)
     normals = np.where(defined[:, None], normals, _aligned(fallback, normals, defined, mesh))
     record = {"thickness_given": thickness}
