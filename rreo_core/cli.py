@@ -483,6 +483,11 @@ def _summary(m, args):
         f"max area strain {100 * m['max_area_strain']:.2f} %, flipped {m['flipped']}, "
         f"{m['iterations']} iterations ({m['stop_reason']}), {m['time_s']:.2f} s",
     ]
+    sh = m.get("sheet")
+    if sh:
+        lines.append(f"sheet: t {sh['thickness']:.4g} mm, K {sh['k_factor']:.3g}, side {sh['side']} "
+                     f"({sh['detected']}): neutral surface {sh['area_neutral']:.1f} mm^2, selected surface "
+                     f"{sh['area_selected']:.1f} mm^2")
     for w in m["warnings"]:
         lines.append(f"warning: {w}")
     if args.output:

@@ -249,3 +249,21 @@ def test_cli_refuses_in_one_line(tmp_path, capsys, args, match):
     err = capsys.readouterr().err
     assert code == 2 and match in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "p.dxf").exists()
+
+
+def test_report_and_summary_state_the_sheet(tmp_path, capsys):
+    from rreo_core.formats.report import write_blank_report
+
+    blank = develop(extrude(profile(R_IN, 0.0)), thickness=T, k_factor=0.44, side="inner")
+    info = write_blank_report(tmp_path / "r.svg", blank)
+    rows = dict(map(tuple, info["panel"]))
+    assert rows["sheet"] == "t 2 mm, K 0.44, side inner"
+    sheet = blank.metrics["sheet"]
+    assert rows["area selected / neutral"] == f"{sheet['area_selected']:.2f} / {sheet['area_neutral']:.2f} mm²"
+    assert "K 0.44" in (tmp_path / "r.svg").read_text()
+    mesh = extrude(profile(R_IN, 0.0))
+    src = tmp_path / "plate.obj"
+    write_mesh(str(src), mesh.vertices, mesh.triangles, mesh.quads)
+    assert main(["flatten", str(src), "-o", str(tmp_path / "p.dxf"), "--thickness", "2", "--side", "inner"]) == 0
+    err = capsys.readouterr().err
+    assert "sheet: t 2 mm, K 0.5, side inner (inner): neutral surface" in err

@@ -111,6 +111,13 @@ def _panel_lines(metrics, width, height, units, n_elements, n_parts):
         ("converged", conv_txt),
         ("elements", f"{n_elements}" + (f" in {n_parts} parts" if n_parts > 1 else "")),
     ]
+    sheet = m.get("sheet")
+    if sheet:  # the neutral surface was developed: say from what
+        rows += [
+            ("sheet", f"t {sheet['thickness']:.4g} {units}, K {sheet['k_factor']:.3g}, side {sheet['side']}"
+             + (f" ({sheet['detected']})" if sheet.get("detected") not in (None, sheet["side"]) else "")),
+            ("area selected / neutral", f"{sheet['area_selected']:.2f} / {sheet['area_neutral']:.2f} {units}²"),
+        ]
     return rows
 
 
@@ -240,6 +247,7 @@ def _render(path, pieces, loops, metrics, title, units):
         "strain_range_pct": [-vmax, vmax],
         "dimensions": [width, height],
         "n_elements": n_el,
+        "panel": [list(r) for r in rows],
     }
 
 
