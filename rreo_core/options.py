@@ -264,8 +264,8 @@ class FlattenOptions:
                                                     none_as=0.0))
     # 0.5, the mid-surface, is the neutral surface of elastic bending and of the gentle curvature
     # (R/t > 5) of formed panels; tight press-brake bends (R/t < 2) sit at 0.3-0.45
-    k_factor: float = option(0.5, "K-factor: the neutral surface's distance from the inner side of a bend, in "
-                             "thicknesses (0.5 the mid-surface; 0.3-0.45 for tight bends, R/t < 2)", group="sheet",
+    k_factor: float = option(0.5, "K factor: the neutral surface's distance from the inner side of a bend, in "
+                             "thicknesses (0.5 the middle of the sheet; 0.3 to 0.45 for tight bends, R/t < 2)", group="sheet",
                              kind="real", low=0.0, high=1.0,
                              freecad=_fc("KFactor", "App::PropertyFloat", "Sheet", decimals=3))
     side: str = option("auto", "which side of the sheet the surface is: inner or outer (of its bends), or already "
