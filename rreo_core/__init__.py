@@ -25,6 +25,7 @@ from .errors import (  # noqa: F401
     OutputError,
     QualityError,
     RreoError,
+    ThicknessError,
 )
 from .mesh import SurfaceMesh  # noqa: F401
 from .options import FlattenOptions  # noqa: F401

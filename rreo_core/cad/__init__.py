@@ -7,6 +7,7 @@ Modules, each importing only those above it:
 - :mod:`.shapes` reading STEP/IGES/BREP and selecting faces
 - :mod:`.faces` surface kind, curvature, the face table of ``rreo faces``
 - :mod:`.occmesh` OpenCASCADE's BRepMesh, :mod:`.quadmesh` gmsh (quads, sizes)
+- :mod:`.thickness` exact normals, the solid's thickness, the sheet's neutral surface
 - :mod:`.meshing` faces -> SurfaceMeshes (weld, orientation, seams), :func:`develop_cad_meshes`
 - :mod:`.cadquery` the CadQuery front end
 """
