@@ -30,8 +30,6 @@ curvature for a mesh or shell that is one side of the sheet.
 
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
@@ -39,13 +37,11 @@ from scipy.sparse.linalg import spsolve
 from .errors import ThicknessError
 from .mesh import SurfaceMesh
 
-log = logging.getLogger(__name__)
-
 #: The sides of a sheet a surface can be (``side`` option); "auto" is resolved by the caller.
 SIDES = ("inner", "outer", "neutral")
 #: A vertex is on a planar region when its mean curvature |H| x the part's diagonal is below
-#: this: the discrete curvature of an exactly planar patch is rounding noise (~1e-13), that of
-#: the gentlest formed panel (R = 10 m over 1 m) is 0.07.
+#: this: on a planar patch the estimate is zero or rounding noise, on the gentlest formed
+#: panel (R = 10 m over 1 m) about 0.07.
 PLANAR_CURVATURE_REL = 1e-6
 #: An element whose area shrinks below this fraction of its area on the given surface is
 #: warned about: the offset exceeds half its radius of curvature (a flipped element, the
