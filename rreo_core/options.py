@@ -260,18 +260,18 @@ class FlattenOptions:
                                         "face; auto measures it on the solid the faces belong to (default: none, "
                                         "the face itself is developed)", group="sheet", kind="real", low=0.0,
                                         low_open=True, optional=True, unit="mm", words=("auto",),
-                                        freecad=_fc("Thickness", "App::PropertyLength", "Sheet", decimals=3,
+                                        freecad=_fc("Thickness", "App::PropertyLength", "Solver", decimals=3,
                                                     none_as=0.0))
     # 0.5, the mid-surface, is the neutral surface of elastic bending and of the gentle curvature
     # (R/t > 5) of formed panels; tight press-brake bends (R/t < 2) sit at 0.3-0.45
     k_factor: float = option(0.5, "K factor: the neutral surface's distance from the inner side of a bend, in "
                              "thicknesses (0.5 the middle of the sheet; 0.3 to 0.45 for tight bends, R/t < 2)", group="sheet",
                              kind="real", low=0.0, high=1.0,
-                             freecad=_fc("KFactor", "App::PropertyFloat", "Sheet", decimals=3))
+                             freecad=_fc("KFactor", "App::PropertyFloat", "Solver", decimals=3))
     side: str = option("auto", "which side of the sheet the surface is: inner or outer (of its bends), or already "
                        "the neutral surface; auto: the faces of a solid know it, a mesh or shell must say",
                        group="sheet", kind="choice", choices=("auto", "inner", "outer", "neutral"),
-                       freecad=_fc("Side", "App::PropertyEnumeration", "Sheet"))
+                       freecad=_fc("Side", "App::PropertyEnumeration", "Solver"))
 
     def __post_init__(self):
         for f in dataclasses.fields(self):  # one per option
