@@ -49,6 +49,10 @@ class MarkError(InputError):
     """A mark (point or curve to carry onto the blank) is off the surface or malformed."""
 
 
+class ThicknessError(InputError):
+    """The sheet's thickness cannot be used: not uniform, not measurable, or an offset that folds the sheet."""
+
+
 class OutputError(InputError):
     """An output path cannot be written (missing folder, equals the input...)."""
 
