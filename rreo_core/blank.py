@@ -100,6 +100,7 @@ class Blank:
             "angle_error_deg": float(np.average([m["angle_error_deg"] for m in ps], weights=nel)),
             "edge_rms": float(np.sqrt(np.average([m["edge_rms"] ** 2 for m in ps], weights=nel))),
             "max_area_strain": float(max(m["max_area_strain"] for m in ps)),
+            "max_area_strain_raw": float(max(m["max_area_strain_raw"] for m in ps)),
             "flipped": int(sum(m["flipped"] for m in ps)),
             "self_intersections": int(sum(m.get("self_intersections", 0) for m in ps)),
             "iterations": int(max(p.result.iterations for p in self.parts)),
@@ -176,7 +177,10 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
 
 
 def _attempt(mesh, options, progress):
-    return flatten(mesh, progress=progress, **options)
+    from .memory import memory_guard
+
+    with memory_guard(mesh.n_elements):  # a solver's failed allocation is exit 2, not an internal error
+        return flatten(mesh, progress=progress, **options)
 
 
 def _certify(mesh, uv, ol, result):
@@ -260,6 +264,9 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
             warnings.append(f"{src + ': ' if src else ''}{len(comps)} separate patches are flattened as separate parts")
         for k, (sub, _) in enumerate(comps):
             patches.append((sub, src if len(comps) == 1 else f"{src} patch {k + 1}".strip()))
+    from .memory import check_memory_of_parts
+
+    check_memory_of_parts([sub.n_elements for sub, _ in patches])
     parts = []
     certs = []
     for sub, src in patches:  # one per part

@@ -63,3 +63,7 @@ class QualityError(RreoError):
 
 class Cancelled(RreoError):
     """The progress callback asked the solver to stop."""
+
+
+class MemoryLimitError(InputError):
+    """The input would need more memory than the machine has: mesh more coarsely."""

@@ -25,6 +25,12 @@ FLIP_REL_AREA = 1e-12
 #: this; such an element may have zero flat area without counting as flipped.  The value of
 #: ``rreo_core.repair.DEGENERATE_REL_HEIGHT`` (the elements repair drops).
 DEGENERATE_REL_HEIGHT = 1e-6
+#: The robust maximum of a per-element figure (:func:`robust_max_abs`) is taken over the
+#: elements whose 3D area is at least this fraction of the median element area: needles at a
+#: hole's sharp corner and near-zero triangles at B-spline poles carry no material, yet their
+#: strains reach tens of percent (up to 1962 % on a dome meshed at 0.1 mm).  A real strain peak
+#: spans many elements of ordinary size and is kept.
+ROBUST_MIN_AREA_FRACTION = 0.1
 
 
 def _edge_vectors(c):
@@ -210,6 +216,35 @@ def element_strains(mesh: SurfaceMesh, uv, rest_blocks):
     return area, major, minor
 
 
+def robust_max_abs(values, areas, min_area_fraction: float = ROBUST_MIN_AREA_FRACTION) -> float:
+    """Largest |value| over the elements that carry area: the one robust maximum of the package.
+
+    Parameters
+    ----------
+    values : (m,) float
+        A per-element figure (area strain).
+    areas : (m,) float
+        The elements' 3D areas.
+    min_area_fraction : float
+        Elements below this fraction of the median area are left out
+        (:data:`ROBUST_MIN_AREA_FRACTION`); at least one element always counts.
+
+    Returns
+    -------
+    float
+        0 for no elements.
+
+    >>> robust_max_abs([0.01, -0.02, 5.0], [1.0, 1.0, 1e-6])
+    0.02
+    """
+    v = np.abs(np.asarray(values, dtype=float))
+    a = np.asarray(areas, dtype=float)
+    if v.size == 0:
+        return 0.0
+    keep = a >= min_area_fraction * float(np.median(a))
+    return float(v[keep].max()) if keep.any() else float(v.max())
+
+
 def edge_lengths(x, edges):
     """(e,) lengths of the ``edges`` (e, 2) in the (n, d) coordinates ``x``, one coordinate at a
     time and in chunks (no (e, d) temporaries)."""
@@ -249,7 +284,8 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
     -------
     dict
         ``d_area``, ``angle_distortion``, ``angle_error_deg``, ``edge_rms``,
-        ``max_area_strain``, ``flipped``, ``area_3d``, ``area_2d``, ``area_ratio``, ``loops``
+        ``max_area_strain`` (robust: :func:`robust_max_abs`), ``max_area_strain_raw`` (over every
+        element), ``flipped``, ``area_3d``, ``area_2d``, ``area_ratio``, ``loops``
         (list of ``{"length_3d", "length_2d"}``).
     """
     uv = np.asarray(uv, dtype=float)
@@ -304,7 +340,8 @@ def distortion(mesh: SurfaceMesh, uv, loops=None) -> dict:
         "angle_distortion": float(np.mean(dd2)),
         "angle_error_deg": float(np.degrees(np.mean(abs_da))),
         "edge_rms": float(np.sqrt(np.mean(r2[l3 > 0]))),
-        "max_area_strain": float(np.max(np.abs(rel))),
+        "max_area_strain": robust_max_abs(rel, a3),
+        "max_area_strain_raw": float(np.max(np.abs(rel))),
         "flipped": int(flipped.sum()),
         "area_3d": float(a3.sum()),
         "area_2d": float(a2.sum()),

@@ -228,6 +228,9 @@ class FlattenOptions:
     seams: str = option("auto", "seams of closed CAD faces: auto cuts those of developable faces, cut all, weld "
                         "none", group="mesh", kind="choice", choices=("auto", "cut", "weld"),
                         freecad=_fc("Seams", "App::PropertyEnumeration", "Mesh"))
+    max_elements: int = option(200_000, "element cap of the default CAD tessellation: a coarser chord deflection "
+                               "is chosen above it (an explicit --linear-deflection is not capped)", group="mesh",
+                               kind="count", low=1)
     # input: rreo_core.blank.develop
     units: str = option("mm", "length unit of a mesh file's coordinates; CAD files carry their own units",
                         group="input", kind="choice", choices=tuple(sorted(UNITS)), cadquery=False)

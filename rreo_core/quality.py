@@ -16,6 +16,7 @@ import numpy as np
 from .errors import MeshError
 from .geometry2d import points_in_polygon, segment_pair_points, segments_intersect_any
 from .mesh import SurfaceMesh
+from .meshcheck import is_tube, mesh_defects
 from .metrics import flipped_elements
 
 #: Allowed relative deviation of the blank area from the surface area: |A_2d / A_3d - 1|.
@@ -29,6 +30,13 @@ LOOP_LENGTH_BOUND = 0.2
 MAX_PLACES = 3
 
 _NON_DEVELOPABLE = "the surface is strongly non-developable: cut it into patches"
+#: Flipped elements are blamed on the 3D mesh when at least this fraction of them touch a fold,
+#: needle or near-zero element of it (:func:`rreo_core.meshcheck.mesh_defects`).
+MESH_DEFECT_FLIP_FRACTION = 0.5
+_MESH_DEFECT = ("a defect of the 3D mesh, not of the surface: mesh it again (a coarser --linear-deflection, "
+                "or --size for gmsh triangles) or repair the mesh file")
+_TUBE = ("the surface is a tube (a closed band with {n} boundary loops): no blank represents it without a cut "
+         "from one boundary loop to another; select fewer faces or cut it open")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -288,7 +296,26 @@ def certify(mesh: SurfaceMesh, uv, outline, result=None) -> Certificate:
                 f"the solver did not converge ({reason} after {its} iterations): raise max_iter, "
                 "lower theta or check the input surface",
             )
+    if failures and is_tube(mesh):
+        # the headline says what is wrong: every other failure follows from the missing cut
+        failures.insert(0, _TUBE.format(n=len(mesh.boundary_loops())))
     return Certificate(ok=not failures, checks=checks, failures=failures)
+
+
+def _flip_cause(mesh, flip):
+    """``(at_defects: bool, clause)``: do the flipped elements sit on folds, needles or near-zero
+    elements of the 3D mesh (or share a vertex with one)?"""
+    found = mesh_defects(mesh)
+    if found.ok:
+        return False, ""
+    near = np.zeros(mesh.n_vertices, dtype=bool)
+    bad = found.bad
+    nt = len(mesh.triangles)
+    near[mesh.triangles[bad[:nt]].ravel()] = True
+    near[mesh.quads[bad[nt:]].ravel()] = True
+    touch = np.concatenate([near[mesh.triangles].any(axis=1), near[mesh.quads].any(axis=1)])
+    at = int((flip & touch).sum())
+    return at >= MESH_DEFECT_FLIP_FRACTION * int(flip.sum()), f"{at} of them at {found.describe()}"
 
 
 def _geometry_checks(mesh, uv, outline, record):
@@ -300,11 +327,13 @@ def _geometry_checks(mesh, uv, outline, record):
         cen3 = _element_centroids(mesh, mesh.vertices)[flip]
         cen2 = _element_centroids(mesh, uv)[flip]
         mirrored = " (the flat pattern is mirrored)" if nf > m / 2 else ""
+        at_defects, clause = _flip_cause(mesh, flip)
+        cause = f" ({clause}): {_MESH_DEFECT}" if at_defects else f"; {_NON_DEVELOPABLE}"
         record(
             "no_flipped_elements",
             False,
             f"the blank folds over itself: {nf} of {m} elements are flipped{mirrored}, near "
-            f"{_places(cen3)} on the surface ({_places(cen2)} in the blank); {_NON_DEVELOPABLE}",
+            f"{_places(cen3)} on the surface ({_places(cen2)} in the blank){cause}",
         )
     else:
         record("no_flipped_elements", True, f"{m} elements, none flipped")

@@ -235,7 +235,10 @@ def test_tube_opened_into_a_ring_fails_on_loop_lengths():
     assert not flipped_elements(m, uv).any()
     c = certify(m, uv, outline(m, uv, allow_folded=True))
     assert [name for name, (p, _) in c.checks.items() if not p] == ["loop_lengths"]
+    # the headline names the tube; the loop-length failure follows from the missing cut
     assert c.failures == [
+        "the surface is a tube (a closed band with 2 boundary loops): no blank represents it without a cut from "
+        "one boundary loop to another; select fewer faces or cut it open",
         "boundary loop 1 (hole of part 1) is 0.4 times its length on the surface (2 loops change length by "
         "more than 20 %): the blank is badly stretched there; a tube or a closed band needs a cut, a "
         "strongly curved surface must be cut into patches"

@@ -31,7 +31,12 @@ from ..blank import develop
 from ..errors import CadError, ClosedSurfaceError
 from ..mesh import SurfaceMesh
 from ..repair import remove_degenerate
-from .defaults import DEFAULT_ANGULAR_DEFLECTION, default_deflection
+from ..memory import check_memory, mesh_bytes, solve_bytes
+from ..meshcheck import mesh_defects
+from .defaults import (DEFAULT_ANGULAR_DEFLECTION, DEFAULT_MAX_ELEMENTS, FACE_FOLD_DIHEDRAL_DEG,
+                       REMESH_COARSENING, REMESH_ATTEMPTS, REMESH_NEAR_ZERO_FRACTION, TRIAL_DEFLECTION_FACTOR,
+                       TRIAL_RELATIVE_DEFLECTION, capped_deflection,
+                       default_deflection, predicted_elements)
 from .faces import seam_cut_faces
 from .occmesh import tessellate
 from .quadmesh import gmsh_mesh
@@ -113,6 +118,7 @@ def mesh_faces(
     linear_deflection=None,
     angular_deflection=None,
     seams="auto",
+    max_elements=DEFAULT_MAX_ELEMENTS,
 ):
     """Tessellate selected faces into one conforming SurfaceMesh per connected group.
 
@@ -129,7 +135,12 @@ def mesh_faces(
         Target element size in mm.  Used by gmsh (quad mode, or tri mode when given: the OCC
         mesher has no size control); None lets the quad mesher pick 2 % of the diagonal.
     linear_deflection : float, optional
-        Chord deflection in mm; default :func:`default_deflection` of the selection's diagonal.
+        Chord deflection in mm; default :func:`default_deflection` of the selection's diagonal
+        (a blank accurate to the outline tolerance), coarsened where a trial tessellation
+        predicts more than ``max_elements`` elements.  A default tessellation that OCC folds
+        (dihedral angles over :data:`FACE_FOLD_DIHEDRAL_DEG` inside a face) or fills with
+        near-zero triangles (B-spline poles) is made again at a coarser deflection
+        (:func:`rreo_core.meshcheck.mesh_defects`; ``info["mesh_check"]``).
     angular_deflection : float, optional
         Angular deflection in rad; default :data:`DEFAULT_ANGULAR_DEFLECTION`.
     seams : {"auto", "cut", "weld"}
@@ -139,6 +150,10 @@ def mesh_faces(
         :func:`rreo_core.cad.seams.cut_seams_of_face`.  ``"cut"``: open every seam (a cap
         gets a slit from rim to pole).  ``"weld"``: keep every seam closed (a full cylinder
         face stays a tube, which no blank can represent).
+    max_elements : int
+        Element cap of the default tessellation (:data:`DEFAULT_MAX_ELEMENTS`); an explicit
+        ``linear_deflection`` is not capped but is still refused when it would not fit in
+        memory (:class:`rreo_core.errors.MemoryLimitError`).
 
     Returns
     -------
@@ -151,8 +166,10 @@ def mesh_faces(
         ``"gmsh"``), ``elements_per_face`` ({number: count}), ``time_s``,
         ``seam_edges_cut`` (mesh edges cut along seams, per mesh), ``seam_faces_cut``
         (numbers of the faces whose seams were cut), ``degenerate_removed``,
-        and ``exact`` (True: welded by topology with the seams cut; develop these meshes
-        with :func:`develop_cad_meshes`).
+        ``exact`` (True: welded by topology with the seams cut; develop these meshes
+        with :func:`develop_cad_meshes`), ``deflection_rule`` (how the deflection was chosen:
+        ``"given"``, ``"accuracy"``, ``"element cap"``), ``predicted_elements`` and
+        ``mesh_check`` (the defects of each tessellation tried, OCC path).
 
     Raises
     ------
@@ -195,7 +212,12 @@ def mesh_faces(
         info.update(ginfo)
         info["source"] = "gmsh"
     else:
-        vertices, triangles, tri_face, edge_faces, seam_edges = tessellate(fcs, lin, ang)
+        lin, info_rule = _occ_deflection(fcs, lin, ang, linear_deflection is not None, max_elements, diag)
+        info.update(info_rule)
+        vertices, triangles, tri_face, edge_faces, seam_edges, checks = _trusted_tessellation(
+            fcs, lin, ang, retry=linear_deflection is None)
+        info["mesh_check"] = checks
+        info["linear_deflection"] = next(c["deflection"] for c in checks if c.get("chosen"))
         quads = np.zeros((0, 4), dtype=np.int64)
         quad_face = np.zeros(0, dtype=np.int64)
         info["source"] = "occ-brepmesh"
@@ -256,6 +278,60 @@ def mesh_faces(
     info["n_quads"] = int(sum(len(m.quads) for m in meshes))
     info["time_s"] = time.perf_counter() - t0
     return meshes, info
+
+
+def _occ_deflection(faces, lin, ang, given, max_elements, diagonal):
+    """The deflection to mesh at and how it was chosen, from a trial tessellation.
+
+    The trial (at :data:`TRIAL_DEFLECTION_FACTOR` times ``lin``, about a tenth of the elements,
+    or :data:`TRIAL_RELATIVE_DEFLECTION` of the diagonal if coarser) predicts the element count;
+    a default deflection is coarsened to ``max_elements``, and meshing or flattening that would
+    not fit in memory is refused before it starts.
+    """
+    trial = max(lin * TRIAL_DEFLECTION_FACTOR, TRIAL_RELATIVE_DEFLECTION * diagonal)
+    _, t_tris, *_ = tessellate(faces, trial, ang)
+    rule = "given" if given else "accuracy"
+    if not given:
+        capped = capped_deflection(lin, len(t_tris), trial, max_elements)
+        if capped > lin:
+            log.warning("default deflection %.3g mm would give about %d elements: coarsened to %.3g mm "
+                        "(the element cap %d; max_elements lifts it)", lin,
+                        predicted_elements(len(t_tris), trial, lin), capped, max_elements)
+            rule = "element cap"
+        lin = capped
+    n = predicted_elements(len(t_tris), trial, lin)
+    check_memory(n, mesh_bytes(n), "meshing")
+    check_memory(n, solve_bytes(n), "flattening")
+    return lin, {"deflection_rule": rule, "predicted_elements": int(round(n))}
+
+
+def _trusted_tessellation(faces, lin, ang, retry):
+    """OCC's tessellation at ``lin``, made again coarser while it has folds or many near-zero
+    triangles (over :data:`REMESH_NEAR_ZERO_FRACTION` of them).
+
+    Returns :func:`tessellate`'s arrays of the best tessellation tried and, per attempt, its
+    deflection and defects (:meth:`rreo_core.meshcheck.MeshDefects.to_dict`).
+    """
+    first, checks = None, []
+    for k in range(1 + (REMESH_ATTEMPTS if retry else 0)):  # a few attempts at most
+        d = lin * REMESH_COARSENING**k
+        out = tessellate(faces, d, ang)
+        vertices, triangles, tri_face = out[:3]
+        found = mesh_defects(SurfaceMesh(vertices, triangles), fold_limit_deg=FACE_FOLD_DIHEDRAL_DEG,
+                             edge_mask=lambda a, b: tri_face[a] == tri_face[b])
+        rec = {"deflection": d, **found.to_dict()}
+        checks.append(rec)
+        first = first or (out, rec)
+        if rec["folded_edges"] == 0 and rec["near_zero"] <= REMESH_NEAR_ZERO_FRACTION * len(triangles):
+            rec["chosen"] = True
+            return (*out, checks)
+        log.warning("the tessellation at %.3g mm has %s%s", d, found.describe(),
+                    ": meshing again more coarsely" if retry and k < REMESH_ATTEMPTS else "")
+    # defects at every deflection stay where the face itself is creased or pinched: keep the
+    # finest tessellation, the certificate names the places if the blank folds there
+    out, rec = first
+    rec["chosen"] = True
+    return (*out, checks)
 
 
 def _cut_seams(mesh, seam_edges):

@@ -169,7 +169,10 @@ def _render(path, pieces, loops, metrics, title, units):
     width, height = float(bhi[0] - blo[0]), float(bhi[1] - blo[1])
     span = max(width, height, float(np.max(hi - lo)), 1e-12)
 
-    vmax = max(float(np.abs(np.concatenate([st, sq])).max()), STRAIN_RANGE_MIN_PCT)
+    # the robust maximum (rreo_core.metrics.robust_max_abs): needles beyond it are drawn at the ends
+    robust = metrics.get("max_area_strain")
+    top = 100.0 * robust if isinstance(robust, (int, float)) and np.isfinite(robust) else np.abs(np.concatenate([st, sq])).max()
+    vmax = max(float(top), STRAIN_RANGE_MIN_PCT)
     norm = Normalize(-vmax, vmax)
 
     with matplotlib.rc_context({"svg.fonttype": "none", "font.size": 9}):
