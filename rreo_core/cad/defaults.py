@@ -35,7 +35,8 @@ PREVIEW_ELEMENTS = 20_000
 COUNT_EXPONENT = 1.0
 #: The element count of a tessellation is predicted from a trial mesh at this multiple of the
 #: deflection (a tenth of the elements; far coarser, the angular deflection governs and the
-#: prediction overshoots: Machina Face1 at 1.5 mm predicts 3.5 times the count at 0.01 mm).
+#: prediction overshoots: Machina Face1 at 1.5 mm predicts 3.5 times the count at 0.01 mm; the
+#: IGES face's trial at 0.067 mm predicts 2.4 times the count at 0.0067 mm, a safe error).
 TRIAL_DEFLECTION_FACTOR = 10.0
 #: ... and at least this fraction of the selection's diagonal, so that the trial of a very fine
 #: requested deflection stays cheap (Machina Face1: 0.15 mm, 6.6e3 triangles in 1 s).
