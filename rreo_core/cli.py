@@ -308,6 +308,19 @@ def _check_paths(args):
         raise OutputError(f"--report {args.report!r}: give a name ending in .png or .svg")
 
 
+def _meshing_wait(enabled):
+    """``on_wait(elapsed_s)`` of CAD meshing: the seconds on a terminal once it lasts PROGRESS_DELAY_S."""
+    tty = enabled and sys.stderr.isatty()
+
+    def on_wait(elapsed):
+        if tty and elapsed >= PROGRESS_DELAY_S:
+            sys.stderr.write(f"\rmeshing the CAD faces: {elapsed:.0f} s ")
+            sys.stderr.flush()
+        return False
+
+    return on_wait
+
+
 def _load(args, opts):
     """Read the input: list of SurfaceMesh, their labels, units factor and info."""
     ext = os.path.splitext(args.input)[1].lower()
@@ -317,7 +330,9 @@ def _load(args, opts):
             raise UsageError("--units and --units-scale apply to mesh files; CAD files carry their own units (read as mm)")
         from .cad import load_meshes
 
-        meshes, info = load_meshes(args.input, faces=args.faces, **opts.mesh_kwargs())
+        # meshing in a worker process: Ctrl-C stops OCC's mesher within 0.1 s
+        meshes, info = load_meshes(args.input, faces=args.faces, worker=True,
+                                   on_wait=_meshing_wait(not args.quiet), **opts.mesh_kwargs())
         labels = [f"{name} faces {','.join(map(str, g))}" for g in info.get("groups", [[]] * len(meshes))]
         return meshes, labels, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}}
     if args.faces is not None:

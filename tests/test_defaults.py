@@ -108,3 +108,24 @@ def test_default_tessellation_is_free_of_folds_inside_faces():
         assert chosen[0]["deflection"] == info["linear_deflection"]
         assert chosen[0]["fold_limit_deg"] == FACE_FOLD_DIHEDRAL_DEG
         assert chosen[0]["folded_edges"] == 0
+
+
+@needs_files
+def test_meshing_in_a_worker_gives_the_same_mesh_and_stops_on_cancel():
+    import multiprocessing
+
+    from rreo_core.cad.occmesh import tessellate, tessellate_in_worker
+    from rreo_core.cad.shapes import get_faces
+    from rreo_core.errors import Cancelled
+
+    _, faces = get_faces(cad.load_shape(NOSE), [1, 5])
+    here = tessellate(faces, 0.05, 0.1)
+    there = tessellate_in_worker(faces, 0.05, 0.1)
+    for a, b in zip(here, there):  # vertices, triangles, face of each triangle, face pairs, seams
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    seen = []
+    with pytest.raises(Cancelled, match="meshing was cancelled"):
+        # fine enough to mesh for minutes; the first poll cancels it
+        tessellate_in_worker(faces, 1e-4, 0.1, on_wait=lambda s: seen.append(s) or True)
+    assert len(seen) == 1
+    assert multiprocessing.active_children() == []  # the worker is gone

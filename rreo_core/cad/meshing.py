@@ -19,6 +19,7 @@ develops CAD meshes through it (the CadQuery API, the FreeCAD workbench).
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import time
@@ -38,7 +39,7 @@ from .defaults import (DEFAULT_ANGULAR_DEFLECTION, DEFAULT_MAX_ELEMENTS, FACE_FO
                        TRIAL_RELATIVE_DEFLECTION, capped_deflection,
                        default_deflection, predicted_elements)
 from .faces import seam_cut_faces
-from .occmesh import tessellate
+from .occmesh import tessellate, tessellate_in_worker
 from .quadmesh import gmsh_mesh
 from .seams import SEAM_MODES, cut_mesh, edges_of_faces
 from .shapes import bbox_diagonal, count_faces, get_faces, load_shape, make_compound, parse_face_list
@@ -119,6 +120,8 @@ def mesh_faces(
     angular_deflection=None,
     seams="auto",
     max_elements=DEFAULT_MAX_ELEMENTS,
+    worker=False,
+    on_wait=None,
 ):
     """Tessellate selected faces into one conforming SurfaceMesh per connected group.
 
@@ -154,6 +157,12 @@ def mesh_faces(
         Element cap of the default tessellation (:data:`DEFAULT_MAX_ELEMENTS`); an explicit
         ``linear_deflection`` is not capped but is still refused when it would not fit in
         memory (:class:`rreo_core.errors.MemoryLimitError`).
+    worker : bool
+        Run OCC's mesher in a forked worker process (:func:`.occmesh.tessellate_in_worker`), so
+        that Ctrl-C or ``on_wait`` stop it within 0.1 s (the command line does).
+    on_wait : callable, optional
+        ``on_wait(elapsed_s) -> bool`` while a worker meshes (progress); True cancels
+        (:class:`rreo_core.errors.Cancelled`).
 
     Returns
     -------
@@ -212,10 +221,11 @@ def mesh_faces(
         info.update(ginfo)
         info["source"] = "gmsh"
     else:
-        lin, info_rule = _occ_deflection(fcs, lin, ang, linear_deflection is not None, max_elements, diag)
+        tess = functools.partial(tessellate_in_worker, on_wait=on_wait) if worker else tessellate
+        lin, info_rule = _occ_deflection(tess, fcs, lin, ang, linear_deflection is not None, max_elements, diag)
         info.update(info_rule)
         vertices, triangles, tri_face, edge_faces, seam_edges, checks = _trusted_tessellation(
-            fcs, lin, ang, retry=linear_deflection is None)
+            tess, fcs, lin, ang, retry=linear_deflection is None)
         info["mesh_check"] = checks
         info["linear_deflection"] = next(c["deflection"] for c in checks if c.get("chosen"))
         quads = np.zeros((0, 4), dtype=np.int64)
@@ -280,7 +290,7 @@ def mesh_faces(
     return meshes, info
 
 
-def _occ_deflection(faces, lin, ang, given, max_elements, diagonal):
+def _occ_deflection(tessellate, faces, lin, ang, given, max_elements, diagonal):
     """The deflection to mesh at and how it was chosen, from a trial tessellation.
 
     The trial (at :data:`TRIAL_DEFLECTION_FACTOR` times ``lin``, about a tenth of the elements,
@@ -305,7 +315,7 @@ def _occ_deflection(faces, lin, ang, given, max_elements, diagonal):
     return lin, {"deflection_rule": rule, "predicted_elements": int(round(n))}
 
 
-def _trusted_tessellation(faces, lin, ang, retry):
+def _trusted_tessellation(tessellate, faces, lin, ang, retry):
     """OCC's tessellation at ``lin``, made again coarser while it has folds or many near-zero
     triangles (over :data:`REMESH_NEAR_ZERO_FRACTION` of them).
 

@@ -11,10 +11,11 @@ again once it has checked the welded surface.
 from __future__ import annotations
 
 import logging
+import time
 
 import numpy as np
 
-from ..errors import CadError
+from ..errors import CadError, Cancelled, MemoryLimitError
 from ..weld import drop_collapsed, weld_points
 from .defaults import INTERIOR_DEFLECTION_FACTOR, coincident_tolerance
 from .seams import polyline_edges, unique_edges
@@ -50,7 +51,7 @@ def _triangulation_arrays(face):
     return nodes, tris, loc, tri
 
 
-def tessellate(faces, linear_deflection, angular_deflection):
+def tessellate(faces, linear_deflection, angular_deflection, parallel=True):
     """Mesh the faces in ONE ``BRepMesh_IncrementalMesh`` call and return welded arrays.
 
     The faces are copied into a compound first (so the caller's shape keeps its own
@@ -65,6 +66,9 @@ def tessellate(faces, linear_deflection, angular_deflection):
     faces : list of TopoDS_Face
     linear_deflection, angular_deflection : float
         Absolute chord deflection (mm) and angular deflection (rad).
+    parallel : bool
+        Mesh the faces on OCC's thread pool (not in a forked worker: the pool's threads are
+        not there).
 
     Returns
     -------
@@ -102,7 +106,7 @@ def tessellate(faces, linear_deflection, angular_deflection):
     params.DeflectionInterior = float(linear_deflection) * INTERIOR_DEFLECTION_FACTOR
     params.AngleInterior = float(angular_deflection) * INTERIOR_DEFLECTION_FACTOR
     params.Relative = False
-    params.InParallel = True
+    params.InParallel = bool(parallel)
     mesher = BRepMesh_IncrementalMesh(comp, params)
     if not mesher.IsDone():
         raise CadError("OpenCASCADE could not mesh the selected faces (BRepMesh failed)")
@@ -176,3 +180,79 @@ def tessellate(faces, linear_deflection, angular_deflection):
     triangles, kept = drop_collapsed(tris, w.index)
     seam_edges = w.index[np.concatenate(seams)] if seams else np.zeros((0, 2), dtype=np.int64)
     return w.mean(nodes), triangles, tri_face[kept], sorted(edge_faces), unique_edges(seam_edges)
+
+
+#: How often (s) the caller's process looks at a meshing worker: Ctrl-C and a cancel callback act
+#: within this time (BRepMesh itself has no interrupt that Python can reach: OCP offers no
+#: constructible Message_ProgressIndicator).
+WORKER_POLL_S = 0.1
+
+
+def tessellate_in_worker(faces, linear_deflection, angular_deflection, *, on_wait=None):
+    """:func:`tessellate` in a forked worker process, so that meshing can be stopped at once.
+
+    The caller's process waits on a pipe in steps of :data:`WORKER_POLL_S`: Ctrl-C
+    (``KeyboardInterrupt``), SIGTERM or a cancel from ``on_wait`` kill the worker and return
+    within that time, however long OCC's BRepMesh would still run.  The worker meshes without
+    OCC's thread pool (a forked process has only the forking thread).
+
+    Parameters
+    ----------
+    faces, linear_deflection, angular_deflection
+        As :func:`tessellate`.
+    on_wait : callable, optional
+        ``on_wait(elapsed_s) -> bool`` called at every poll (progress); True cancels.
+
+    Returns
+    -------
+    As :func:`tessellate`.
+
+    Raises
+    ------
+    Cancelled
+        ``on_wait`` returned True.
+    MemoryLimitError
+        The worker was killed by a signal (the kernel's OOM killer) before it answered.
+    CadError
+        As :func:`tessellate`, raised in the worker and passed on.
+    """
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def work():  # in the worker: the faces are the parent's, inherited by fork
+        try:
+            out = ("ok", tessellate(faces, linear_deflection, angular_deflection, parallel=False))
+        except BaseException as exc:  # every failure goes back to the caller, typed
+            out = ("error", exc)
+        send.send(out)
+
+    proc = ctx.Process(target=work, daemon=True)
+    t0 = time.monotonic()
+    proc.start()
+    send.close()
+    try:
+        while not recv.poll(WORKER_POLL_S):
+            if not proc.is_alive() and not recv.poll(0):
+                break
+            if on_wait is not None and on_wait(time.monotonic() - t0):
+                raise Cancelled("meshing was cancelled")
+        try:
+            status, value = recv.recv()
+        except EOFError:
+            proc.join()
+            if proc.exitcode is not None and proc.exitcode < 0:
+                raise MemoryLimitError(
+                    f"not enough memory for meshing at {linear_deflection:g} mm: the mesher was killed "
+                    f"(signal {-proc.exitcode}); use --linear-deflection or --size (a coarser tessellation)"
+                ) from None
+            raise CadError(f"OpenCASCADE's mesher stopped without an answer (exit status {proc.exitcode})") from None
+    finally:
+        recv.close()
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+    if status == "error":
+        raise value
+    return value
