@@ -129,3 +129,17 @@ def test_meshing_in_a_worker_gives_the_same_mesh_and_stops_on_cancel():
         tessellate_in_worker(faces, 1e-4, 0.1, on_wait=lambda s: seen.append(s) or True)
     assert len(seen) == 1
     assert multiprocessing.active_children() == []  # the worker is gone
+
+
+def test_readme_init_projection_is_accepted_by_the_cli(tmp_path):
+    import json
+
+    from rreo_core.cli import main
+    from rreo_core.samples import FORMED_PANEL
+
+    js = tmp_path / "m.json"
+    assert main(["flatten", FORMED_PANEL, "-o", str(tmp_path / "b.dxf"), "--init", "projection", "--json", str(js),
+                 "--quiet"]) == 0
+    m = json.loads(js.read_text())
+    assert m["parts"][0]["init"] == "projection"
+    assert 0 < m["max_area_strain"] <= m["max_area_strain_raw"]

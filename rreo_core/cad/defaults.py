@@ -16,11 +16,11 @@ DEFAULT_ACCURACY_MM = 0.01
 #: accurate than its sheet holds its size (aluminium grows by 2.3e-5 of its length per kelvin),
 #: so a 46 m fuselage skin is meshed for 0.46 mm, not for 0.01 mm.
 ACCURACY_RELATIVE = 1.0e-5
-#: Length error of the blank's boundary loops per mm of chord deflection (mm / mm).  A chord of
+#: Length error of the blank's outer contour per mm of chord deflection (mm / mm).  A chord of
 #: sag d on an arc of radius R is shorter than the arc by d / (3 R) of its length, so a loop
 #: turning by phi radians loses phi d / 3; measured with benchmarks/meshing.py against the
 #: finest mesh: 0.1-0.3 on the race-car nose and IGES faces, 1.5-2.3 on the Machina flange's
-#: Face1 (3.6 m of outline turning many times).  The default takes the worst.
+#: Face1 (3.6 m of outline turning many times; its six loops together 2.2-4.8).
 LENGTH_ERROR_PER_DEFLECTION = 1.5
 #: Lower bound of the default linear deflection, in mm (tiny parts would get huge meshes).
 DEFAULT_MIN_DEFLECTION_MM = 0.001
@@ -30,8 +30,10 @@ DEFAULT_MAX_ELEMENTS = DEFAULTS.max_elements
 #: Elements of a quick preview (:func:`deflection_for_elements`): 1-3 s to mesh and develop.
 PREVIEW_ELEMENTS = 20_000
 #: Element count law of BRepMesh, ``n ~ deflection ** -COUNT_EXPONENT``, measured with
-#: benchmarks/meshing.py: 0.98-1.0 on the Machina flange's Face1 (0.01-0.1 mm), 0.9-1.0 on the
-#: race-car nose faces; it flattens where the angular deflection takes over.
+#: benchmarks/meshing.py between the two finest deflections: 0.97-0.98 on the Machina flange's
+#: Face1 and the race-car nose's Faces 1 and 5, 0.3-0.5 on small faces whose boundary sets the
+#: count (nose Face13, the IGES face); it flattens where the angular deflection takes over.  1
+#: errs on the side of more elements.
 COUNT_EXPONENT = 1.0
 #: The element count of a tessellation is predicted from a trial mesh at this multiple of the
 #: deflection (a tenth of the elements; far coarser, the angular deflection governs and the
