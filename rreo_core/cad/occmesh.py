@@ -218,6 +218,9 @@ def tessellate_in_worker(faces, linear_deflection, angular_deflection, *, on_wai
     """
     import multiprocessing
 
+    if multiprocessing.current_process().daemon:
+        # a batch's worker may not have children; its own parent stops it at once
+        return tessellate(faces, linear_deflection, angular_deflection)
     ctx = multiprocessing.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
 
