@@ -319,8 +319,9 @@ def _trusted_tessellation(tessellate, faces, lin, ang, retry):
     """OCC's tessellation at ``lin``, made again coarser while it has folds or many near-zero
     triangles (over :data:`REMESH_NEAR_ZERO_FRACTION` of them).
 
-    Returns :func:`tessellate`'s arrays of the best tessellation tried and, per attempt, its
-    deflection and defects (:meth:`rreo_core.meshcheck.MeshDefects.to_dict`).
+    Returns :func:`tessellate`'s arrays of the first clean tessellation (or of the finest, when
+    none is clean) and, per attempt, its deflection and defects
+    (:meth:`rreo_core.meshcheck.MeshDefects.to_dict`, ``chosen`` on the one returned).
     """
     first, checks = None, []
     for k in range(1 + (REMESH_ATTEMPTS if retry else 0)):  # a few attempts at most
