@@ -152,7 +152,7 @@ def cad_bodies(path, faces=None):
 
     shape = load_shape(path)
     fmap = face_map(shape)
-    chosen = None if faces is None else set(parse_face_list(faces))
+    chosen = None if faces is None else set(parse_face_list(faces, fmap.Extent()))
     if chosen is not None and max(chosen) > fmap.Extent():
         from .errors import CadError
 

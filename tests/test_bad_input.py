@@ -428,6 +428,69 @@ def test_face_number_out_of_range(capsys, tmp_path):
                    "face 99 does not exist: the part has 16 faces", extra=("--faces", "99"))
 
 
+def _damaged_copy(tmp_path, name, how):
+    """A tmp copy of a real CAD file with 4 KB of NUL bytes in its middle, or 40 lines in its
+    middle with their bytes shuffled (a garbled entity range)."""
+    data = (REAL / name).read_bytes()
+    if how == "nul":
+        mid = len(data) // 2
+        data = data[:mid] + b"\0" * 4096 + data[mid + 4096 :]
+    else:
+        lines = data.split(b"\n")
+        rng = np.random.default_rng(1)
+        mid = len(lines) // 2
+        for i in range(mid, mid + 40):
+            lines[i] = bytes(rng.permutation(np.frombuffer(lines[i], dtype=np.uint8)))
+        data = b"\n".join(lines)
+    return put(tmp_path / f"{how}_{name}", data)
+
+
+@needs_cad
+@needs_real
+@pytest.mark.parametrize("how", ["nul", "garbled"])
+@pytest.mark.parametrize("name", ["machina-labs__application_engineer_hw_2.stp", "occt-testdata__PRO20359-L12.igs"])
+def test_damaged_cad_file_is_refused(capsys, tmp_path, name, how):
+    """Issue 18 item 2: the damaged copy used to load with faces missing and the others
+    renumbered (exit 0, a meaningless blank, ``warnings: []``)."""
+    line = expect_refused(capsys, tmp_path, _damaged_copy(tmp_path, name, how), "is damaged", "renumbered",
+                          "export it again")
+    assert "read error" in line
+
+
+@needs_cad
+@needs_real
+def test_damaged_step_is_refused_by_load_shape(tmp_path):
+    from rreo_core.cad import count_faces, load_shape
+    from rreo_core.errors import CadError
+
+    name = "machina-labs__application_engineer_hw_2.stp"
+    assert count_faces(load_shape(REAL / name)) == 16  # the intact file: no damage reported
+    with pytest.raises(CadError, match=r"(?i)line \d+.*not translated"):
+        load_shape(_damaged_copy(tmp_path, name, "nul"))
+
+
+@needs_cad
+@needs_real
+@pytest.mark.parametrize("sel, word", [("1-2000000000", "face 2000000000 does not exist"),
+                                       ("3,17", "face 17 does not exist"), ("0-3", "face 0 does not exist")])
+def test_face_range_checked_before_expansion(capsys, tmp_path, sel, word):
+    """Issue 18 item 8: ``--faces 1-2000000000`` was expanded first (MemoryError or 14 s)."""
+    line = expect_refused(capsys, tmp_path, str(REAL / "machina-labs__application_engineer_hw_2.stp"), word,
+                          "the largest face number is 16", extra=("--faces", sel))
+    assert "16 faces" in line
+
+
+def test_parse_face_list_bounds():
+    from rreo_core.cad.shapes import MAX_FACE_NUMBER, parse_face_list
+    from rreo_core.errors import CadError
+
+    assert parse_face_list("Face1, 3;5-7", 7) == [1, 3, 5, 6, 7]
+    with pytest.raises(CadError, match="face 8 does not exist: the part has 7 faces"):
+        parse_face_list("1-8", 7)
+    with pytest.raises(CadError, match=f"at most {MAX_FACE_NUMBER}"):
+        parse_face_list(f"1-{10 * MAX_FACE_NUMBER}")  # no count given: bounded all the same
+
+
 # ----------------------------------------------------------------------------- paths
 def test_unknown_extension(capsys, tmp_path):
     v, q = grid(1, 1)

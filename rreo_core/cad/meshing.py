@@ -328,7 +328,7 @@ def load_meshes(path, faces=None, **mesh_options):
     """
     shape = load_shape(path)
     if isinstance(faces, str):
-        faces = parse_face_list(faces)
+        faces = parse_face_list(faces, count_faces(shape))
     meshes, info = mesh_faces(shape, faces, **mesh_options)
     info["path"] = os.fspath(path)
     info["n_faces_in_file"] = count_faces(shape)

@@ -135,13 +135,66 @@ def load_shape(path):
                 raise CadError(f"{path}: the {kind} reader failed ({exc})") from None
             if status != IFSelect_RetDone:
                 raise CadError(f"{path}: not a readable {kind} file (reader status {status})")
-            reader.TransferRoots()
+            damage = load_damage(reader)
+            n_roots = int(reader.NbRootsForTransfer())
+            n_done = int(reader.TransferRoots())
+            damage += transfer_damage(reader)
+            if n_done < n_roots:
+                damage.append(f"{n_roots - n_done} of its {n_roots} root entities were not transferred")
             shape = reader.OneShape()
+        if damage:
+            raise CadError(
+                f"{path}: the {kind} file is damaged ({'; '.join(damage)}): faces would be missing "
+                "and the others renumbered, so face numbers would not match the part; export it again"
+            )
         if shape is None or shape.IsNull():
             raise CadError(f"{path}: the {kind} file holds no geometry that could be transferred")
     if count_faces(shape) == 0:
         raise CadError(f"{path}: the file holds no faces (only wires, points or nothing)")
     return shape
+
+
+#: Transfer warnings of OCC that mean a face of the file is not in the shape (not benign repairs
+#: such as "Edges were intersecting, corrected").
+LOST_FACE_WARNINGS = ("not mapped to TopoDS",)
+#: Messages of a damaged file quoted in its error (the count says how many there are in all).
+QUOTED_MESSAGES = 2
+
+
+def _check_messages(checks, lost_warnings=()):
+    """Failures of an OCC ``Interface_CheckIterator``: (count, first messages), with the
+    warnings that contain one of ``lost_warnings`` counted as failures."""
+    count, quoted = 0, []
+    checks.Start()
+    while checks.More():  # one per entity with a message, only in a damaged file
+        c = checks.Value()
+        msgs = [c.CFail(i + 1, True) for i in range(c.NbFails())]
+        msgs += [w for w in (c.CWarning(i + 1, True) for i in range(c.NbWarnings())) if any(k in w for k in lost_warnings)]
+        if msgs and c.HasEntity() and checks.Number() > 0:
+            msgs = [f"{c.Entity().DynamicType().Name().split('_', 1)[-1]}: {m.strip()}" for m in msgs]
+        count += len(msgs)
+        quoted += [m.strip() for m in msgs][: max(0, QUOTED_MESSAGES - len(quoted))]
+        checks.Next()
+    return count, quoted
+
+
+def _said(count, quoted, one, many):
+    return f"{count} {one if count == 1 else many} (first: {' | '.join(quoted)})" if count else ""
+
+
+def load_damage(reader) -> list:
+    """What went wrong reading a STEP/IGES file (syntax errors, unresolved references, entities
+    with illegal parameters), one phrase per kind; empty for a sound file.  Warnings are not
+    damage: OCC reports them for sound files too."""
+    count, quoted = _check_messages(reader.WS().ModelCheckList(True))
+    return [s for s in [_said(count, quoted, "read error", "read errors")] if s]
+
+
+def transfer_damage(reader) -> list:
+    """What went wrong translating a read STEP/IGES file into shapes (entities that failed,
+    faces of shells not mapped), after ``TransferRoots``; empty when every entity came through."""
+    count, quoted = _check_messages(reader.WS().TransferReader().LastCheckList(), LOST_FACE_WARNINGS)
+    return [s for s in [_said(count, quoted, "entity not translated", "entities not translated")] if s]
 
 
 # ---------------------------------------------------------------------------------- faces
@@ -233,15 +286,29 @@ def make_compound(faces):
     return comp
 
 
-def parse_face_list(text: str):
+#: Largest face number a selection may name when the part's face count is not given (a range is
+#: expanded into a list: 1-2000000000 would need gigabytes before any face is looked at).
+MAX_FACE_NUMBER = 1_000_000
+
+
+def parse_face_list(text: str, n_faces: int | None = None):
     """``"1,3,5-7"`` or ``"Face1,Face3"`` -> [1, 3, 5, 6, 7].
+
+    Parameters
+    ----------
+    text : str
+        Numbers and ranges separated by commas (or semicolons); ``FaceN`` is read as N.
+    n_faces : int, optional
+        The part's face count: every number and range end is checked against it before a
+        range is expanded (default: checked against :data:`MAX_FACE_NUMBER`).
 
     Raises
     ------
     CadError
-        Anything that is not a number or a range.
+        Anything that is not a number or a range, a face number below 1 or above the count.
     """
-    out = []
+    largest = MAX_FACE_NUMBER if n_faces is None else int(n_faces)
+    pieces = []
     for part in str(text).replace(";", ",").split(","):
         p = part.strip()
         if not p:
@@ -254,11 +321,16 @@ def parse_face_list(text: str):
                 a, b = int(a), int(b)
                 if b < a:
                     raise ValueError
-                out.extend(range(a, b + 1))
             else:
-                out.append(int(p))
+                a = b = int(p)
         except ValueError:
             raise CadError(f"cannot read face selection {text!r}: use numbers and ranges like 1,3,5-7") from None
-    if not out:
+        if a < 1 or b > largest:
+            bad = a if a < 1 else b
+            if n_faces is None:
+                raise CadError(f"face {bad} does not exist: face numbers run from 1 to at most {largest}")
+            raise CadError(f"face {bad} does not exist: the part has {largest} faces (the largest face number is {largest})")
+        pieces.append((a, b))
+    if not pieces:
         raise CadError(f"empty face selection {text!r}: use numbers and ranges like 1,3,5-7")
-    return out
+    return [k for a, b in pieces for k in range(a, b + 1)]
