@@ -326,10 +326,13 @@ def _load(args, opts):
         if getattr(opts, f.name) != f.default:
             raise UsageError(f"{_flag(f.name)} applies to CAD files (STEP/IGES/BREP); a mesh file "
                              f"({ext or 'no extension'}) is flattened with its own elements")
-    from .formats.meshfiles import read_mesh
+    from .formats.meshfiles import SUPPORTED_EXTENSIONS, read_mesh
+    from .formats.readers.detect import sniff_file
 
     mesh = read_mesh(args.input)
-    return [mesh], [name], {"input": {"path": args.input, "kind": "mesh", "units": opts.units}}
+    fmt, note = sniff_file(args.input, SUPPORTED_EXTENSIONS.get(ext))
+    return [mesh], [name], {"input": {"path": args.input, "kind": "mesh", "units": opts.units, "format": fmt,
+                                      "notes": [note] if note else []}}
 
 
 def _jsonable(obj):
@@ -450,6 +453,7 @@ def cmd_flatten(args):
     finally:
         prog.close()
     blank.time_s = time.perf_counter() - t0
+    blank.warnings[:0] = extra["input"].get("notes", [])  # what the reader said about the input file
     metrics = write_outputs(blank, args, extra, opts)
     if not blank.ok:
         raise QualityError(_quality_message(blank.certificate.failures, args, opts), blank.certificate, blank)

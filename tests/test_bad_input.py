@@ -493,9 +493,12 @@ def test_parse_face_list_bounds():
 
 # ----------------------------------------------------------------------------- paths
 def test_unknown_extension(capsys, tmp_path):
+    """An unknown extension is read by its content where that is unambiguous (and said), else refused."""
     v, q = grid(1, 1)
-    p = put(tmp_path / "mesh.xyz", obj_text(v, quads=q))
-    expect_refused(capsys, tmp_path, p, "mesh.xyz", "extension", ".obj")
+    err, m, *_ = flatten_ok(capsys, tmp_path, put(tmp_path / "mesh.xyz", obj_text(v, quads=q)))
+    assert "mesh.xyz holds a Wavefront OBJ file (unknown extension .xyz)" in m["warnings"][0]
+    p = put(tmp_path / "points.xyz", "1 2 3\n4 5 6\n")
+    expect_refused(capsys, tmp_path, p, "points.xyz", "extension", ".obj")
 
 
 def test_missing_input(capsys, tmp_path):

@@ -10,12 +10,15 @@ FreeCAD's ``FaceN`` numbering and CadQuery's ``.Faces()`` order.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import sys
 
 import numpy as np
 
 from ..errors import CadError
+
+log = logging.getLogger(__name__)
 
 #: File extensions read by :func:`load_shape`, by reader.
 STEP_EXTENSIONS = (".step", ".stp")
@@ -72,6 +75,29 @@ def _check_complete(path: str, kind: str):
         raise CadError(f"{path}: the {kind} file is truncated or damaged ({what}); export it again")
 
 
+def _content_kind(path, ext) -> str:
+    """STEP, IGES or BREP: what the file holds where its first bytes say so, else what its
+    extension says; a mesh file under a CAD name is refused with the name it should have."""
+    from ..formats.readers.detect import CAD_FORMATS, FORMAT_NAMES, HEAD_BYTES, detect_format
+
+    hinted = "STEP" if ext in STEP_EXTENSIONS else "IGES" if ext in IGES_EXTENSIONS else "BREP"
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(HEAD_BYTES)
+    except OSError as exc:
+        raise CadError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    found = detect_format(head, os.path.getsize(path))
+    if found is None:
+        return hinted
+    if found not in CAD_FORMATS:
+        raise CadError(f"{path} holds a {FORMAT_NAMES[found]} mesh, not a {hinted} file: give it its mesh "
+                       f"extension (e.g. .{found if found in ('obj', 'off', 'stl', 'ply') else 'inp, .bdf or .k'}) to flatten it")
+    kind = found.upper()
+    if kind != hinted:
+        log.warning("%s holds %s data, not %s as its extension says: read as %s", path, kind, hinted, kind)
+    return kind
+
+
 def load_shape(path):
     """Read a STEP, IGES or BREP file into one OCP shape, in millimetres.
 
@@ -107,7 +133,8 @@ def load_shape(path):
         raise CadError(f"{path}: the file is not readable (permissions)")
     if os.path.getsize(path) == 0:
         raise CadError(f"{path}: the file is empty")
-    if ext in BREP_EXTENSIONS:
+    kind = _content_kind(path, ext)
+    if kind == "BREP":
         from OCP.BRep import BRep_Builder
         from OCP.BRepTools import BRepTools
         from OCP.TopoDS import TopoDS_Shape
@@ -121,7 +148,6 @@ def load_shape(path):
         if not ok or shape.IsNull():
             raise CadError(f"{path}: not a readable BREP file (truncated or not BREP text)")
     else:
-        kind = "STEP" if ext in STEP_EXTENSIONS else "IGES"
         _check_complete(path, kind)
         if kind == "STEP":
             from OCP.STEPControl import STEPControl_Reader as Reader

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 
 import numpy as np
 
@@ -16,6 +17,7 @@ from ..errors import FileFormatError, InputError, MeshError, OutputError
 from ..mesh import SurfaceMesh
 from .readers import fe, surface
 from .readers._common import Source
+from .readers.detect import CAD_FORMATS, FORMAT_NAMES, HEAD_BYTES, choose_format
 from .readers.surface import STL_WELD_RELATIVE_TOLERANCE
 
 __all__ = ["read_mesh", "write_obj", "SUPPORTED_EXTENSIONS", "STL_WELD_RELATIVE_TOLERANCE"]
@@ -108,14 +110,10 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
     """
     path = os.fspath(path)
     name = os.path.basename(path) or path
-    if format is None:
+    detect = format is None
+    if detect:
         ext = os.path.splitext(path)[1].lower()
         format = SUPPORTED_EXTENSIONS.get(ext)
-        if format is None:
-            exts = ", ".join(sorted(SUPPORTED_EXTENSIONS))
-            raise FileFormatError(
-                f"{name}: unknown mesh file extension {ext or '(none)'!r}; supported: {exts}"
-            )
     elif format not in _READERS:
         raise FileFormatError(f"unknown mesh format {format!r}; supported: {', '.join(sorted(_READERS))}")
     if os.path.exists(path) and not os.path.isdir(path):
@@ -134,6 +132,8 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
         raise FileFormatError(f"{name}: cannot be read ({exc.strerror or exc})") from None
     if not data.strip():
         raise FileFormatError(f"{name}: the file is empty")
+    if detect:  # the content decides where it is unambiguous, the extension is a hint
+        format = _detected(name, ext, data, format)
     src = Source(name, data)
     if format == "stl":
         v, t, q = surface.read_stl(src, weld_tolerance)
@@ -145,6 +145,21 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
         return SurfaceMesh(v, t, q)
     except MeshError as exc:
         raise type(exc)(f"{name}: {exc}") from None
+
+
+def _detected(name, ext, data, hinted):
+    """The format of ``data`` (:func:`~rreo_core.formats.readers.detect.choose_format`); a
+    mismatch with the extension is logged, a CAD file or an unknown format refused."""
+    fmt, note = choose_format(name, data[:HEAD_BYTES], len(data), hinted)
+    if fmt is None:
+        exts = ", ".join(sorted(SUPPORTED_EXTENSIONS))
+        raise FileFormatError(f"{name}: unknown mesh file extension {ext or '(none)'!r}; supported: {exts}")
+    if fmt in CAD_FORMATS:
+        raise FileFormatError(f"{name} holds a {FORMAT_NAMES[fmt]} file, a CAD part, not a mesh: give it the "
+                              f"extension {CAD_FORMATS[fmt]} to develop its faces")
+    if note:  # the command line puts it in the JSON's warnings (detect.sniff_file)
+        warnings.warn(note, stacklevel=3)
+    return fmt
 
 
 #: Mesh writers by extension (``--mesh-out`` / ``--surface-out`` follow the name they are given).
