@@ -26,7 +26,7 @@ import time
 import warnings
 
 from . import __version__
-from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
+from .errors import Cancelled, InputError, MeshError, OutputError, QualityError, RreoError
 from .formats.atomic import Staging
 from .options import UNITS, FlattenOptions, fields_of, spec_of  # noqa: F401  (UNITS: cli.UNITS)
 
@@ -444,7 +444,13 @@ def cmd_flatten(args):
             from .cad import develop_cad_meshes
 
             repair = False if opts.repair is None else opts.repair
-            blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels)
+            try:
+                blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels)
+            except MeshError as exc:  # say it in faces and edges, not mesh vertex ids
+                from .cad import load_shape
+                from .cad.faces import in_cad_terms
+
+                raise (in_cad_terms(exc, load_shape(args.input), extra["input"].get("faces")) or exc) from None
         else:
             from .blank import develop
 

@@ -18,7 +18,16 @@ class InputError(RreoError, ValueError):
 
 
 class MeshError(InputError):
-    """The surface mesh is invalid (shape, values, indices)."""
+    """The surface mesh is invalid (shape, values, indices).
+
+    ``points`` is None or the (k, 3) positions of what is wrong (the midpoint of a bad edge, a
+    bad vertex), so that a caller who made the mesh from CAD faces can name the faces and edges
+    there instead of mesh vertex ids.
+    """
+
+    def __init__(self, message: str = "", points=None):
+        super().__init__(message)
+        self.points = points
 
 
 class EmptyMeshError(MeshError):

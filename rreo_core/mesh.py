@@ -25,6 +25,32 @@ from .numerics.keysort import argsort_keys
 
 #: Elements per chunk of the element-wise geometry: the temporaries stay in cache.
 CHUNK = 8192
+#: Largest coordinate magnitude accepted, in the mesh's unit (1e12 mm is a million km): beyond
+#: it the squared lengths and areas of the solver lose every digit of a part's size or overflow
+#: (coordinates near 1e300 made the weld tolerance infinite).
+MAX_COORDINATE = 1e12
+
+
+#: Places of a topology error kept on the error (``MeshError.points``) for the caller to name.
+MAX_PLACES = 5
+
+
+def _xyz(p) -> str:
+    return "(" + ", ".join(f"{c:.4g}" for c in np.asarray(p, dtype=float)) + ")"
+
+
+def huge_coordinates(v: np.ndarray):
+    """``(first vertex, count)`` of the finite coordinates beyond :data:`MAX_COORDINATE`, or None."""
+    big = (np.abs(v) > MAX_COORDINATE).any(axis=1)
+    if not big.any():
+        return None
+    return int(np.flatnonzero(big)[0]), int(big.sum())
+
+
+def huge_coordinates_message(v, i: int, count: int) -> str:
+    """The sentence for :func:`huge_coordinates`."""
+    return (f"vertex {i} has the coordinate {v[i].tolist()} ({count} vertices beyond {MAX_COORDINATE:.0e}): "
+            "no part is that large; the file is corrupt or its coordinates are not lengths")
 
 
 def chunks(m):
@@ -132,6 +158,9 @@ class SurfaceMesh:
                 f"vertex {i} has a non-finite coordinate {v[i].tolist()} "
                 f"({int((~finite).sum())} such vertices)"
             )
+        huge = huge_coordinates(v)
+        if huge:
+            raise MeshError(huge_coordinates_message(v, *huge))
         v.setflags(write=False)
         n = v.shape[0]
         t = _as_index_block(self.triangles, 3, "triangles", n)
@@ -393,28 +422,35 @@ class SurfaceMesh:
             No boundary at all (``require_boundary``).
         """
         edges, he_edge, count = self.edge_table
+        x = self.vertices
         bad = count > 2
         if bad.any():
             a, b = edges[np.flatnonzero(bad)[0]]
+            mid = (x[edges[bad]].mean(axis=1))[:MAX_PLACES]
             raise NonManifoldError(
-                f"non-manifold edge between vertices {a} and {b} "
+                f"non-manifold edge between vertices {a} and {b} at {_xyz(mid[0])} "
                 f"({int(bad.sum())} edges are shared by more than two elements): "
-                "split the mesh into manifold parts"
+                "split the mesh into manifold parts",
+                points=mid,
             )
         wrong = self._misoriented_pairs
         if wrong.any():
-            a, b = edges[he_edge[self._interior_pairs[0][np.argmax(wrong)]]]
+            e = he_edge[self._interior_pairs[0][wrong]]
+            a, b = edges[e[0]]
+            mid = x[edges[e]].mean(axis=1)[:MAX_PLACES]
             raise OrientationError(
-                f"inconsistent element orientation across the edge between vertices {a} and {b} "
-                f"({int(wrong.sum())} such edges): repair the mesh (rreo_core.repair) first"
+                f"inconsistent element orientation across the edge between vertices {a} and {b} at {_xyz(mid[0])} "
+                f"({int(wrong.sum())} such edges): repair the mesh (rreo_core.repair) first",
+                points=mid,
             )
         fans = self.fans_per_vertex()
         nm = fans > 1
         if nm.any():
             v = int(np.flatnonzero(nm)[0])
             raise NonManifoldError(
-                f"non-manifold vertex {v}: its elements form {int(fans[v])} separate fans "
-                f"({int(nm.sum())} such vertices); split the mesh there"
+                f"non-manifold vertex {v}: its elements form {int(fans[v])} separate fans at {_xyz(x[v])} "
+                f"({int(nm.sum())} such vertices); split the mesh there",
+                points=x[nm][:MAX_PLACES],
             )
         if require_boundary:
             he_b = count[he_edge] == 1

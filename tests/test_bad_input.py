@@ -491,6 +491,80 @@ def test_parse_face_list_bounds():
         parse_face_list(f"1-{10 * MAX_FACE_NUMBER}")  # no count given: bounded all the same
 
 
+def _tee_step(path):
+    """Three planar faces sewn along one edge (a plate with a rib standing on it), as STEP."""
+    import cadquery as cq
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+
+    quads = [[(0, 0, 0), (20, 0, 0), (20, 20, 0), (0, 20, 0)], [(0, 0, 0), (-20, 0, 0), (-20, 20, 0), (0, 20, 0)],
+             [(0, 0, 0), (0, 20, 0), (0, 20, 15), (0, 0, 15)]]
+    sew = BRepBuilderAPI_Sewing(1e-6, True, True, True, True)  # the last True: non-manifold edges kept
+    for q in quads:
+        sew.Add(cq.Face.makeFromWires(cq.Wire.makePolygon(q, close=True)).wrapped)
+    sew.Perform()
+    cq.exporters.export(cq.Shape.cast(sew.SewedShape()), str(path))
+    return str(path)
+
+
+@needs_cad
+def test_cad_topology_error_names_faces_edges_and_a_position(capsys, tmp_path):
+    """Issue 18 item 9: a CAD user was told about "non-manifold edge between vertices 58 and 87"."""
+    from rreo_core.cad import load_shape
+    from rreo_core.cad.shapes import face_map
+
+    step = _tee_step(tmp_path / "tee.step")
+    line = expect_refused(capsys, tmp_path, step, "Face1, Face2, Face3 all meet at Edge", "at (0, 10, 0) mm",
+                          "--faces")
+    assert "vertices" not in line
+    # the edge named is the one the three faces share, in FreeCAD's EdgeN numbering
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+    from OCP.TopExp import TopExp
+    from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+
+    shape = load_shape(step)
+    k = int(line.split("at Edge")[1].split()[0])
+    ef = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, ef)
+    assert ef.FindFromIndex(k).Size() == 3 and face_map(shape).Extent() == 3
+    code, err = run(capsys, "flatten", step, "--faces", "1,3", "-o", tmp_path / "two.dxf", "--quiet")
+    assert code == 0, err  # two of the faces are a valid selection
+
+
+@pytest.mark.parametrize("name, text", [
+    ("big.obj", "v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nf 1 2 3\n"),
+    ("big.stl", "solid a\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1e300 0 0\nvertex 0 1 0\n"
+                "endloop\nendfacet\nendsolid a\n"),
+    ("big.off", "OFF\n3 1 0\n0 0 0\n-1e200 0 0\n0 1 0\n3 0 1 2\n"),
+])  # fmt: skip
+def test_huge_coordinates_are_said_as_such(capsys, tmp_path, name, text):
+    """Coordinates near 1e300 said "the weld tolerance must be a finite number >= 0, got inf"."""
+    line = expect_refused(capsys, tmp_path, put(tmp_path / name, text), name, "vertex 1 has the coordinate",
+                          "no part is that large")
+    assert "weld" not in line
+
+
+def test_huge_coordinates_through_the_api():
+    from rreo_core.errors import MeshError
+    from rreo_core.mesh import MAX_COORDINATE, SurfaceMesh
+
+    SurfaceMesh([[0, 0, 0], [MAX_COORDINATE, 0, 0], [0, 1, 0]], [[0, 1, 2]])  # at the limit: accepted
+    with pytest.raises(MeshError, match="vertex 2 has the coordinate"):
+        SurfaceMesh([[0, 0, 0], [1, 0, 0], [0, -1e300, 0]], [[0, 1, 2]])
+
+
+@pytest.mark.parametrize("which", ["input", "output"])
+def test_path_longer_than_path_max_says_so(capsys, tmp_path, which):
+    deep = str(tmp_path) + "/" + "/".join(["d" * 200] * 25)  # 5000 characters, more than PATH_MAX
+    v, q = grid(1, 1)
+    good = put(tmp_path / "ok.obj", obj_text(v, quads=q))
+    args = (deep + "/x.obj", "-o", tmp_path / "b.dxf") if which == "input" else (good, "-o", deep + "/b.dxf")
+    code, err = run(capsys, "flatten", *args)
+    line = one_line(err)
+    assert code == 2
+    assert "File name too long" in line and "for a path" in line and "does not exist" not in line
+    assert len(line) < 600  # the path is shown shortened
+
+
 # ----------------------------------------------------------------------------- paths
 def test_unknown_extension(capsys, tmp_path):
     """An unknown extension is read by its content where that is unambiguous (and said), else refused."""

@@ -189,3 +189,100 @@ def seam_cut_faces(faces):
             ka = max_gaussian_curvature(face) * float(props.Mass())
         out[i] = cut_seams_of_face(kind, ka)
     return out
+
+
+# ---------------------------------------------------------------------------------- places
+#: Distance (mm) within which a mesh position lies on a face or an edge of the B-rep: the
+#: tessellation's chords stay within the linear deflection of their faces, so a few times the
+#: default deflection is enough, and far below the size of a face.
+PLACE_TOLERANCE_MM = 0.5
+
+
+def places_on_shape(shape, points, faces=None, tolerance=PLACE_TOLERANCE_MM):
+    """The faces and edges of ``shape`` (FreeCAD's ``FaceN`` / ``EdgeN`` numbers) at each point.
+
+    Parameters
+    ----------
+    shape : TopoDS_Shape
+    points : (k, 3) float
+        Positions in mm (e.g. ``MeshError.points`` of a tessellation of ``shape``).
+    faces : iterable of int, optional
+        1-based numbers of the faces to consider (default all): those that were meshed.
+    tolerance : float
+        Largest distance (mm) from a point to a face or an edge named for it.
+
+    Returns
+    -------
+    list of (list of int, list of int)
+        Per point, the face numbers and the edge numbers within ``tolerance``.
+    """
+    require_ocp()
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp, TopExp_Explorer
+    from OCP.TopTools import TopTools_IndexedMapOfShape
+
+    numbers, fcs = get_faces(shape, faces)
+    emap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape, TopAbs_EDGE, emap)
+
+    def near(a, b):
+        d = BRepExtrema_DistShapeShape(a, b)
+        return d.IsDone() and d.Value() <= tolerance
+
+    out = []
+    for p in np.asarray(points, dtype=float).reshape(-1, 3):  # a few places of one error
+        vx = BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, p))).Vertex()
+        on = [(k, f) for k, f in zip(numbers, fcs) if near(vx, f)]  # one per selected face
+        edges = set()
+        for _, f in on:
+            exp = TopExp_Explorer(f, TopAbs_EDGE)
+            while exp.More():  # the edges of the faces at the point
+                if near(vx, exp.Current()):
+                    edges.add(emap.FindIndex(exp.Current()))
+                exp.Next()
+        out.append(([k for k, _ in on], sorted(edges)))
+    return out
+
+
+def _names(prefix, numbers):
+    return ", ".join(f"{prefix}{k}" for k in numbers) or f"no {prefix.lower()}"
+
+
+def in_cad_terms(exc, shape, faces=None):
+    """A :class:`~rreo_core.errors.CadError` that says a mesh topology error of a tessellation of
+    ``shape`` in its faces and edges (FreeCAD's numbering) and a 3D position, or None when the
+    error has no position or nothing of the shape is there.
+
+    Parameters
+    ----------
+    exc : MeshError
+        With ``points`` (see :meth:`rreo_core.mesh.SurfaceMesh.check_topology`).
+    shape, faces
+        The CAD part and the face numbers that were meshed.
+    """
+    from ..errors import CadError, NonManifoldError, OrientationError
+
+    pts = getattr(exc, "points", None)
+    if pts is None or len(pts) == 0:
+        return None
+    fs, es = places_on_shape(shape, pts[:1], faces)[0]
+    if not fs:
+        return None
+    at = "at (" + ", ".join(f"{c:.4g}" for c in np.asarray(pts[0], dtype=float)) + ") mm"
+    where = f"{_names('Edge', es)} {at}" if es else at
+    others = f" ({len(pts) - 1} more such places)" if len(pts) > 1 else ""
+    if isinstance(exc, NonManifoldError) and "edge" in str(exc).split(":")[0]:
+        text = (f"{_names('Face', fs)} all meet at {where}{others}: a blank can only be made of faces "
+                "joined two at a time; flatten fewer faces at once (--faces), e.g. leave out the ribs or walls "
+                "that stand on the others")
+    elif isinstance(exc, NonManifoldError):
+        text = (f"{_names('Face', fs)} touch only at {where}{others}: flatten them separately (--faces)")
+    elif isinstance(exc, OrientationError):
+        text = (f"{_names('Face', fs)} meet at {where}{others} with opposite orientations (a fold back onto "
+                "itself): flatten them separately (--faces)")
+    else:
+        text = f"{exc} ({_names('Face', fs)}, {where})"
+    return CadError(text)

@@ -41,6 +41,36 @@ COMMIT_SIGNALS = tuple(getattr(signal, s) for s in ("SIGINT", "SIGTERM", "SIGHUP
 STDOUT = "-"
 
 
+#: Paths longer than this are shown shortened (start ... end) in messages.
+SHOWN_PATH_CHARS = 160
+
+
+def shown(path) -> str:
+    """``path`` quoted for a message, its middle left out when it is longer than SHOWN_PATH_CHARS."""
+    path = os.fspath(path)
+    if len(path) <= SHOWN_PATH_CHARS:
+        return repr(path)
+    half = SHOWN_PATH_CHARS // 2
+    return repr(f"{path[:half]}...{path[-half:]}") + f" ({len(path)} characters)"
+
+
+def os_reason(path, exc: OSError) -> str:
+    """The OS's reason for refusing ``path``, with the limits when the name is too long."""
+    import errno
+
+    why = exc.strerror or str(exc)
+    if exc.errno == errno.ENAMETOOLONG:
+        try:
+            name_max = os.pathconf(os.path.dirname(os.path.abspath(path)) or "/", "PC_NAME_MAX")
+        except (OSError, ValueError):
+            name_max = 255
+        longest = max((len(os.fsencode(x)) for x in os.fspath(path).split(os.sep)), default=0)
+        why += (f" (the path has {len(os.fsencode(path))} bytes, its longest name {longest}; this system allows "
+                f"{os.pathconf('/', 'PC_PATH_MAX') if hasattr(os, 'pathconf') else 4096} for a path and {name_max} "
+                "for one name)")
+    return why
+
+
 def max_input_bytes() -> int:
     """The input size limit: ``RREO_MAX_INPUT_MB`` (MB) or :data:`DEFAULT_MAX_INPUT_MB`."""
     raw = os.environ.get(MAX_INPUT_ENV, "").strip()
@@ -63,7 +93,7 @@ def check_input_file(path) -> int:
     except FileNotFoundError:
         raise InputError(f"input file {path!r} does not exist") from None
     except OSError as exc:
-        raise InputError(f"input {path!r} cannot be read: {exc.strerror or exc}") from None
+        raise InputError(f"input {shown(path)} cannot be read: {os_reason(path, exc)}") from None
     if stat.S_ISDIR(st.st_mode):
         raise InputError(f"input {path!r} is a folder, not a file")
     if not stat.S_ISREG(st.st_mode):
@@ -96,7 +126,7 @@ def output_kind(path) -> str:
     except FileNotFoundError:
         return "file"
     except OSError as exc:
-        raise OutputError(f"output {path!r} cannot be checked: {exc.strerror or exc}") from None
+        raise OutputError(f"output {shown(path)} cannot be checked: {os_reason(path, exc)}") from None
     if stat.S_ISREG(st.st_mode):
         return "file"
     if stat.S_ISCHR(st.st_mode) or stat.S_ISFIFO(st.st_mode):

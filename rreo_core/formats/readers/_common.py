@@ -14,6 +14,7 @@ import warnings
 import numpy as np
 
 from ...errors import FileFormatError
+from ...mesh import huge_coordinates, huge_coordinates_message
 
 #: ASCII whitespace, the token separator of every text format (what ``bytes.split()`` uses).
 WHITESPACE_BYTES = np.zeros(256, dtype=bool)
@@ -151,7 +152,7 @@ def as_indices(src: Source, values, what: str, line_of=None) -> np.ndarray:
 
 
 def check_finite(src: Source, xyz: np.ndarray, line_of=None):
-    """Raise a located error if any coordinate is NaN or infinite.
+    """Raise a located error if any coordinate is NaN, infinite or beyond ``MAX_COORDINATE``.
 
     Parameters
     ----------
@@ -168,6 +169,9 @@ def check_finite(src: Source, xyz: np.ndarray, line_of=None):
             f"({int((~finite).sum())} such vertices): the file is corrupt",
             line,
         )
+    huge = huge_coordinates(xyz)
+    if huge:
+        raise src.error(huge_coordinates_message(xyz, *huge), line_of(huge[0]) if line_of is not None else None)
 
 
 def map_ids(src: Source, ids: np.ndarray, refs: np.ndarray, line_of_ref=None, what="node"):
