@@ -248,8 +248,12 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
 
             mesh, w, *_ = repair_mesh(mesh)
             warnings += [f"{where}{x}" for x in w]
-        from .repair import split_pinched_vertices
+        from .repair import QUAD_FOLD_DEG, split_folded_quads, split_pinched_vertices
 
+        mesh, n_warped, fold = split_folded_quads(mesh)
+        if n_warped:
+            warnings.append(f"{where}split {n_warped} warped quad(s) folded more than {QUAD_FOLD_DEG:g} deg (up to "
+                            f"{fold:.1f} deg) into two triangles each: as quads their edges would shrink in the blank")
         mesh, n_split, _ = split_pinched_vertices(mesh)
         if n_split:
             warnings.append(f"{where}split {n_split} vertex(es) where separate fans of elements touch "

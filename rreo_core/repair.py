@@ -43,6 +43,12 @@ NEEDLE_EDGE_REL = 1e-3
 #: A quad is strongly non-planar when its corners lie farther than this fraction of the
 #: square root of its area from its Newell plane (0.1 is a fold of ~11 degrees on a square).
 QUAD_WARP_REL = 0.1
+#: A quad folded by more than this (degrees, the angle between the normals of the two triangles of
+#: its flatter diagonal) is split into those two triangles before flattening.  Measured on a
+#: developable cylinder meshed with skewed (warped) quads, whose exact development is known: kept as
+#: Q4 elements, quads folded 5-37 degrees give blanks 2-4x farther from the exact development than
+#: the same mesh with those quads split (benchmarks/RESULTS.md, "Warped quads").
+QUAD_FOLD_DEG = 5.0
 #: Rounds of conflict-free edge flips tried on caps before the rest are tolerated.
 MAX_FLIP_ROUNDS = 8
 #: Relative size below which the +Z tie-break of :func:`orient` counts as undecided.
@@ -500,6 +506,63 @@ def remove_degenerate(mesh: SurfaceMesh, rel_area: float = DEGENERATE_REL_AREA):
     """
     out, info, _ = _remove_degenerate(mesh, rel_area)
     return out, info["needles"] + info["flipped"] + info["dropped"]
+
+
+# ---------------------------------------------------------------------------------- warped quads
+def _fold_deg(p, i, j, k, l):  # noqa: E741 - corner names of the triangles (i, j, k), (i, k, l)
+    n1 = np.cross(p[:, j] - p[:, i], p[:, k] - p[:, i])
+    n2 = np.cross(p[:, k] - p[:, i], p[:, l] - p[:, i])
+    den = np.linalg.norm(n1, axis=1) * np.linalg.norm(n2, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(den > 0, np.einsum("ij,ij->i", n1, n2) / den, -1.0)
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def quad_folds(mesh: SurfaceMesh):
+    """(q,) fold of every quad in degrees and (q,) bool "split along the 0-2 diagonal".
+
+    The fold is the angle between the normals of the two triangles of the flatter diagonal (0 for
+    a planar quad); that diagonal is the one to split along.
+    """
+    p = mesh.vertices[mesh.quads]
+    f02 = _fold_deg(p, 0, 1, 2, 3)
+    f13 = _fold_deg(p, 1, 2, 3, 0)
+    return np.minimum(f02, f13), f02 <= f13
+
+
+def split_folded_quads(mesh: SurfaceMesh, max_fold_deg: float = QUAD_FOLD_DEG):
+    """Split the quads folded by more than ``max_fold_deg`` into two triangles each.
+
+    A warped quad is flattened as one Q4 element on its best-fit plane, which shortens its edges
+    (up to 1.9 % on a real deck); its two triangles keep their 3D edge lengths exactly.  The split
+    runs along the flatter diagonal.
+
+    Returns
+    -------
+    mesh : SurfaceMesh
+        Same vertices; the split quads' triangles appended after the triangles.
+    n_split : int
+    max_fold : float
+        The largest fold among the split quads (degrees), 0 if none.
+
+    Examples
+    --------
+    >>> m = SurfaceMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0.3], [0, 1, 0]], quads=[[0, 1, 2, 3]])
+    >>> out, n, fold = split_folded_quads(m)
+    >>> n, out.triangles.tolist(), round(fold, 1)
+    (1, [[1, 2, 3], [1, 3, 0]], 23.0)
+    """
+    if len(mesh.quads) == 0:
+        return mesh, 0, 0.0
+    fold, use02 = quad_folds(mesh)
+    bad = fold > float(max_fold_deg)
+    if not bad.any():
+        return mesh, 0, 0.0
+    q, d = mesh.quads[bad], use02[bad][:, None]
+    t1 = np.where(d, q[:, [0, 1, 2]], q[:, [1, 2, 3]])
+    t2 = np.where(d, q[:, [0, 2, 3]], q[:, [1, 3, 0]])
+    out = SurfaceMesh(mesh.vertices, np.concatenate([mesh.triangles, t1, t2]), mesh.quads[~bad])
+    return out, int(bad.sum()), float(fold[bad].max())
 
 
 # ---------------------------------------------------------------------------------- repair

@@ -160,7 +160,12 @@ def load_shape(path):
             except Exception as exc:
                 raise CadError(f"{path}: the {kind} reader failed ({exc})") from None
             if status != IFSelect_RetDone:
-                raise CadError(f"{path}: not a readable {kind} file (reader status {status})")
+                try:
+                    why = load_damage(reader)
+                except Exception:  # no model was built: nothing more to quote
+                    why = []
+                raise CadError(f"{path}: the {kind} file is damaged or not {kind} at all ("
+                               + "; ".join(why + [f"reader status {str(status).rsplit('_', 1)[-1]}"]) + "); export it again")
             damage = load_damage(reader)
             n_roots = int(reader.NbRootsForTransfer())
             n_done = int(reader.TransferRoots())
