@@ -198,8 +198,10 @@ def cases():
              + out(d, "b.dxf", "m.json"), [0], check=json_warns("warped quad")),
         # --- options
         Case("--theta nan", lambda d: flat + [str(PANEL), "--theta", "nan"] + out(d), [2], ["theta"], wrote_nothing),
-        Case("--nu 0.5", lambda d: flat + [str(PANEL), "--nu", "0.5"] + out(d), [2], ["nu"], wrote_nothing),
-        Case("--max-iter 0", lambda d: flat + [str(PANEL), "--max-iter", "0"] + out(d), [2], ["max-iter"], wrote_nothing),
+        Case("--nu 0.5 (incompressible in 3D, valid in plane stress)", lambda d: flat + [str(PANEL), "--nu", "0.5"]
+             + out(d, "b.dxf"), [0], check=wrote("b.dxf")),
+        Case("--max-iter 0 (the initial map only)", lambda d: flat + [str(PANEL), "--max-iter", "0"] + out(d), [3],
+             ["did not converge", "raise max_iter"], wrote_nothing),
         Case("--max-iter 1e9 as text", lambda d: flat + [str(PANEL), "--max-iter", "1e9"] + out(d), [2], ["whole number"],
              wrote_nothing),
         Case("--tol -1", lambda d: flat + [str(PANEL), "--tol", "-1"] + out(d), [2], ["tol"], wrote_nothing),

@@ -455,7 +455,13 @@ def cmd_flatten(args):
             from .blank import develop
 
             repair = True if opts.repair is None else opts.repair
-            blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
+            try:
+                blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
+            except MeshError as exc:  # the message names the file it is about
+                name = os.path.basename(args.input)
+                if name in str(exc):
+                    raise
+                raise type(exc)(f"{name}: {exc}", points=exc.points) from None
     finally:
         prog.close()
     blank.time_s = time.perf_counter() - t0

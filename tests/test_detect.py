@@ -137,3 +137,34 @@ def test_binary_stl_is_known_by_its_size():
     assert detect_format(head[:-1]) is None  # one byte short: no size signature, text 'solid' without facets
     fmt, note = choose_format("x.obj", head, len(head), "obj")
     assert fmt == "stl" and "x.obj holds a STL file, not Wavefront OBJ" in note
+
+
+@pytest.mark.parametrize("wrap, word", [
+    (lambda b: __import__("gzip").compress(b), "gzip-compressed: decompress it first"),
+    (lambda b: __import__("bz2").compress(b), "bzip2-compressed"),
+    (lambda b: b.decode().encode("utf-16"), "UTF-16 text: save it as UTF-8"),
+])  # fmt: skip
+def test_compressed_or_utf16_file_is_said_as_such(tmp_path, wrap, word):
+    """Hostile trial: a gzip or UTF-16 OBJ said "no vertices ('v x y z' lines) found"."""
+    p = tmp_path / "m.obj"
+    p.write_bytes(wrap(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))
+    with pytest.raises(FileFormatError, match=f"m.obj: the file is {word}"):
+        read_mesh(p)
+
+
+def test_utf8_bom_and_crlf_obj_reads_every_vertex(tmp_path):
+    """Hostile trial: the BOM hid the first vertex ("face refers to vertex 81 but only 80 ...")."""
+    p = tmp_path / "m.obj"
+    p.write_bytes(b"\xef\xbb\xbfv 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nv 0 1 0\r\nf 1 2 3 4\r\n")
+    m = read_mesh(p)
+    assert m.n_vertices == 4 and len(m.quads) == 1
+    np.testing.assert_array_equal(m.vertices[0], [0, 0, 0])
+
+
+def test_binary_stl_header_may_start_like_an_archive(tmp_path):
+    head = b"PK\x03\x04 a binary STL header".ljust(80) + np.uint32(1).tobytes()
+    rec = np.zeros(1, dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["v"] = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    p = tmp_path / "m.stl"
+    p.write_bytes(head + rec.tobytes())
+    assert read_mesh(p).n_elements == 1

@@ -274,7 +274,7 @@ def in_cad_terms(exc, shape, faces=None):
     at = "at (" + ", ".join(f"{c:.4g}" for c in np.asarray(pts[0], dtype=float)) + ") mm"
     where = f"{_names('Edge', es)} {at}" if es else at
     others = f" ({len(pts) - 1} more such places)" if len(pts) > 1 else ""
-    if isinstance(exc, NonManifoldError) and "edge" in str(exc).split(":")[0]:
+    if isinstance(exc, NonManifoldError) and "non-manifold edge" in str(exc):
         text = (f"{_names('Face', fs)} all meet at {where}{others}: a blank can only be made of faces "
                 "joined two at a time; flatten fewer faces at once (--faces), e.g. leave out the ribs or walls "
                 "that stand on the others")

@@ -17,7 +17,7 @@ from ..errors import FileFormatError, InputError, MeshError, OutputError
 from ..mesh import SurfaceMesh
 from .readers import fe, surface
 from .readers._common import Source
-from .readers.detect import CAD_FORMATS, FORMAT_NAMES, HEAD_BYTES, choose_format
+from .readers.detect import CAD_FORMATS, FORMAT_NAMES, HEAD_BYTES, UTF8_BOM, choose_format, encoding_problem
 from .readers.surface import STL_WELD_RELATIVE_TOLERANCE
 
 __all__ = ["read_mesh", "write_obj", "SUPPORTED_EXTENSIONS", "STL_WELD_RELATIVE_TOLERANCE"]
@@ -130,8 +130,13 @@ def read_mesh(path, *, format=None, weld_tolerance=STL_WELD_RELATIVE_TOLERANCE) 
         raise FileFormatError(f"{name}: is a folder, not a mesh file") from None
     except OSError as exc:
         raise FileFormatError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+    if data.startswith(UTF8_BOM):  # a text editor's mark, not part of the first line
+        data = data[len(UTF8_BOM):]
     if not data.strip():
         raise FileFormatError(f"{name}: the file is empty")
+    problem = encoding_problem(data[:HEAD_BYTES], len(data))
+    if problem:
+        raise FileFormatError(f"{name}: {problem}")
     if detect:  # the content decides where it is unambiguous, the extension is a hint
         format = _detected(name, ext, data, format)
     src = Source(name, data)

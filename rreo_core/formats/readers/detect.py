@@ -44,6 +44,29 @@ _LSDYNA = re.compile(rb"(?mi)^\*(?:keyword\b|element_shell\b|part\s*$|end\s*$)")
 _NASTRAN = re.compile(rb"(?mi)^(?:begin\s+bulk\b|grid[ *,]|cquad4[ *,]|ctria3[ *,]|cquad8[ *,]|ctria6[ *,]|sol\s+\d)")
 
 
+UTF8_BOM = b"\xef\xbb\xbf"
+#: First bytes of what no mesh reader reads, and what to do instead.
+_WRAPPED = (
+    (b"\x1f\x8b", "the file is gzip-compressed: decompress it first (gunzip)"),
+    (b"PK\x03\x04", "the file is a ZIP archive: extract the mesh from it first"),
+    (b"BZh", "the file is bzip2-compressed: decompress it first (bunzip2)"),
+    (b"\xfd7zXZ\x00", "the file is xz-compressed: decompress it first (unxz)"),
+    (b"\xff\xfe", "the file is UTF-16 text: save it as UTF-8 or ASCII"),
+    (b"\xfe\xff", "the file is UTF-16 text: save it as UTF-8 or ASCII"),
+)
+
+
+def encoding_problem(head: bytes, size: int | None = None):
+    """Why a file's bytes are no mesh format at all (compressed, an archive, UTF-16), or None.
+    A binary STL, whose 80-byte header may start with anything, is recognised by its size first."""
+    if _binary_stl(head, len(head) if size is None else int(size)):
+        return None
+    for magic, why in _WRAPPED:
+        if head.startswith(magic):
+            return why
+    return None
+
+
 def _binary_stl(head: bytes, size: int) -> bool:
     """The size is exactly what the triangle count of an 84-byte header says."""
     if size < 84 + 50 or len(head) < 84:
@@ -83,7 +106,7 @@ def detect_format(head: bytes, size: int | None = None):
     True
     """
     size = len(head) if size is None else int(size)
-    text = head.lstrip(b"\xef\xbb\xbf")  # a UTF-8 byte order mark
+    text = head[len(UTF8_BOM):] if head.startswith(UTF8_BOM) else head
     start = text.lstrip()[:32]
     if re.match(rb"ply\r?\n", text):
         return "ply"
