@@ -36,6 +36,10 @@ TIMEOUT_S = 300
 SQUARE = "v 0 0 0\nv 10 0 0\nv 10 10 0\nv 0 10 0\nf 1 2 3 4\n"
 
 
+def BIG_SADDLE():  # noqa: N802 - a fixture: a saddle of 200 x 200 quads, seconds of solving
+    return grid_obj(200, lambda x, y: 0.002 * (x - 100) * (y - 100), size=200.0)
+
+
 def grid_obj(n=8, z=lambda x, y: 0.0 * x, size=40.0):
     """OBJ text of an n x n quad grid z = f(x, y)."""
     import numpy as np
@@ -220,8 +224,8 @@ def cases():
              + out(d, "\u5c55\u958b_\u00e9.dxf"), [0], check=wrote("\u5c55\u958b_\u00e9.dxf")),
         Case("a newline in the input name", lambda d: flat + [put(d, "two\nlines.obj", grid_obj())] + out(d, "b.dxf"), [0],
              check=wrote("b.dxf")),
-        Case("input name starting with '-'", lambda d: flat + [put(d, "-x.obj", grid_obj())] + out(d), [2], ["-x.obj"],
-             wrote_nothing, ),
+        Case("input name starting with '-'", lambda d: (put(d, "-x.obj", grid_obj()), flat + ["-x.obj", "-o", "b.dxf"])[1],
+             [2], ["write it as ./-x.obj"], wrote_nothing),
         Case("input through ./-x.obj", lambda d: (put(d, "-x.obj", grid_obj()), flat + ["./-x.obj", "-o", "b.dxf"])[1], [0],
              check=wrote("b.dxf")),
         Case("a symlink loop as input", lambda d: (os.symlink("loop.obj", Path(d) / "loop.obj"), flat + [str(Path(d) / "loop.obj")] + out(d))[1],
@@ -242,11 +246,11 @@ def cases():
         Case("RREO_MAX_INPUT_MB=lots", lambda d: flat + [str(PANEL)] + out(d), [2], ["RREO_MAX_INPUT_MB"], wrote_nothing,
              env={"RREO_MAX_INPUT_MB": "lots"}),
         # --- signals
-        Case("SIGTERM while flattening", lambda d: flat + [str(PANEL), "--max-iter", "100000", "--tol", "1e-300"] + out(d, "b.dxf", "m.json"),
-             [128 + signal.SIGTERM, -signal.SIGTERM], ["SIGTERM"], wrote_nothing, send=signal.SIGTERM),
-        Case("SIGHUP while flattening", lambda d: flat + [str(PANEL), "--max-iter", "100000", "--tol", "1e-300"] + out(d, "b.dxf", "m.json"),
+        Case("SIGTERM while flattening", lambda d: flat + [put(d, "big.obj", BIG_SADDLE())] + out(d, "b.dxf", "m.json"),
+             [128 + signal.SIGTERM], ["SIGTERM"], wrote_nothing, send=signal.SIGTERM),
+        Case("SIGHUP while flattening", lambda d: flat + [put(d, "big.obj", BIG_SADDLE())] + out(d, "b.dxf", "m.json"),
              [128 + signal.SIGHUP], ["SIGHUP"], wrote_nothing, send=signal.SIGHUP),
-        Case("SIGINT while flattening", lambda d: flat + [str(PANEL), "--max-iter", "100000", "--tol", "1e-300"] + out(d, "b.dxf", "m.json"),
+        Case("SIGINT while flattening", lambda d: flat + [put(d, "big.obj", BIG_SADDLE())] + out(d, "b.dxf", "m.json"),
              [130], ["interrupted"], wrote_nothing, send=signal.SIGINT),
     ]
     return c
@@ -297,6 +301,21 @@ def _available(need):
     return True
 
 
+def _wait_for_solver(pid, timeout=60.0):
+    """Return once process ``pid`` has loaded CHOLMOD (it is solving: loaded lazily by the solver), or
+    at the timeout: a signal sent while Python is still importing would test the default action, not rreo."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < timeout:
+        try:
+            maps = Path(f"/proc/{pid}/maps").read_text()
+        except OSError:
+            return
+        if "cholmod" in maps:
+            time.sleep(1.0)
+            return
+        time.sleep(0.2)
+
+
 def run_case(case):
     """(exit status, first stderr line, verdict, reason)."""
     missing = [n for n in case.needs if not _available(n)]
@@ -310,7 +329,7 @@ def run_case(case):
         p = subprocess.Popen(cmd, cwd=d, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              errors="replace")
         if case.send is not None:
-            time.sleep(4.0)  # well inside the flattening (the panel takes longer with tol 1e-300)
+            _wait_for_solver(p.pid)
             p.send_signal(case.send)
         try:
             so, se = p.communicate(timeout=TIMEOUT_S)

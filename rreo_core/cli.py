@@ -613,9 +613,20 @@ def _say(text):
     sys.stderr.flush()
 
 
+def _files_like_options(argv):
+    """A file whose name starts with '-' is taken for an option: say how to name it instead."""
+    for a in argv:
+        if a.startswith("-") and a != "-" and os.path.isfile(a):
+            raise UsageError(f"{a!r} is a file, but its name reads as an option: write it as ./{a}")
+
+
 def _dispatch(argv, debug) -> int:
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except UsageError:
+            _files_like_options(argv)
+            raise
         if args.command is None:
             build_parser().print_usage(sys.stderr)
             _say("rreo: error: give a command: flatten, batch, faces or demo (see 'rreo --help')")

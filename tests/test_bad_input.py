@@ -565,6 +565,40 @@ def test_path_longer_than_path_max_says_so(capsys, tmp_path, which):
     assert len(line) < 600  # the path is shown shortened
 
 
+@needs_cad
+@needs_real
+def test_step_cut_short_with_a_forged_end_marker(capsys, tmp_path):
+    """Hostile trial: OCC's reader refused it and the message was "reader status IFSelect_RetFail"."""
+    data = (REAL / "machina-labs__application_engineer_hw_2.stp").read_bytes()
+    p = put(tmp_path / "cut.stp", data[: int(len(data) * 0.6)] + b"\nEND-ISO-10303-21;\n")
+    expect_refused(capsys, tmp_path, p, "cut.stp", "damaged", "export it again")
+
+
+def test_mesh_error_after_reading_names_the_file(capsys, tmp_path):
+    """Hostile trial: a part of 1e-300 mm was refused by the weld without naming the file."""
+    p = put(tmp_path / "tiny.obj", "v 0 0 0\nv 1e-300 0 0\nv 1e-300 1e-300 0\nv 0 1e-300 0\nf 1 2 3 4\n")
+    expect_refused(capsys, tmp_path, p, "tiny.obj:", "units")
+
+
+def test_size_limit_message_has_real_numbers(capsys, tmp_path, monkeypatch):
+    """Hostile trial: RREO_MAX_INPUT_MB=0.001 said "is 0 MB, over the 0 MB limit"."""
+    monkeypatch.setenv("RREO_MAX_INPUT_MB", "0.001")
+    v, q = grid(8, 8)
+    line = expect_refused(capsys, tmp_path, put(tmp_path / "g.obj", obj_text(v, quads=q)), "RREO_MAX_INPUT_MB")
+    assert "over the 0.001 MB limit" in line and " 0 MB" not in line
+
+
+def test_input_name_that_reads_as_an_option(capsys, tmp_path, monkeypatch):
+    """Hostile trial: ``rreo flatten -x.obj`` said "the following arguments are required: INPUT"."""
+    v, q = grid(2, 2)
+    put(tmp_path / "-x.obj", obj_text(v, quads=q))
+    monkeypatch.chdir(tmp_path)
+    code, err = run(capsys, "flatten", "-x.obj", "-o", "b.dxf")
+    assert code == 2 and "write it as ./-x.obj" in one_line(err)
+    code, err = run(capsys, "flatten", "./-x.obj", "-o", "b.dxf", "--quiet")
+    assert code == 0 and (tmp_path / "b.dxf").is_file()
+
+
 # ----------------------------------------------------------------------------- paths
 def test_unknown_extension(capsys, tmp_path):
     """An unknown extension is read by its content where that is unambiguous (and said), else refused."""

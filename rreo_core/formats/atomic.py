@@ -78,7 +78,7 @@ def max_input_bytes() -> int:
         mb = float(raw) if raw else float(DEFAULT_MAX_INPUT_MB)
     except ValueError:
         raise InputError(f"{MAX_INPUT_ENV}={raw!r} is not a number of MB") from None
-    return int(mb * 1024 * 1024)
+    return int(round(mb * 1024 * 1024))
 
 
 def check_input_file(path) -> int:
@@ -101,7 +101,7 @@ def check_input_file(path) -> int:
     limit = max_input_bytes()
     if st.st_size > limit:
         raise InputError(
-            f"input {path!r} is {st.st_size / 2**20:.0f} MB, over the {limit / 2**20:.0f} MB limit: "
+            f"input {path!r} is {st.st_size / 2**20:.3g} MB, over the {limit / 2**20:.3g} MB limit: "
             f"set {MAX_INPUT_ENV} to read larger files"
         )
     return int(st.st_size)
