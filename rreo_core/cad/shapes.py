@@ -161,7 +161,7 @@ def load_shape(path):
                 raise CadError(f"{path}: the {kind} reader failed ({exc})") from None
             if status != IFSelect_RetDone:
                 try:
-                    why = load_damage(reader)
+                    why = [w for w in load_damage(reader) if "NOT AVAILABLE" not in w]
                 except Exception:  # no model was built: nothing more to quote
                     why = []
                 raise CadError(f"{path}: the {kind} file is damaged or not {kind} at all ("
