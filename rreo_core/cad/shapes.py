@@ -90,8 +90,9 @@ def _content_kind(path, ext) -> str:
     if found is None:
         return hinted
     if found not in CAD_FORMATS:
+        ext_of = {"abaqus": "inp", "nastran": "bdf", "lsdyna": "k"}
         raise CadError(f"{path} holds a {FORMAT_NAMES[found]} mesh, not a {hinted} file: give it its mesh "
-                       f"extension (e.g. .{found if found in ('obj', 'off', 'stl', 'ply') else 'inp, .bdf or .k'}) to flatten it")
+                       f"extension (.{ext_of.get(found, found)}) to flatten it")
     kind = found.upper()
     if kind != hinted:
         log.warning("%s holds %s data, not %s as its extension says: read as %s", path, kind, hinted, kind)
