@@ -26,7 +26,7 @@ import time
 import warnings
 
 from . import __version__
-from .errors import Cancelled, InputError, OutputError, QualityError, RreoError
+from .errors import Cancelled, InputError, MeshError, OutputError, QualityError, RreoError
 from .formats.atomic import Staging
 from .options import UNITS, FlattenOptions, fields_of, spec_of  # noqa: F401  (UNITS: cli.UNITS)
 
@@ -363,10 +363,13 @@ def _load(args, opts):
         if getattr(opts, f.name) != f.default:
             raise UsageError(f"{_flag(f.name)} applies to CAD files (STEP/IGES/BREP); a mesh file "
                              f"({ext or 'no extension'}) is flattened with its own elements")
-    from .formats.meshfiles import read_mesh
+    from .formats.meshfiles import SUPPORTED_EXTENSIONS, read_mesh
+    from .formats.readers.detect import sniff_file
 
     mesh = read_mesh(args.input)
-    return [mesh], [name], {"input": {"path": args.input, "kind": "mesh", "units": opts.units}}
+    fmt, note = sniff_file(args.input, SUPPORTED_EXTENSIONS.get(ext))
+    return [mesh], [name], {"input": {"path": args.input, "kind": "mesh", "units": opts.units, "format": fmt,
+                                      "notes": [note] if note else []}}
 
 
 def _jsonable(obj):
@@ -568,17 +571,30 @@ def cmd_flatten(args):
             from .cad import develop_cad_meshes
 
             repair = False if opts.repair is None else opts.repair
-            blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels,
-                                       neutral=extra.pop("neutral"))
+            try:
+                blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels,
+                                           neutral=extra.pop("neutral"))
+            except MeshError as exc:  # say it in faces and edges, not mesh vertex ids
+                from .cad import load_shape
+                from .cad.faces import in_cad_terms
+
+                raise (in_cad_terms(exc, load_shape(args.input), extra["input"].get("faces")) or exc) from None
         else:
             from .blank import develop
 
             repair = True if opts.repair is None else opts.repair
-            blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
+            try:
+                blank = develop(meshes, options=opts, force=True, repair=repair, progress=prog, sources=labels)
+            except MeshError as exc:  # the message names the file it is about
+                name = os.path.basename(args.input)
+                if name in str(exc):
+                    raise
+                raise type(exc)(f"{name}: {exc}", points=exc.points) from None
     finally:
         prog.close()
     _add_marks(blank, args, mark_items, extra, opts)
     blank.time_s = time.perf_counter() - t0
+    blank.warnings[:0] = extra["input"].get("notes", [])  # what the reader said about the input file
     metrics = write_outputs(blank, args, extra, opts)
     if not blank.ok:
         raise QualityError(_quality_message(blank.certificate.failures, args, opts), blank.certificate, blank)
@@ -731,9 +747,20 @@ def _say(text):
     sys.stderr.flush()
 
 
+def _files_like_options(argv):
+    """A file whose name starts with '-' is taken for an option: say how to name it instead."""
+    for a in argv:
+        if a.startswith("-") and a != "-" and os.path.isfile(a):
+            raise UsageError(f"{a!r} is a file, but its name reads as an option: write it as ./{a}")
+
+
 def _dispatch(argv, debug) -> int:
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except UsageError:
+            _files_like_options(argv)
+            raise
         if args.command is None:
             build_parser().print_usage(sys.stderr)
             _say("rreo: error: give a command: flatten, batch, faces, demo or map-back (see 'rreo --help')")

@@ -428,11 +428,185 @@ def test_face_number_out_of_range(capsys, tmp_path):
                    "face 99 does not exist: the part has 16 faces", extra=("--faces", "99"))
 
 
+def _damaged_copy(tmp_path, name, how):
+    """A tmp copy of a real CAD file with 4 KB of NUL bytes in its middle, or 40 lines in its
+    middle with their bytes shuffled (a garbled entity range)."""
+    data = (REAL / name).read_bytes()
+    if how == "nul":
+        mid = len(data) // 2
+        data = data[:mid] + b"\0" * 4096 + data[mid + 4096 :]
+    else:
+        lines = data.split(b"\n")
+        rng = np.random.default_rng(1)
+        mid = len(lines) // 2
+        for i in range(mid, mid + 40):
+            lines[i] = bytes(rng.permutation(np.frombuffer(lines[i], dtype=np.uint8)))
+        data = b"\n".join(lines)
+    return put(tmp_path / f"{how}_{name}", data)
+
+
+@needs_cad
+@needs_real
+@pytest.mark.parametrize("how", ["nul", "garbled"])
+@pytest.mark.parametrize("name", ["machina-labs__application_engineer_hw_2.stp", "occt-testdata__PRO20359-L12.igs"])
+def test_damaged_cad_file_is_refused(capsys, tmp_path, name, how):
+    """Issue 18 item 2: the damaged copy used to load with faces missing and the others
+    renumbered (exit 0, a meaningless blank, ``warnings: []``)."""
+    line = expect_refused(capsys, tmp_path, _damaged_copy(tmp_path, name, how), "is damaged", "renumbered",
+                          "export it again")
+    assert "read error" in line
+
+
+@needs_cad
+@needs_real
+def test_damaged_step_is_refused_by_load_shape(tmp_path):
+    from rreo_core.cad import count_faces, load_shape
+    from rreo_core.errors import CadError
+
+    name = "machina-labs__application_engineer_hw_2.stp"
+    assert count_faces(load_shape(REAL / name)) == 16  # the intact file: no damage reported
+    with pytest.raises(CadError, match=r"(?i)line \d+.*not translated"):
+        load_shape(_damaged_copy(tmp_path, name, "nul"))
+
+
+@needs_cad
+@needs_real
+@pytest.mark.parametrize("sel, word", [("1-2000000000", "face 2000000000 does not exist"),
+                                       ("3,17", "face 17 does not exist"), ("0-3", "face 0 does not exist")])
+def test_face_range_checked_before_expansion(capsys, tmp_path, sel, word):
+    """Issue 18 item 8: ``--faces 1-2000000000`` was expanded first (MemoryError or 14 s)."""
+    line = expect_refused(capsys, tmp_path, str(REAL / "machina-labs__application_engineer_hw_2.stp"), word,
+                          "the largest face number is 16", extra=("--faces", sel))
+    assert "16 faces" in line
+
+
+def test_parse_face_list_bounds():
+    from rreo_core.cad.shapes import MAX_FACE_NUMBER, parse_face_list
+    from rreo_core.errors import CadError
+
+    assert parse_face_list("Face1, 3;5-7", 7) == [1, 3, 5, 6, 7]
+    with pytest.raises(CadError, match="face 8 does not exist: the part has 7 faces"):
+        parse_face_list("1-8", 7)
+    with pytest.raises(CadError, match=f"at most {MAX_FACE_NUMBER}"):
+        parse_face_list(f"1-{10 * MAX_FACE_NUMBER}")  # no count given: bounded all the same
+
+
+def _tee_step(path):
+    """Three planar faces sewn along one edge (a plate with a rib standing on it), as STEP."""
+    import cadquery as cq
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+
+    quads = [[(0, 0, 0), (20, 0, 0), (20, 20, 0), (0, 20, 0)], [(0, 0, 0), (-20, 0, 0), (-20, 20, 0), (0, 20, 0)],
+             [(0, 0, 0), (0, 20, 0), (0, 20, 15), (0, 0, 15)]]
+    sew = BRepBuilderAPI_Sewing(1e-6, True, True, True, True)  # the last True: non-manifold edges kept
+    for q in quads:
+        sew.Add(cq.Face.makeFromWires(cq.Wire.makePolygon(q, close=True)).wrapped)
+    sew.Perform()
+    cq.exporters.export(cq.Shape.cast(sew.SewedShape()), str(path))
+    return str(path)
+
+
+@needs_cad
+def test_cad_topology_error_names_faces_edges_and_a_position(capsys, tmp_path):
+    """Issue 18 item 9: a CAD user was told about "non-manifold edge between vertices 58 and 87"."""
+    from rreo_core.cad import load_shape
+    from rreo_core.cad.shapes import face_map
+
+    step = _tee_step(tmp_path / "tee.step")
+    line = expect_refused(capsys, tmp_path, step, "Face1, Face2, Face3 all meet at Edge", "at (0, 10, 0) mm",
+                          "--faces")
+    assert "vertices" not in line
+    # the edge named is the one the three faces share, in FreeCAD's EdgeN numbering
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE
+    from OCP.TopExp import TopExp
+    from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape
+
+    shape = load_shape(step)
+    k = int(line.split("at Edge")[1].split()[0])
+    ef = TopTools_IndexedDataMapOfShapeListOfShape()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, ef)
+    assert ef.FindFromIndex(k).Size() == 3 and face_map(shape).Extent() == 3
+    code, err = run(capsys, "flatten", step, "--faces", "1,3", "-o", tmp_path / "two.dxf", "--quiet")
+    assert code == 0, err  # two of the faces are a valid selection
+
+
+@pytest.mark.parametrize("name, text", [
+    ("big.obj", "v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nf 1 2 3\n"),
+    ("big.stl", "solid a\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1e300 0 0\nvertex 0 1 0\n"
+                "endloop\nendfacet\nendsolid a\n"),
+    ("big.off", "OFF\n3 1 0\n0 0 0\n-1e200 0 0\n0 1 0\n3 0 1 2\n"),
+])  # fmt: skip
+def test_huge_coordinates_are_said_as_such(capsys, tmp_path, name, text):
+    """Coordinates near 1e300 said "the weld tolerance must be a finite number >= 0, got inf"."""
+    line = expect_refused(capsys, tmp_path, put(tmp_path / name, text), name, "vertex 1 has the coordinate",
+                          "no part is that large")
+    assert "weld" not in line
+
+
+def test_huge_coordinates_through_the_api():
+    from rreo_core.errors import MeshError
+    from rreo_core.mesh import MAX_COORDINATE, SurfaceMesh
+
+    SurfaceMesh([[0, 0, 0], [MAX_COORDINATE, 0, 0], [0, 1, 0]], [[0, 1, 2]])  # at the limit: accepted
+    with pytest.raises(MeshError, match="vertex 2 has the coordinate"):
+        SurfaceMesh([[0, 0, 0], [1, 0, 0], [0, -1e300, 0]], [[0, 1, 2]])
+
+
+@pytest.mark.parametrize("which", ["input", "output"])
+def test_path_longer_than_path_max_says_so(capsys, tmp_path, which):
+    deep = str(tmp_path) + "/" + "/".join(["d" * 200] * 25)  # 5000 characters, more than PATH_MAX
+    v, q = grid(1, 1)
+    good = put(tmp_path / "ok.obj", obj_text(v, quads=q))
+    args = (deep + "/x.obj", "-o", tmp_path / "b.dxf") if which == "input" else (good, "-o", deep + "/b.dxf")
+    code, err = run(capsys, "flatten", *args)
+    line = one_line(err)
+    assert code == 2
+    assert "File name too long" in line and "for a path" in line and "does not exist" not in line
+    assert len(line) < 600  # the path is shown shortened
+
+
+@needs_cad
+@needs_real
+def test_step_cut_short_with_a_forged_end_marker(capsys, tmp_path):
+    """Hostile trial: OCC's reader refused it and the message was "reader status IFSelect_RetFail"."""
+    data = (REAL / "machina-labs__application_engineer_hw_2.stp").read_bytes()
+    p = put(tmp_path / "cut.stp", data[: int(len(data) * 0.6)] + b"\nEND-ISO-10303-21;\n")
+    expect_refused(capsys, tmp_path, p, "cut.stp", "damaged", "export it again")
+
+
+def test_mesh_error_after_reading_names_the_file(capsys, tmp_path):
+    """Hostile trial: a part of 1e-300 mm was refused by the weld without naming the file."""
+    p = put(tmp_path / "tiny.obj", "v 0 0 0\nv 1e-300 0 0\nv 1e-300 1e-300 0\nv 0 1e-300 0\nf 1 2 3 4\n")
+    expect_refused(capsys, tmp_path, p, "tiny.obj:", "units")
+
+
+def test_size_limit_message_has_real_numbers(capsys, tmp_path, monkeypatch):
+    """Hostile trial: RREO_MAX_INPUT_MB=0.001 said "is 0 MB, over the 0 MB limit"."""
+    monkeypatch.setenv("RREO_MAX_INPUT_MB", "0.001")
+    v, q = grid(8, 8)
+    line = expect_refused(capsys, tmp_path, put(tmp_path / "g.obj", obj_text(v, quads=q)), "RREO_MAX_INPUT_MB")
+    assert "over the 0.001 MB limit" in line and " 0 MB" not in line
+
+
+def test_input_name_that_reads_as_an_option(capsys, tmp_path, monkeypatch):
+    """Hostile trial: ``rreo flatten -x.obj`` said "the following arguments are required: INPUT"."""
+    v, q = grid(2, 2)
+    put(tmp_path / "-x.obj", obj_text(v, quads=q))
+    monkeypatch.chdir(tmp_path)
+    code, err = run(capsys, "flatten", "-x.obj", "-o", "b.dxf")
+    assert code == 2 and "write it as ./-x.obj" in one_line(err)
+    code, err = run(capsys, "flatten", "./-x.obj", "-o", "b.dxf", "--quiet")
+    assert code == 0 and (tmp_path / "b.dxf").is_file()
+
+
 # ----------------------------------------------------------------------------- paths
 def test_unknown_extension(capsys, tmp_path):
+    """An unknown extension is read by its content where that is unambiguous (and said), else refused."""
     v, q = grid(1, 1)
-    p = put(tmp_path / "mesh.xyz", obj_text(v, quads=q))
-    expect_refused(capsys, tmp_path, p, "mesh.xyz", "extension", ".obj")
+    err, m, *_ = flatten_ok(capsys, tmp_path, put(tmp_path / "mesh.xyz", obj_text(v, quads=q)))
+    assert "mesh.xyz holds a Wavefront OBJ file (unknown extension .xyz)" in m["warnings"][0]
+    p = put(tmp_path / "points.xyz", "1 2 3\n4 5 6\n")
+    expect_refused(capsys, tmp_path, p, "points.xyz", "extension", ".obj")
 
 
 def test_missing_input(capsys, tmp_path):
