@@ -476,10 +476,10 @@ def _add_marks(blank, args, items, extra, opts):
 
         attach_marks(blank, load_shape(args.input), extra["input"], items)
     elif any(not isinstance(it, str) for it in items):
-        from .cad.defaults import DEFAULT_MAX_DEFLECTION_MM
+        from .cad.defaults import DEFAULT_ACCURACY_MM
         from .cad.marks import mesh_blank_marks
 
-        blank.marks = mesh_blank_marks(blank, items, DEFAULT_MAX_DEFLECTION_MM)
+        blank.marks = mesh_blank_marks(blank, items, DEFAULT_ACCURACY_MM)
 
 
 def cmd_map_back(args):
