@@ -175,6 +175,31 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
     return np.hstack([R, t[:, None]])
 
 
+def _develop_once(mesh, options, progress):
+    """(result, outline, certificate) of one flatten, without recovery (a relief-cut trial)."""
+    r = _attempt(mesh, options, progress)
+    ol = outline(mesh, r.uv, allow_folded=True)
+    return r, ol, _certify(mesh, r.uv, ol, r)
+
+
+def _cut_info(opened, placed, opts) -> dict:
+    """The blank's ``cuts`` (:func:`rreo_core.cuts.cut_records`) and the strain before and after them."""
+    from .cuts import blank_strain
+
+    records = [rec for i, (op, p) in enumerate(zip(opened, placed)) for rec in op.records(p.uv, i)]
+    if not records and opts.max_strain is None:
+        return {}
+    out = {"cuts": records}
+    rel = [op.relief for op in opened if op.relief is not None]
+    if rel:
+        out["max_area_strain_before_cuts"] = max(r.strain_before for r in rel)
+        out["max_area_strain_after_cuts"] = max(blank_strain(p.result) for p in placed)
+        out["strain_limit_reached"] = bool(out["max_area_strain_after_cuts"] <= opts.max_strain)
+        out["relief_flattens"] = int(sum(r.flattens for r in rel))
+        out["relief_time_s"] = float(sum(r.time_s for r in rel))
+    return out
+
+
 def _attempt(mesh, options, progress):
     return flatten(mesh, progress=progress, **options)
 
@@ -223,6 +248,9 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
     units_scale = opts.scale
     repair = opts.repair is not False
     force = opts.force
+    from . import cuts as cutting
+
+    rule = cutting.seam_rule(opts.seams)
     t0 = time.perf_counter()
     if isinstance(meshes, SurfaceMesh):
         meshes = [meshes]
@@ -246,23 +274,33 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         if repair:
             from .repair import repair as repair_mesh
 
-            mesh, w, *_ = repair_mesh(mesh)
+            mesh, w, vmap, *_ = repair_mesh(mesh)
             warnings += [f"{where}{x}" for x in w]
+            if rule is not None and not isinstance(rule, str):
+                rule = vmap[rule]
         from .repair import split_pinched_vertices
 
         mesh, n_split, _ = split_pinched_vertices(mesh)
         if n_split:
             warnings.append(f"{where}split {n_split} vertex(es) where separate fans of elements touch "
                             "(a hole touching the boundary, or parts touching at a corner)")
-        mesh.check_topology()
+        mesh.check_topology(require_boundary=rule is None)
         comps = mesh.split_components()
         if len(comps) > 1:
             warnings.append(f"{src + ': ' if src else ''}{len(comps)} separate patches are flattened as separate parts")
-        for k, (sub, _) in enumerate(comps):
-            patches.append((sub, src if len(comps) == 1 else f"{src} patch {k + 1}".strip()))
+        for k, (sub, vids) in enumerate(comps):
+            patches.append((cutting.open_patch(sub, rule, vids), src if len(comps) == 1 else f"{src} patch {k + 1}".strip()))
+    warnings += cutting.describe([op for op, _ in patches])
     parts = []
     certs = []
-    for sub, src in patches:  # one per part
+    opened = []
+    for op, src in patches:  # one per part
+        if opts.max_strain is not None:
+            trial = dict(flatten_options, tol=max(flatten_options["tol"], cutting.TRIAL_TOL))
+            op = op.relieved(cutting.relieve(op.mesh, lambda m: _develop_once(m, trial, progress),
+                                             opts.max_strain, kerf=opts.kerf))
+        opened.append(op)
+        sub = op.mesh
         r = _attempt(sub, flatten_options, progress)
         if r.stop_reason == "cancelled":
             from .errors import Cancelled
@@ -298,7 +336,9 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         olp = Outline(tuple(dataclasses.replace(lp, points=lp.points @ R.T + t) for lp in ol.loops))
         placed.append(BlankPart(sub, r, T, olp, src))
     cert = _merge_certificates(certs, placed)
-    blank = Blank(placed, warnings, cert, opts.to_dict(), time.perf_counter() - t0)
+    if opts.max_strain is not None:
+        warnings += cutting.describe(opened, opts.max_strain)[-1:]
+    blank = Blank(placed, warnings, cert, opts.to_dict(), time.perf_counter() - t0, _cut_info(opened, placed, opts))
     if not blank.ok and not force:
         raise QualityError("the blank failed its quality check: " + "; ".join(cert.failures), cert, blank)
     return blank

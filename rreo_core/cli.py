@@ -103,8 +103,10 @@ def add_flatten_arguments(parser, contract=FlattenOptions) -> dict:
         kw = dict(dest=f.name, default=f.default, help=text.replace("%", "%%"))  # argparse formats help with %
         if spec.kind == "flag":
             kw["action"] = argparse.BooleanOptionalAction if spec.optional else "store_true"
-        elif spec.kind == "choice":
+        elif spec.kind == "choice" and not spec.pattern:
             kw["choices"] = spec.choices
+        elif spec.kind == "choice":  # checked by the contract: choices or the pattern
+            kw["metavar"] = "{" + ",".join(spec.choices) + ",EDGES}"
         else:
             kw.update(type=_contract_type(spec), metavar=spec.unit.upper() if spec.unit else None)
         g.add_argument(_flag(f.name), **kw)
@@ -323,7 +325,7 @@ def _load(args, opts):
     if args.faces is not None:
         raise UsageError(f"--faces applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
     for f in fields_of(type(opts), "mesh"):  # one per meshing option
-        if getattr(opts, f.name) != f.default:
+        if getattr(opts, f.name) != f.default and f.name != "seams":  # seams open meshes too
             raise UsageError(f"{_flag(f.name)} applies to CAD files (STEP/IGES/BREP); a mesh file "
                              f"({ext or 'no extension'}) is flattened with its own elements")
     from .formats.meshfiles import read_mesh

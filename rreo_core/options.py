@@ -33,6 +33,11 @@ import numpy as np
 
 from .errors import InputError
 
+#: The seams option's form of a list of mesh edges: vertex-id pairs ``a-b`` separated by commas or blanks.
+SEAM_EDGES_PATTERN = r"\s*\d+\s*-\s*\d+(\s*[,; ]\s*\d+\s*-\s*\d+)*\s*"
+#: The seams choices the CAD mesher knows (:data:`rreo_core.cad.seams.SEAM_MODES`).
+SEAM_CHOICES_CAD = ("auto", "cut", "weld")
+
 #: Input length units and their factor to millimetres.
 UNITS = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "ft": 304.8, "um": 1e-3}
 
@@ -95,6 +100,9 @@ class OptionSpec:
         None is accepted and means "automatic" (say what it does in ``doc``).
     unit : str, optional
         Unit of a number ("mm", "rad").
+    pattern : (str, str), optional
+        A regular expression a choice may match instead of being one of ``choices``, and its
+        form in words.
     cadquery : bool
         Accepted as a keyword by ``flatten_faces`` (CAD shapes carry their own units).
     freecad : FreeCADProperty, optional
@@ -111,6 +119,7 @@ class OptionSpec:
     high_open: bool = False
     optional: bool = False
     unit: Optional[str] = None
+    pattern: Optional[tuple] = None
     cadquery: bool = True
     freecad: Optional[FreeCADProperty] = None
 
@@ -122,7 +131,7 @@ class OptionSpec:
     def need(self) -> str:
         """In words, what a value must be ("a number in (0, 1]", "positive")."""
         if self.kind == "choice":
-            return "one of " + ", ".join(repr(c) for c in self.choices)
+            return "one of " + ", ".join(repr(c) for c in self.choices) + (" or " + self.pattern[1] if self.pattern else "")
         if self.kind == "flag":
             return "True or False"
         what = "a whole number" if self.kind == "count" else "a finite number"
@@ -145,7 +154,8 @@ class OptionSpec:
         if self.kind == "flag":
             return (bool(value), None) if isinstance(value, (bool, np.bool_)) else refused
         if self.kind == "choice":
-            return (str(value), None) if isinstance(value, str) and value in self.choices else refused
+            ok = isinstance(value, str) and (value in self.choices or bool(self.pattern and re.fullmatch(self.pattern[0], value)))
+            return (str(value), None) if ok else refused
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
             return None, f"must be {need}, got {type(value).__name__} {value!r}"
         if self.kind == "count":
@@ -225,8 +235,11 @@ class FlattenOptions:
     angular_deflection: Optional[float] = option(None, "angular deflection of the CAD tessellation (default: the mesher's own)",
                                                  group="mesh", kind="real", low=0.0, high=math.pi, low_open=True,
                                                  high_open=True, optional=True, unit="rad")
-    seams: str = option("auto", "seams of closed CAD faces: auto cuts those of developable faces, cut all, weld "
-                        "none", group="mesh", kind="choice", choices=("auto", "cut", "weld"),
+    seams: str = option("auto", "seams: auto cuts those of developable CAD faces, then opens any surface that is "
+                        "still no disk (a tube, a closed or higher-genus surface) along the cheapest cut graph; cut "
+                        "opens every CAD seam, then the same; weld keeps the CAD seams and opens nothing; none opens "
+                        "nothing; or the mesh edges to cut as vertex-id pairs 'a-b,c-d'", group="mesh", kind="choice",
+                        choices=("auto", "cut", "weld", "none"), pattern=(SEAM_EDGES_PATTERN, "mesh edges 'a-b,c-d'"),
                         freecad=_fc("Seams", "App::PropertyEnumeration", "Mesh"))
     # input: rreo_core.blank.develop
     units: str = option("mm", "length unit of a mesh file's coordinates; CAD files carry their own units",
@@ -248,6 +261,15 @@ class FlattenOptions:
     geometry: str = option("arcs", "loops of the DXF / SVG: lines, arcs and circles within the tolerance, or the "
                            "dense polyline", group="output", kind="choice", choices=("arcs", "polyline"),
                            cadquery=False)
+    max_strain: Optional[float] = option(None, "strain limit: relief cuts from the boundary into the most strained "
+                                         "region until the max |area strain| is at most this fraction (default: no "
+                                         "relief cuts)", group="output", kind="real", low=0.0, low_open=True,
+                                         optional=True, freecad=_fc("MaxStrain", "App::PropertyFloat", "Cuts",
+                                                                    decimals=4, none_as=0.0))
+    kerf: Optional[float] = option(None, "width of the cutting beam: the lips of a relief cut stay at least this far "
+                                   "apart away from its tip (default: no such condition)", group="output", kind="real",
+                                   low=0.0, low_open=True, optional=True, unit="mm",
+                                   freecad=_fc("Kerf", "App::PropertyLength", "Cuts", decimals=3, none_as=0.0))
     force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
                          group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
 
@@ -299,7 +321,10 @@ class FlattenOptions:
 
     def mesh_kwargs(self) -> dict:
         """The keyword arguments of :func:`rreo_core.cad.mesh_faces`."""
-        return self.group("mesh")
+        kw = self.group("mesh")
+        if kw["seams"] not in SEAM_CHOICES_CAD:  # none, or mesh edges: no CAD seam is cut
+            kw["seams"] = "weld"
+        return kw
 
     @property
     def scale(self) -> float:

@@ -166,7 +166,8 @@ def geometry_bounds(fitted):
     return np.min(lo, axis=0), np.max(hi, axis=0)
 
 
-def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=None, geometry="arcs") -> dict:
+def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM, labels=None, geometry="arcs",
+              marks=None) -> dict:
     """Write the blank's loops to a DXF file in millimetres, atomically.
 
     Parameters
@@ -186,6 +187,8 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
     geometry : {"arcs", "polyline"}
         Lines, arcs and circles fitted within ``tolerance`` (default), or the dense loops as
         straight chords simplified within ``tolerance``.
+    marks : sequence of (k, 2) float, optional
+        Open reference polylines on layer ``MARK`` (the lips of cuts, where the welder rejoins them).
 
     Returns
     -------
@@ -287,6 +290,13 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
             )
             placed.append({"text": labels[i], "part": i, "x": xy[0], "y": xy[1], "height": h})
 
+    for line in marks or ():  # reference lines (the lips of cuts, rejoined by the welder)
+        pts = [(float(x), float(y)) for x, y in np.asarray(line, dtype=float)]
+        if version == "R12":
+            msp.add_polyline2d(pts, dxfattribs={"layer": LAYER_MARK})
+        else:
+            msp.add_lwpolyline(pts, dxfattribs={"layer": LAYER_MARK})
+
     auditor = doc.audit()
     if auditor.has_errors:
         msgs = "; ".join(str(e.message) for e in auditor.errors[:3])
@@ -334,6 +344,7 @@ def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE
     (1, 0, 100.0)
     """
     lab = [p.source or f"part {i + 1}" for i, p in enumerate(blank.parts)] if labels else None
+    marks = [lip for c in blank.info.get("cuts", ()) for lip in c["lips_2d"]]
     return write_dxf(path, [p.outline for p in blank.parts], version=version, tolerance=tolerance, labels=lab,
-                     geometry=geometry)
+                     geometry=geometry, marks=marks)
 
