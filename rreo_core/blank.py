@@ -223,7 +223,10 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         ``mode`` of :func:`flatten`), ``units`` / ``units_scale`` (factor to millimetres,
         1000 for metres), ``repair`` (weld duplicated vertices, drop zero-area elements and
         fix orientation first, each change reported in ``warnings``; None means True here)
-        and ``force`` (return a blank that fails its quality certificate instead of raising).
+        and ``force`` (return a blank that fails its quality certificate instead of raising);
+        ``seams`` (a surface that is no disk is opened along seams, :mod:`rreo_core.cuts`),
+        ``max_strain`` and ``kerf`` (relief cuts until the max |area strain| holds); the cuts
+        are in ``Blank.info["cuts"]``.
     progress : callable, optional
         ``progress(iteration, step) -> bool`` passed to the solver (True cancels).
     sources : list of str, optional

@@ -325,7 +325,7 @@ def _load(args, opts):
     if args.faces is not None:
         raise UsageError(f"--faces applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
     for f in fields_of(type(opts), "mesh"):  # one per meshing option
-        if getattr(opts, f.name) != f.default and f.name != "seams":  # seams open meshes too
+        if getattr(opts, f.name) != f.default and (f.name != "seams" or opts.seams == "cut"):  # seams open meshes too
             raise UsageError(f"{_flag(f.name)} applies to CAD files (STEP/IGES/BREP); a mesh file "
                              f"({ext or 'no extension'}) is flattened with its own elements")
     from .formats.meshfiles import read_mesh

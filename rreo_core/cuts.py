@@ -417,8 +417,11 @@ def seam_paths(mesh: SurfaceMesh):
     loops = mesh.boundary_loops()
     current = np.zeros(mesh.n_vertices, dtype=bool)
     if not loops:
-        path = _far_pair_path(mesh, _graph(mesh.n_vertices, edges, cost))
-        return [_prefix(mesh.vertices, path, CLOSED_SLIT_FRACTION)]
+        path = _prefix(mesh.vertices, _far_pair_path(mesh, _graph(mesh.n_vertices, edges, cost)), CLOSED_SLIT_FRACTION)
+        if len(path) < 3:  # a slit of one edge opens nothing: two sides of an element instead
+            el = mesh.triangles[0] if len(mesh.triangles) else mesh.quads[0]
+            path = el[:3]
+        return [path]
     turning = loop_turning(mesh, loops)
     outer = int(np.argmax(turning))
     current[loops[outer]] = True
@@ -637,8 +640,39 @@ def lips(mesh: SurfaceMesh, source, path):
     (2, k) int or None
         The copies of the path's vertices on either side (the lip along which the boundary
         runs from the path's start, then the other); None if an edge of the path is not a
-        boundary edge on both sides.
+        boundary edge on both sides.  Where another cut branches off, a side has two copies
+        of the branch vertex and this gives one of them (see :func:`lip_pieces`).
     """
+    he = _lip_halfedges(mesh, source, path)
+    if he is None:
+        return None
+    f, b = he
+    return np.stack([np.concatenate([f[:, 0], f[-1:, 1]]), np.concatenate([b[:, 1], b[-1:, 0]])])
+
+
+def lip_pieces(mesh: SurfaceMesh, source, path):
+    """The lips of a cut as unbroken runs of boundary edges (as :func:`lips`).
+
+    Returns
+    -------
+    list of (k_i,) int
+        Two runs (side by side, from the start to the tip) for a cut nothing branches off;
+        a side on which another cut branches off is broken there into more runs.  Empty if
+        an edge of the path is not a boundary edge on both sides.
+    """
+    he = _lip_halfedges(mesh, source, path)
+    if he is None:
+        return []
+    out = []
+    for side in (he[0], he[1][:, ::-1]):  # per side: (copy of p_i, copy of p_i+1) of each edge
+        brk = np.flatnonzero(side[:-1, 1] != side[1:, 0]) + 1
+        for run in np.split(side, brk):  # one per unbroken run (one unless a cut branches off)
+            out.append(np.concatenate([run[:1, 0], run[:, 1]]))
+    return out
+
+
+def _lip_halfedges(mesh, source, path):
+    """The boundary half-edges along a cut: (k-1, 2) forward (p_i -> p_i+1) and backward, or None."""
     bhe = mesh.boundary_halfedges()
     s = source[bhe]
     n = np.int64(max(int(source.max()) + 1, int(np.max(path)) + 1))
@@ -652,10 +686,7 @@ def lips(mesh: SurfaceMesh, source, path):
         return None
     if (ks[i] != fwd).any() or (ks[j] != back).any():
         return None
-    f, b = bhe[order[i]], bhe[order[j]]
-    side_a = np.concatenate([f[:, 0], f[-1:, 1]])
-    side_b = np.concatenate([b[:, 1], b[-1:, 0]])
-    return np.stack([side_a, side_b])
+    return bhe[order[i]], bhe[order[j]]
 
 
 def lip_gap(uv, lip_ids) -> float:
@@ -794,18 +825,20 @@ def cut_records(base: SurfaceMesh, mesh: SurfaceMesh, source, cuts, uv, part=0):
     -------
     list of dict
         ``kind``, ``part``, ``length`` (mm, on the surface), ``polyline_3d`` (k, 3),
-        ``lips_2d`` (2, k, 2) (empty where the lips are not both boundary), ``lip_gap``.
+        ``lips_2d``: the two lips (k, 2), start to tip (:func:`lip_pieces`: more pieces where
+        another cut branches off), ``lip_gap`` (:func:`lip_gap`, None where branched).
     """
     out = []
     for c in cuts:  # one per cut
-        ids = lips(mesh, source, c.path)
+        pieces = lip_pieces(mesh, source, c.path)
+        ids = lips(mesh, source, c.path) if len(pieces) == 2 else None
         out.append(
             {
                 "kind": c.kind,
                 "part": int(part),
                 "length": path_length(base.vertices, c.path),
                 "polyline_3d": base.vertices[c.path].tolist(),
-                "lips_2d": [] if ids is None else np.asarray(uv)[ids].tolist(),
+                "lips_2d": [np.asarray(uv)[q].tolist() for q in pieces],
                 "lip_gap": lip_gap(uv, ids),
             }
         )

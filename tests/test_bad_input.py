@@ -246,20 +246,20 @@ def test_bow_tie_vertex_is_split_into_two_parts(capsys, tmp_path):
 def test_closed_tetrahedron(capsys, tmp_path):
     v = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
     p = put(tmp_path / "tet.obj", obj_text(v, tris=[[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]))
-    expect_refused(capsys, tmp_path, p, "closed", "cut")
+    expect_refused(capsys, tmp_path, p, "closed", "cut", extra=("--seams", "none"))
 
 
 def test_closed_cube_of_quads(capsys, tmp_path):
     v = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
     q = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
     p = put(tmp_path / "cube.obj", obj_text(v, quads=q))
-    expect_refused(capsys, tmp_path, p, "closed", "cut")
+    expect_refused(capsys, tmp_path, p, "closed", "cut", extra=("--seams", "none"))
 
 
 @needs_real
 @pytest.mark.parametrize("name", ["libigl__decimated-max.obj", "libigl__3holes.off"])
 def test_real_closed_surfaces(capsys, tmp_path, name):
-    expect_refused(capsys, tmp_path, str(REAL / name), "closed", "cut")
+    expect_refused(capsys, tmp_path, str(REAL / name), "closed", "cut", extra=("--seams", "none"))
 
 
 @needs_real
@@ -271,13 +271,14 @@ def test_real_wheel_rim_is_non_manifold(capsys, tmp_path):
 def test_generated_tube_needs_a_cut(capsys, tmp_path):
     v, q = tube()
     line = expect_refused(capsys, tmp_path, put(tmp_path / "tube.obj", obj_text(v, quads=q)), "quality",
-                          "cut", status=3)
+                          "cut", status=3, extra=("--seams", "none"))  # seams=auto opens it (test_cuts)
     assert "--force" in line
 
 
 @needs_real
 def test_real_nastran_cylinder_needs_a_cut(capsys, tmp_path):
-    expect_refused(capsys, tmp_path, str(REAL / "vega-cnes__cyl_sol105.bdf"), "quality", "cut", status=3)
+    expect_refused(capsys, tmp_path, str(REAL / "vega-cnes__cyl_sol105.bdf"), "quality", "cut", status=3,
+                   extra=("--seams", "none"))
 
 
 # ----------------------------------------------------------------------------- tolerated and repaired
@@ -531,7 +532,7 @@ def test_force_writes_the_failing_blank_and_exits_3(capsys, tmp_path):
     v, q = tube()
     p = put(tmp_path / "tube.obj", obj_text(v, quads=q))
     code, err = run(capsys, "flatten", p, "-o", tmp_path / "b.dxf", "--json", tmp_path / "m.json", "--force",
-                    "--quiet")
+                    "--seams", "none", "--quiet")
     line = one_line(err)
     assert code == 3 and "DXF written anyway" in line
     m = json.loads((tmp_path / "m.json").read_text())
@@ -544,7 +545,7 @@ def test_failing_blank_without_force_writes_json_but_no_dxf(capsys, tmp_path):
     v, q = tube()
     p = put(tmp_path / "tube.obj", obj_text(v, quads=q))
     code, err = run(capsys, "flatten", p, "-o", tmp_path / "b.dxf", "--json", tmp_path / "m.json",
-                    "--mesh-out", tmp_path / "f.obj", "--quiet")
+                    "--mesh-out", tmp_path / "f.obj", "--seams", "none", "--quiet")
     assert code == 3 and "no DXF written" in one_line(err)
     assert not (tmp_path / "b.dxf").exists() and not (tmp_path / "f.obj").exists()
     m = json.loads((tmp_path / "m.json").read_text())
@@ -565,7 +566,8 @@ def test_failing_blank_without_force_writes_json_but_no_dxf(capsys, tmp_path):
 def test_real_exit_status_in_a_subprocess(tmp_path, make, status, word):
     inp = make(tmp_path)
     before = snapshot(tmp_path)
-    r = subprocess_cli("flatten", inp, "-o", tmp_path / "b.dxf", "--json", tmp_path / "m.json", "--quiet")
+    r = subprocess_cli("flatten", inp, "-o", tmp_path / "b.dxf", "--json", tmp_path / "m.json", "--seams", "none",
+                       "--quiet")
     assert r.returncode == status, r.stderr
     line = one_line(r.stderr)
     assert word in line.lower()

@@ -165,7 +165,7 @@ def test_report_and_json_on_a_failing_blank_but_no_dxf(tmp_path, capsys):
     inp = tmp_path / "tube.obj"
     inp.write_text(obj_text(v, quads=q))
     code = main(["flatten", str(inp), "-o", str(tmp_path / "b.dxf"), "--report", str(tmp_path / "r.png"),
-                 "--json", str(tmp_path / "m.json"), "--quiet"])
+                 "--json", str(tmp_path / "m.json"), "--seams", "none", "--quiet"])
     assert code == 3, capsys.readouterr().err
     assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not (tmp_path / "b.dxf").exists()

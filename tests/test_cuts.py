@@ -201,10 +201,15 @@ def _check_relieved(blank, limit, lip_lengths=True):
     for c in relief:
         poly = np.array(c["polyline_3d"])
         assert abs(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum() - c["length"]) < 1e-9
-        a, b = (np.array(lip) for lip in c["lips_2d"])
+        pieces = [np.array(lip) for lip in c["lips_2d"]]
+        assert all(tuple(np.round(p, 6)) in on_outline for p in np.vstack(pieces))
+        assert sum(len(q) - 1 for q in pieces) == 2 * (len(poly) - 1)  # every edge once on each side
+        if len(pieces) != 2:
+            assert not lip_lengths  # a dart branches off this one
+            continue
+        a, b = pieces
         assert len(a) == len(b) == len(poly)
         assert np.allclose(a[-1], b[-1])  # the lips meet at the tip
-        assert all(tuple(np.round(p, 6)) in on_outline for p in np.vstack([a, b]))
         # each lip is the cut's length on the surface, up to the strain allowed (darts that
         # branch off another one, as from the short slit of a sphere, interrupt its lips)
         for lip in (a, b) if lip_lengths else ():

@@ -55,7 +55,7 @@ def test_every_field_is_a_flag_of_rreo_flatten_with_its_doc_and_default(capsys):
         assert flag in text and " ".join(spec_of(f).doc.split()) in text, f.name
         assert getattr(parsed, f.name) == f.default
         if spec_of(f).kind == "choice":
-            assert "{" + ",".join(spec_of(f).choices) + "}" in text
+            assert "{" + ",".join(spec_of(f).choices) + ("}" if spec_of(f).pattern is None else ",") in text
     assert options_from_args(parsed) == FlattenOptions()
 
 
@@ -251,7 +251,7 @@ def test_explicit_projection_on_a_surface_it_does_not_fit_falls_back_with_a_warn
     [
         (["--units-scale", "-1"], ["units-scale", "positive"]),
         (["--units-scale", "nan"], ["units-scale", "finite"]),
-        (["--seams", "open"], ["--seams", "open"]),
+        (["--seams", "open"], ["seams", "open"]),
         (["--theta", "inf"], ["theta", "finite"]),
         (["--max-iter", "2.5"], ["max-iter", "2.5"]),
         (["--size", "1"], ["--size", "CAD"]),
