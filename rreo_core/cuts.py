@@ -4,7 +4,7 @@ Two kinds of cut, both along mesh edges and both made by :func:`split_along` (th
 on a cut get one copy per side, the second lip; every other connection is kept):
 
 * **Seams** (:func:`seam_paths`) turn a surface that no blank can represent into one that a
-  blank can: a closed surface is slit between two far points, a boundary loop that cannot be a
+  blank can: a closed surface is slit from one of two far points towards the other, a boundary loop that cannot be a
   hole of the blank (a tube's second rim) is joined to the outline by the cheapest path, and a
   surface of higher genus gets a cut graph from a tree-cotree decomposition.  The cost of an
   edge is its length divided by ``1 + CURVATURE_WEIGHT * rho`` (``rho``: the Gaussian
@@ -12,9 +12,12 @@ on a cut get one copy per side, the second lip; every other connection is kept):
   developable surface the seams are geodesics (the straight rulings of a tube, whose blank is
   then its exact rectangle) and elsewhere they run through the most curved regions.
 * **Relief cuts** (:func:`relieve`) lower the blank's maximum |area strain| below a limit:
-  greedily, from the boundary (or a seam) along the cheapest path into the region of highest
-  strain, the cut and its length chosen by trial as the one lowering the strain most per unit
-  of cut length, until the limit holds or no trial cut helps.
+  first a set of darts evenly spread around the part from the boundary (or a seam) towards the
+  point farthest from it, their number and depth chosen by trial as the shortest set that meets
+  the limit (the gores of a cap); then, while the limit still fails, greedily single cuts from
+  the boundary along the cheapest path into the region of highest strain, the cut and its
+  length chosen by trial as the one removing the most strain above the limit per unit of cut
+  length, until the limit holds or no trial cut helps.
 
 Which loop is a hole: by Gauss-Bonnet the geodesic turning of a boundary loop
 (``sum(pi - corner angles)`` over its vertices) is 2 pi for the outline and -2 pi for a hole of
