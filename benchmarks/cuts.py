@@ -128,7 +128,7 @@ def main():
     _picture(shown, rows, "cuts_large.png" if args.large else "cuts.png")
 
 
-def _picture(shown, rows, name):
+def _picture(shown, rows, filename):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -160,7 +160,7 @@ def _picture(shown, rows, name):
     ax.set_ylabel("cut length / outer perimeter")
     ax.legend(fontsize=6)
     fig.tight_layout()
-    out = REPO / "benchmarks" / name
+    out = REPO / "benchmarks" / filename
     fig.savefig(out, dpi=90)
     log(f"wrote {out}")
 

@@ -97,7 +97,7 @@ def inputs(tmp_path_factory):
         pytest.skip(f"real test data folder {REAL} is absent")
     d = tmp_path_factory.mktemp("parts")
     for name in ("compas__hypar.obj", "dynaexamples__recliner_bracket.k", "libigl__3holes.off"):
-        shutil.copy(REAL / name, d / name)  # 3holes is closed: bad input
+        shutil.copy(REAL / name, d / name)  # 3holes is closed: bad input with --seams none
     m = saddle("tri", n=16)
     write_obj(d / "saddle.obj", m.vertices, m.triangles)
     c = spherical_cap(n=12)
@@ -114,7 +114,7 @@ def inputs(tmp_path_factory):
 @pytest.fixture(scope="module")
 def local_run(inputs, tmp_path_factory):
     out = tmp_path_factory.mktemp("out") / "blanks"
-    r = run_cli("batch", inputs, "-o", out, "--jobs", "2")
+    r = run_cli("batch", inputs, "-o", out, "--jobs", "2", "--seams", "none")
     return r, out
 
 
@@ -176,7 +176,7 @@ def test_resume_skips_up_to_date_parts_and_reruns_changed_ones(inputs, local_run
     later = time.time()
     os.utime(inputs / "saddle.obj", (later, later))  # as if the part had been edited
     try:
-        r = run_cli("batch", inputs, "-o", out, "--jobs", "2", "--resume")
+        r = run_cli("batch", inputs, "-o", out, "--jobs", "2", "--resume", "--seams", "none")
         assert r.returncode == 2, r.stderr
         after = {p.name: p.stat().st_mtime_ns for p in out.glob("*.dxf")}
         changed = {n for n in before if after[n] != before[n]}
@@ -331,7 +331,7 @@ def test_dask_batch_survives_a_killed_worker_with_the_same_blanks(inputs, local_
     _, local = local_run
     out = tmp_path / "dask"
     proc = subprocess.Popen([sys.executable, "-m", "rreo_core.cli", "batch", str(inputs), "-o", str(out),
-                             "--scheduler", addr], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--scheduler", addr, "--seams", "none"], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while proc.poll() is None and not list(out.glob("*.json")) and time.monotonic() < deadline:
         time.sleep(0.05)  # kill once the batch is under way
