@@ -264,12 +264,12 @@ class FlattenOptions:
     max_strain: Optional[float] = option(None, "strain limit: relief cuts from the boundary into the most strained "
                                          "region until the max |area strain| is at most this fraction (default: no "
                                          "relief cuts)", group="output", kind="real", low=0.0, low_open=True,
-                                         optional=True, freecad=_fc("MaxStrain", "App::PropertyFloat", "Cuts",
+                                         optional=True, freecad=_fc("MaxStrain", "App::PropertyFloat", "Solver",
                                                                     decimals=4, none_as=0.0))
     kerf: Optional[float] = option(None, "width of the cutting beam: the lips of a relief cut stay at least this far "
                                    "apart away from its tip (default: no such condition)", group="output", kind="real",
                                    low=0.0, low_open=True, optional=True, unit="mm",
-                                   freecad=_fc("Kerf", "App::PropertyLength", "Cuts", decimals=3, none_as=0.0))
+                                   freecad=_fc("Kerf", "App::PropertyLength", "Outline", decimals=3, none_as=0.0))
     force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
                          group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
 

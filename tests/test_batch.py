@@ -149,7 +149,7 @@ def test_each_blank_is_the_one_rreo_flatten_writes(inputs, local_run, tmp_path):
             continue
         rec = json.loads((out / f"{name}.json").read_text())["batch"]
         args = ["flatten", rec["row"]["input"], "-o", tmp_path / f"{name}.dxf", "--json", tmp_path / f"{name}.json",
-                "--quiet"]
+                "--seams", "none", "--quiet"]  # the batch's options
         if rec["row"]["faces"]:
             args += ["--faces", rec["row"]["faces"]]
         assert cli.main(list(map(str, args))) == 0
