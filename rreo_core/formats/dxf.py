@@ -195,8 +195,9 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
         straight chords simplified within ``tolerance``.
     marks : sequence of Mark, optional
         :class:`rreo_core.marks.Mark` (or objects with ``kind``, ``points`` (k, 2), ``closed``):
-        kind ``"bend"`` on layer ``BEND``, others on ``MARK``; one point as ``POINT``, else an
-        open (or closed) polyline simplified within ``tolerance``.
+        kind ``"bend"`` on layer ``BEND``, others (``"cut"``: the lips of relief cuts and seams,
+        where the welder rejoins them) on ``MARK``; one point as ``POINT``, else an open (or
+        closed) polyline simplified within ``tolerance``.
 
     Returns
     -------
@@ -361,7 +362,7 @@ def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE
     """Write a :class:`rreo_core.blank.Blank`'s parts to a DXF, see :func:`write_dxf`.
 
     ``labels=True`` writes each part's source (or "part N") on layer MARK; ``marks=True``
-    writes ``blank.marks`` on layers BEND and MARK.
+    writes ``blank.marks`` on layers BEND and MARK, and the lips of its cuts (:func:`cut_marks`) on MARK.
 
     Examples
     --------
@@ -375,5 +376,14 @@ def write_blank_dxf(path, blank, *, version="R2000", tolerance=DEFAULT_TOLERANCE
     """
     lab = [p.source or f"part {i + 1}" for i, p in enumerate(blank.parts)] if labels else None
     return write_dxf(path, [p.outline for p in blank.parts], version=version, tolerance=tolerance, labels=lab,
-                     geometry=geometry, marks=getattr(blank, "marks", ()) if marks else ())
+                     geometry=geometry, marks=(list(getattr(blank, "marks", ())) + cut_marks(blank)) if marks else ())
+
+
+def cut_marks(blank) -> list:
+    """The lips of the blank's cuts (``blank.info["cuts"]``) as marks of kind ``"cut"``: the reference
+    lines where the welder rejoins them; the cuts themselves are part of the outline."""
+    from ..marks import Mark
+
+    return [Mark("cut", np.asarray(lip, dtype=float), int(c.get("part", 0)), f"cut {i + 1} lip {j + 1}")
+            for i, c in enumerate(blank.info.get("cuts", ())) for j, lip in enumerate(c["lips_2d"]) if len(lip)]
 
