@@ -267,8 +267,11 @@ def test_dxf_has_the_cuts_in_the_outline_and_their_lips_on_mark(tmp_path):
     assert len(outer) == 1 and outer[0].closed
     assert len(marks) == 2 and not any(m.closed for m in marks)
     for m, lip in zip(marks, blank.info["cuts"][0]["lips_2d"]):
-        assert np.allclose(np.array(m.get_points("xy")), lip)
+        lip = np.asarray(lip)
+        pts = np.array(m.get_points("xy"))  # the lip simplified within the tolerance: a straight lip is one line
+        assert np.allclose(pts[[0, -1]], lip[[0, -1]])
         assert abs(np.linalg.norm(np.diff(lip, axis=0), axis=1).sum() - 1000) < 1e-6
+        assert abs(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() - 1000) < 0.01
 
 
 def _write_obj(path, mesh):
