@@ -1,6 +1,7 @@
 """Time the FreeCAD command path headless: ``freecad_workbench.flatten_faces`` + ``export_dxf``.
 
     python benchmarks/freecad_command.py [--elements 10000] [--repeat 3]
+    python benchmarks/freecad_command.py --interactions [--repo CHECKOUT] [--json OUT]
 
 Inside ``freecadcmd`` a doubly curved face is built (a sphere zone R = 100 mm, latitudes
 -25..25 deg, 100 deg of longitude: one face with a boundary), its chord deflection is
@@ -9,6 +10,14 @@ RREO_Flatten command (tessellate, flatten, build Shape and Sketch in the documen
 DXF export is timed.  FreeCAD's start-up is not included.  Prints one Markdown line.
 FreeCAD's interpreter gets ezdxf from the venv that ``tests/test_freecad.py`` creates
 (``~/.cache/rreo-freecad-venv``; run that test once first, or set RREO_FREECAD_VENV).
+
+``--interactions`` replays what a user does with the task panel on real parts (the Machina
+flange Face1, the race-car nose Face7 and Face11, a cylinder, a sphere cap), each with the
+default tessellation: Flatten (create + first preview), OK (the panel applies its values and
+recomputes), edit + Cancel, a recompute of the untouched part, one parameter change, and
+save / reopen / DXF export.  It times each step and counts the solves (calls of
+``rreo_core.cad.develop_cad_meshes``) of each; ``--repo`` runs another checkout (e.g. an
+older commit exported with ``git archive``) for a before/after comparison.
 """
 
 from __future__ import annotations
@@ -55,6 +64,138 @@ except Exception:
 os._exit(0)
 """
 
+INTERACTIONS = r"""
+import json, os, sys, time, traceback
+import FreeCAD as App
+import Part
+import rreo_core.cad as rc
+import freecad_workbench as rw
+from freecad_workbench.parameters import PARAMETERS
+
+cfg = json.loads(os.environ["RREO_BENCH_CFG"])
+solves = [0]
+real_develop = rc.develop_cad_meshes
+
+
+def counting(*a, **k):
+    solves[0] += 1
+    return real_develop(*a, **k)
+
+
+rc.develop_cad_meshes = counting
+
+
+def part(doc, case):
+    if case["kind"] == "step":
+        obj = doc.addObject("Part::Feature", "Part")
+        obj.Shape = Part.read(case["path"])
+    elif case["kind"] == "cylinder":
+        obj = doc.addObject("Part::Cylinder", "Cylinder")
+        obj.Radius, obj.Height, obj.Angle = 20.0, 40.0, 150.0
+    else:
+        obj = doc.addObject("Part::Sphere", "Sphere")
+        obj.Radius, obj.Angle1, obj.Angle2 = 100.0, -90.0, -60.0
+    doc.recompute()
+    return obj
+
+
+def apply_panel(b):
+    # what the task panel's apply() does before each recompute: set every field
+    for p in PARAMETERS:
+        setattr(b, p.name, getattr(b, p.name))
+
+
+def step(rows, name, fn):
+    before, t = solves[0], time.perf_counter()
+    err = None
+    try:
+        fn()
+    except Exception as exc:
+        err = f"{type(exc).__name__}: {exc}"[:200]
+    rows.append(dict(action=name, seconds=time.perf_counter() - t, solves=solves[0] - before, error=err))
+
+
+out = []
+for case in cfg["cases"]:
+    doc = App.newDocument("bench")
+    obj = part(doc, case)
+    rows = []
+    step(rows, "flatten (first preview)", lambda: rw.flatten_faces(obj, case["faces"], name="Blank"))
+    b = doc.getObject("Blank")
+    step(rows, "OK", lambda: (apply_panel(b), rw.recompute_blank(b)))
+
+    def edit_cancel():
+        doc.openTransaction("Edit blank")
+        apply_panel(b)
+        try:
+            rw.recompute_blank(b)
+        finally:
+            doc.abortTransaction()
+            doc.recompute()
+
+    step(rows, "edit + Cancel", edit_cancel)
+    step(rows, "recompute unchanged part", lambda: (obj.touch(), doc.recompute()))
+    if b.Sketch is not None:
+        step(rows, "open/close the Sketch", lambda: (b.Sketch.touch(), doc.recompute()))
+    step(rows, "change PoissonRatio", lambda: (setattr(b, "PoissonRatio", 0.31), rw.recompute_blank(b)))
+    path = os.path.join(cfg["dir"], "bench.FCStd")
+
+    def reopen_export():
+        global doc
+        doc.saveAs(path)
+        App.closeDocument(doc.Name)
+        doc = App.openDocument(path)
+        rw.export_dxf(doc.getObject("Blank"), os.path.join(cfg["dir"], "bench.dxf"))
+
+    step(rows, "save, reopen, export DXF", reopen_export)
+    bb = doc.getObject("Blank")
+    info = dict(elements=int(getattr(bb, "Elements", 0)), warnings=list(getattr(bb, "Warnings", [])))
+    out.append(dict(case=case["name"], rows=rows, **info))
+    App.closeDocument(doc.Name)
+    with open(cfg["result"], "w") as fh:
+        json.dump(out, fh)
+os._exit(0)
+"""
+
+
+def interaction_cases():
+    flange, nose = str(B.real("machina-labs__application_engineer_hw_2.stp")), str(B.real("ansys-example-data__race_car_nose.stp"))
+    return [dict(name="flange Face1", kind="step", path=flange, faces=["Face1"]),
+            dict(name="nose Face7", kind="step", path=nose, faces=["Face7"]),
+            dict(name="nose Face11", kind="step", path=nose, faces=["Face11"]),
+            dict(name="cylinder R20 H40 150 deg", kind="cylinder", faces=["Face1"]),
+            dict(name="sphere cap R100 30 deg", kind="sphere", faces=["Face1"])]
+
+
+def run_interactions(repo=None) -> list:
+    import peers
+
+    exe = peers.freecadcmd_path()
+    if exe is None:
+        return [dict(case="all", error="freecadcmd is not installed")]
+    with tempfile.TemporaryDirectory() as d:
+        script = os.path.join(d, "interactions.py")
+        with open(script, "w") as fh:
+            fh.write(INTERACTIONS)
+        res = os.path.join(d, "res.json")
+        env = _env(repo)
+        env["RREO_BENCH_CFG"] = json.dumps(dict(cases=interaction_cases(), dir=d, result=res))
+        p = subprocess.run([exe, script], env=env, capture_output=True, text=True, timeout=7200)
+        if not os.path.exists(res):
+            return [dict(case="all", error=p.stderr[-1000:] or f"exit {p.returncode}")]
+        with open(res) as fh:
+            return json.load(fh)
+
+
+def interactions_markdown(runs) -> str:
+    lines = ["| part | elements | " + " | ".join(r["action"] for r in runs[0]["rows"]) + " |",
+             "|---|---|" + "---|" * len(runs[0]["rows"])]
+    for r in runs:  # one row per part
+        cells = [f"{x['seconds']:.1f} s / {x['solves']}" + (" (error)" if x["error"] else "") for x in r["rows"]]
+        lines.append(f"| {r['case']} | {r['elements']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 #: Sphere zone area (mm^2) and the deflection -> element count model used to aim at a size:
 #: a chord deflection d on radius R gives an edge of about sqrt(8 R d).
 ZONE_RADIUS = 100.0
@@ -72,11 +213,11 @@ def deflection_for(elements: int) -> float:
     return TESSELLATION_DENSITY_FACTOR * edge ** 2 / (8 * ZONE_RADIUS)
 
 
-def _env():
+def _env(repo=None):
     venv = os.environ.get("RREO_FREECAD_VENV") or os.path.join(os.path.expanduser("~"), ".cache", "rreo-freecad-venv")
     site = glob.glob(os.path.join(venv, "lib", "python3*", "site-packages"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
-    env["PYTHONPATH"] = os.pathsep.join(site[:1] + [str(B.REPO)])
+    env["PYTHONPATH"] = os.pathsep.join(site[:1] + [str(repo or B.REPO)])
     return env
 
 
@@ -119,7 +260,17 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--elements", type=int, default=10_000)
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--interactions", action="store_true", help="replay the task panel's actions on real parts")
+    p.add_argument("--repo", help="checkout to run (default: this one)")
+    p.add_argument("--json", help="also write the raw interaction timings here")
     a = p.parse_args(argv)
+    if a.interactions:
+        runs = run_interactions(a.repo)
+        if a.json:
+            with open(a.json, "w") as fh:
+                json.dump(runs, fh, indent=1)
+        print(interactions_markdown(runs) if "rows" in runs[0] else runs[0]["error"])
+        return 0
     print(markdown(run(a.elements, a.repeat)))
     return 0
 

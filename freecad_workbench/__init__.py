@@ -110,18 +110,21 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
     """
     from rreo_core.formats.dxf import write_dxf
 
+    from .feature import GEOMETRY_OF_MODE
+
     blanks = _blanks(blank_or_list)
-    engine = [b.Proxy.blank(b) for b in blanks]
+    engine = [b.Proxy.blank(b) for b in blanks]  # as shown: stored results, no solve
     tol = float(blanks[0].OutlineTolerance) if tolerance is None else float(tolerance)
+    geometry = GEOMETRY_OF_MODE.get(str(blanks[0].OutlineMode), "arcs")
     if len(engine) == 1:
         from rreo_core.formats.dxf import write_blank_dxf
 
-        return write_blank_dxf(path, engine[0], version=version, tolerance=tol)
+        return write_blank_dxf(path, engine[0], version=version, tolerance=tol, geometry=geometry)
     from rreo_core.layout import side_by_side
 
     offsets = side_by_side([eb.outline.bounds() for eb in engine], DXF_GAP_MM)
     outlines = [eb.outline.translated(off) for eb, off in zip(engine, offsets)]
-    return write_dxf(path, outlines, version=version, tolerance=tol)
+    return write_dxf(path, outlines, version=version, tolerance=tol, geometry=geometry)
 
 
 __all__ = ["flatten_faces", "export_dxf", "recompute_blank", "icon", "WORKBENCH_ICON"]

@@ -25,7 +25,9 @@ Tessellation defaults and the weld are the headless path's (:mod:`rreo_core.cad.
 
 from __future__ import annotations
 
+import hashlib
 import os
+import re
 import tempfile
 
 import numpy as np
@@ -55,6 +57,17 @@ SURFACE_KINDS = {
 }
 #: Upper bound on the elements produced by :func:`subdivide` (memory guard).
 MAX_ELEMENTS = 400_000
+#: Samples per face (per parameter direction) and per edge of the curvature that turns an
+#: element size into a chord deflection (:func:`deflection_for_size`).
+SIZE_CURVATURE_SAMPLES = 7
+#: Significant digits of the numbers of a face's BREP text in :func:`source_digest`: BREP
+#: writes 15 and a saved and reopened shape can differ in the last ones.
+DIGEST_DIGITS = 12
+#: A shape's flags line in BREP text (free, modified, checked, ...: not geometry; they
+#: differ between a part as built and as reopened).
+_FLAGS = re.compile(r"^[01]{7}$", re.MULTILINE)
+#: A number in BREP text.
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
@@ -235,7 +248,89 @@ def seam_cut_face(face) -> bool:
     return cut_seams_of_face(kind, ka)
 
 
-def tessellate_faces(shape, face_names, deflection=None, seams="auto"):
+def _max_curvature(faces):
+    """Largest sampled |principal curvature| (1/mm) of the faces and of their edges."""
+    s = (np.arange(SIZE_CURVATURE_SAMPLES) + 0.5) / SIZE_CURVATURE_SAMPLES
+    kmax = 0.0
+    for face in faces:  # one iteration per face; 7 x 7 evaluations each
+        u0, u1, v0, v1 = face.ParameterRange
+        for u in u0 + (u1 - u0) * s:
+            for v in v0 + (v1 - v0) * s:
+                try:
+                    kmax = max(kmax, *(abs(k) for k in face.curvatureAt(float(u), float(v))))
+                except Exception:  # curvature undefined at this point (umbilic, pole)
+                    continue
+        for edge in face.Edges:  # 7 evaluations per edge
+            if edge.Degenerated:
+                continue
+            a, b = edge.ParameterRange
+            for t in a + (b - a) * s:
+                try:
+                    kmax = max(kmax, abs(edge.curvatureAt(float(t))))
+                except Exception:  # a straight edge has no curvature to sample
+                    continue
+    return kmax
+
+
+def deflection_for_size(faces, size, default):
+    """Chord deflection (mm) whose chords on the most curved face or edge are about ``size`` long.
+
+    A chord ``h`` on radius ``r`` deviates ``h^2 / (8 r)`` from its arc; the deflection is that
+    for the largest sampled curvature, and never finer than ``default`` (the finer elements
+    come from :func:`subdivide`).  Flat faces with straight edges give ``size`` itself.
+    """
+    kmax = _max_curvature(faces)
+    return max(float(default), size * size * kmax / 8.0 if kmax > 0 else float(size))
+
+
+def selected_faces(shape, face_names):
+    """The distinct faces of ``shape`` named ``["Face1", ...]``, in the order given."""
+    n_faces = len(shape.Faces)
+    idx = []
+    for name in face_names:  # one iteration per selected face
+        i = _face_index(name)
+        if i >= n_faces:
+            raise CadError(f"{name} does not exist: the shape has {n_faces} faces")
+        if i not in idx:
+            idx.append(i)
+    return [shape.Faces[i] for i in idx]
+
+
+def _merged_links(links):
+    """``{name: (obj, [face names])}`` of a link list, entries of the same object merged."""
+    merged = {}
+    for obj, subs in links:  # one iteration per linked object
+        if obj is None:
+            raise CadError("a source object of the blank was deleted: edit the blank's Source")
+        subs = [subs] if isinstance(subs, str) else list(subs)
+        merged.setdefault(obj.Name, (obj, []))[1].extend(s for s in subs if s)
+    if not merged:
+        raise CadError("the blank has no source faces: select faces and run Flatten again")
+    return merged
+
+
+def source_digest(links) -> str:
+    """SHA-256 of the selected faces' geometry (BREP text with placement, no display mesh).
+
+    Equal digests mean the same faces in the same place, whatever else of the part, its
+    display tessellation or the object's name changed.  The numbers are compared to
+    :data:`DIGEST_DIGITS` significant digits, so a saved and reopened part digests alike.
+    """
+    h = hashlib.sha256()
+    for obj, subs in _merged_links(links).values():  # one iteration per object
+        shape = getattr(obj, "Shape", None)
+        if shape is None or shape.isNull():
+            raise CadError(f"{obj.Label} has no shape to flatten")
+        for name, face in zip(subs, selected_faces(shape, subs)):  # one iteration per face
+            text = _FLAGS.sub("", face.copy(True, False).exportBrepToString())
+            numbers = np.array(_NUMBER.findall(text), dtype=float) + 0.0  # + 0.0: -0 is 0
+            h.update(name.encode())
+            h.update(_NUMBER.sub("#", text).encode())
+            h.update(" ".join(np.char.mod(f"%.{DIGEST_DIGITS}g", numbers)).encode())
+    return h.hexdigest()
+
+
+def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None):
     """Tessellate named faces of one shape into one welded, oriented, seam-cut triangle mesh.
 
     Parameters
@@ -249,6 +344,10 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto"):
     seams : {"auto", "cut", "weld"}
         Which ``isSeam`` edges are cut: those of developable faces (:func:`seam_cut_face`),
         all, or none.
+    size : float, optional
+        Target element size (mm): without ``deflection``, the deflection whose chords are
+        about this long on the most curved face or edge (:func:`deflection_for_size`), so a
+        large size coarsens the default tessellation.
 
     Returns
     -------
@@ -266,18 +365,12 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto"):
         raise CadError(f"seams must be one of {', '.join(repr(m) for m in SEAM_MODES)}, got {seams!r}")
     # a deep copy without triangulation: display meshes must not change the result
     shape = shape.copy(True, False)
-    n_faces = len(shape.Faces)
-    idx = []
-    for name in face_names:  # one iteration per selected face
-        i = _face_index(name)
-        if i >= n_faces:
-            raise CadError(f"{name} does not exist: the shape has {n_faces} faces")
-        if i not in idx:
-            idx.append(i)
-    faces = [shape.Faces[i] for i in idx]
+    faces = selected_faces(shape, face_names)
     comp = Part.makeCompound(faces)
     diag = comp.BoundBox.DiagonalLength
     defl = default_deflection(diag) if not deflection else float(deflection)
+    if size and not deflection:
+        defl = deflection_for_size(faces, float(size), defl)
     comp.tessellate(defl)  # one BRepMesh call for all faces: shared edges conform
     verts, tris, groups = [], [], []
     offset = 0
@@ -360,7 +453,8 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
         ``[(obj, ("Face1", "Face3")), ...]``; entries of the same object are merged.
     element : {"Triangles", "Quads"}
     size : float
-        Target element size in mm, 0 for the tessellation as it is.
+        Target element size in mm, 0 for the default tessellation: coarser than the default
+        through the chord deflection (:func:`deflection_for_size`), finer by :func:`subdivide`.
     deflection : float
         Chord deflection in mm, 0 for the default.
     seams : {"auto", "cut", "weld"}
@@ -372,14 +466,7 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
     sources : list of str
         ``"Label: Face1, Face3"`` of each mesh.
     """
-    merged = {}
-    for obj, subs in links:  # one iteration per linked object
-        if obj is None:
-            raise CadError("a source object of the blank was deleted: edit the blank's Source")
-        subs = [subs] if isinstance(subs, str) else list(subs)
-        merged.setdefault(obj.Name, (obj, []))[1].extend(s for s in subs if s)
-    if not merged:
-        raise CadError("the blank has no source faces: select faces and run Flatten again")
+    merged = _merged_links(links)
     meshes, sources = [], []
     for obj, subs in merged.values():  # one iteration per object
         label = f"{obj.Label}: {', '.join(subs)}"
@@ -393,7 +480,7 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
             continue
         if element != "Triangles":
             raise CadError(f"ElementType must be 'Triangles' or 'Quads', got {element!r}")
-        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams)
+        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams, size=size or None)
         v, t = subdivide(v, t, size)
         meshes.append(SurfaceMesh(v, t))
         sources.append(label)

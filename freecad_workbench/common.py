@@ -18,12 +18,19 @@ def icon(name: str) -> str:
 
 
 def recompute_blank(blank):
-    """Recompute a blank and its document; raise the engine's error instead of a silent mark."""
-    doc = blank.Document
-    doc.recompute()
-    if "Invalid" in blank.State or blank.Shape.isNull():
-        # re-run to surface the typed error (FreeCAD only logs exceptions from execute)
-        blank.Proxy.execute(blank)
+    """Recompute a blank and its document; raise the engine's error of that recompute.
+
+    The blank solves first when its inputs changed (``prepare``: outside the document's
+    recompute, so its progress can be cancelled), then the document recomputes with the
+    cached result.  A failure is raised from the cache, never by solving again.
+    """
+    proxy = blank.Proxy
+    if hasattr(proxy, "prepare"):
+        proxy.prepare(blank)
+    blank.Document.recompute()
+    error = getattr(proxy, "last_error", None)
+    if error is not None:
+        raise error
     return blank
 
 

@@ -11,7 +11,9 @@ from typing import NamedTuple
 from rreo_core.options import freecad_fields, spec_of
 from rreo_core.outline import DEFAULT_TOLERANCE_MM
 
-OUTLINE_MODES = ["lines", "bsplines"]
+#: Sketch and Shape geometry: fitted lines and arcs, or straight chords only.
+#: Geometry of Shape and Sketch: lines and arcs fitted within the tolerance, or chords only.
+OUTLINE_MODES = ["arcs", "lines"]
 #: Default chord deviation when simplifying the outline for Shape, Sketch and DXF (mm).
 DEFAULT_OUTLINE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
 #: Upper end of an editor field whose option has no upper bound.
@@ -55,9 +57,10 @@ def _contract_parameter(field, prop):
 
 #: Every editable property: the flatten options from the contract, then FreeCAD's own.
 PARAMETERS = [_contract_parameter(f, prop) for f, prop in freecad_fields()] + [
-    Parameter("App::PropertyEnumeration", "OutlineMode", "Outline", "Sketch geometry: lines or B-splines",
+    Parameter("App::PropertyEnumeration", "OutlineMode", "Outline",
+              "Geometry of Shape, Sketch and DXF: lines and arcs within OutlineTolerance, or chords only",
               OUTLINE_MODES[0], tuple(OUTLINE_MODES)),
-    Parameter("App::PropertyLength", "OutlineTolerance", "Outline", "Chord deviation of Shape/Sketch/DXF (mm)",
+    Parameter("App::PropertyLength", "OutlineTolerance", "Outline", "Largest deviation of Shape, Sketch and DXF from the developed outline (mm)",
               DEFAULT_OUTLINE_TOLERANCE_MM, low=0.0, high=10.0, decimals=4),
 ]
 ENUMS = {p.name: list(p.choices) for p in PARAMETERS if p.choices}

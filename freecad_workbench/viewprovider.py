@@ -6,23 +6,42 @@ import numpy as np
 
 from .common import icon
 
-#: Area strain (|A_flat/A_3d - 1|) shown at full colour by the strain map.
-STRAIN_COLOUR_LIMIT = 0.01
+#: Percentile of |area strain| (over the elements) shown at full colour by default: a
+#: symmetric scale from the data that a few needle elements do not set.
+STRAIN_PERCENTILE = 99.0
+#: Smallest full-colour strain of the automatic scale (an exact blank is not shown as noise).
+MIN_STRAIN_LIMIT = 1e-6
+#: The strain map lies this fraction of the blank's diagonal above the blank (below the Sketch).
+STRAIN_LIFT_FRACTION = 5e-4
 
 
-def strain_colours(strain, limit=STRAIN_COLOUR_LIMIT):
-    """(m, 3) float RGB in [0, 1]: blue (shrunk) - white (exact) - red (stretched).
+def strain_limit(strain, limit=0.0):
+    """Full-colour strain of the symmetric scale: ``limit`` if positive, else from the data."""
+    if limit and limit > 0:
+        return float(limit)
+    s = np.abs(np.asarray(strain, dtype=float))
+    s = s[np.isfinite(s)]
+    return max(float(np.percentile(s, STRAIN_PERCENTILE)) if len(s) else 0.0, MIN_STRAIN_LIMIT)
+
+
+def strain_colours(strain, limit):
+    """(m, 3) float RGB in [0, 1]: blue (-limit, shrunk) - white (exact) - red (+limit, stretched).
 
     Parameters
     ----------
     strain : (m,) float
         Area strain per element.
     limit : float
-        Strain mapped to the full colour.
+        Strain mapped to the full colour (both signs).
     """
-    s = np.clip(np.asarray(strain, dtype=float) / limit, -1.0, 1.0)[:, None]
+    s = np.clip(np.nan_to_num(np.asarray(strain, dtype=float)) / limit, -1.0, 1.0)[:, None]
     white = np.ones(3)
     return np.where(s >= 0, white + s * (np.array([1.0, 0.0, 0.0]) - white), white - s * (np.array([0.0, 0.0, 1.0]) - white))
+
+
+def strain_legend(limit):
+    """The colour scale in words (report view, ``StrainLegend``)."""
+    return f"area strain: blue {-100 * limit:.3g} % (shrunk) - white 0 - red +{100 * limit:.3g} % (stretched)"
 
 
 class ViewProviderFlatBlank:
@@ -31,8 +50,16 @@ class ViewProviderFlatBlank:
         self.ensure_properties(vobj)
 
     def ensure_properties(self, vobj):
-        if "StrainColors" not in vobj.PropertiesList:
+        have = vobj.PropertiesList
+        if "StrainColors" not in have:
             vobj.addProperty("App::PropertyBool", "StrainColors", "Blank", "Show the area strain of the flat mesh")
+        if "StrainLimit" not in have:
+            vobj.addProperty("App::PropertyFloat", "StrainLimit", "Blank",
+                             f"Area strain in percent shown at full colour (both signs); 0 = the "
+                             f"{STRAIN_PERCENTILE:g}th percentile of the blank's |strain|")
+        if "StrainLegend" not in have:
+            vobj.addProperty("App::PropertyString", "StrainLegend", "Blank", "The colour scale of the strain map")
+        vobj.setEditorMode("StrainLegend", 1)
 
     def attach(self, vobj):
         from pivy import coin
@@ -55,7 +82,7 @@ class ViewProviderFlatBlank:
             self.update_strain(obj.ViewObject)
 
     def onChanged(self, vobj, prop):
-        if prop == "StrainColors":
+        if prop in ("StrainColors", "StrainLimit"):
             self.update_strain(vobj)
 
     def update_strain(self, vobj):
@@ -66,23 +93,33 @@ class ViewProviderFlatBlank:
         if sw is None:
             return
         sw.removeAllChildren()
-        blank = getattr(vobj.Object.Proxy, "last_blank", None)
+        proxy = vobj.Object.Proxy
+        blank = proxy.loaded(vobj.Object) if hasattr(proxy, "loaded") else None
         if not getattr(vobj, "StrainColors", False) or blank is None:
             sw.whichChild = -1
             return
+        strains = [p.result.area_strain for p in blank.parts]
+        limit = strain_limit(np.concatenate(strains), getattr(vobj, "StrainLimit", 0) / 100.0)
+        legend = strain_legend(limit)
+        if vobj.StrainLegend != legend:
+            vobj.StrainLegend = legend
+            import FreeCAD as App
+
+            App.Console.PrintMessage(f"RREO {vobj.Object.Label}: {legend}\n")
+        x0, y0, x1, y1 = blank.outline.bounds()
+        lift = STRAIN_LIFT_FRACTION * float(np.hypot(x1 - x0, y1 - y0))
         sep = coin.SoSeparator()
-        for part in blank.parts:  # one iteration per part of the blank
+        for part, strain in zip(blank.parts, strains):  # one iteration per part of the blank
             m = part.mesh.triangulated()
             uv = part.uv
-            nq = len(part.mesh.quads)
-            strain = part.result.area_strain
+            nt = len(part.mesh.triangles)
             # triangulated(): triangles first, then two triangles per quad
-            tri_strain = np.concatenate([strain[: len(part.mesh.triangles)], np.repeat(strain[len(part.mesh.triangles):], 2)]) if nq else strain
-            pts = np.column_stack([uv, np.full(len(uv), 1e-3)])  # just above the face
+            tri_strain = np.concatenate([strain[:nt], np.repeat(strain[nt:], 2)])
+            pts = np.column_stack([uv, np.full(len(uv), lift)])  # just above the face
             coords = coin.SoCoordinate3()
-            coords.point.setValues(0, len(pts), pts.tolist())
+            coords.point.setValues(0, len(pts), np.nan_to_num(pts).tolist())
             mat = coin.SoMaterial()
-            mat.diffuseColor.setValues(0, len(tri_strain), strain_colours(tri_strain).tolist())
+            mat.diffuseColor.setValues(0, len(tri_strain), strain_colours(tri_strain, limit).tolist())
             bind = coin.SoMaterialBinding()
             bind.value = coin.SoMaterialBinding.PER_FACE
             faces = coin.SoIndexedFaceSet()
