@@ -63,6 +63,10 @@ class FlattenTaskPanel:
         self.metrics = QtWidgets.QLabel()
         self.metrics.setWordWrap(True)
         lay.addRow(self.metrics)
+        self.warnings = QtWidgets.QLabel()  # first row: seen without scrolling
+        self.warnings.setWordWrap(True)
+        self.warnings.setStyleSheet("color: #a04000")
+        lay.insertRow(0, self.warnings)
         self.show_metrics()
 
     # ------------------------------------------------------------------ entry points
@@ -112,9 +116,9 @@ class FlattenTaskPanel:
         try:
             self.apply()
             recompute_blank(self.obj)
-        except Exception as exc:
+        except Exception as exc:  # the blank reported it in the report view already
             self.metrics.setText(f"<b>Error:</b> {exc}")
-            App.Console.PrintError(f"RREO: {exc}\n")
+            self.warnings.setText(f"<b>Error:</b> {exc}")
             return False
         self.show_metrics()
         return True
@@ -125,14 +129,13 @@ class FlattenTaskPanel:
             self.metrics.setText("Press Preview to compute the blank.")
             return
         bb = o.Shape.BoundBox
-        warn = "<br>".join(o.Warnings)
+        self.warnings.setText("<br>".join(o.Warnings))
         self.metrics.setText(
             f"{o.Elements} elements, {o.Iterations} iterations ({o.StopReason})<br>"
             f"blank {bb.XLength:.2f} x {bb.YLength:.2f} mm, area {o.Shape.Area:.2f} mm^2 "
             f"(surface {o.Area3D.Value:.2f})<br>"
-            f"area distortion {o.AreaDistortion:.3g}, angle distortion {o.AngleDistortion:.3g}, "
-            f"max area strain {o.MaxAreaStrain:.3g}, flipped {o.FlippedElements}"
-            + (f"<br><i>{warn}</i>" if warn else "")
+            f"area distortion {o.AreaDistortion}, angle distortion {o.AngleDistortion}, "
+            f"max area strain {o.MaxAreaStrain}, flipped {o.FlippedElements}"
         )
 
     # ------------------------------------------------------------------ dialog buttons

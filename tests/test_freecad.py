@@ -80,17 +80,29 @@ def test_headless_suite_in_freecadcmd(freecadcmd, tmp_path):
     assert proc.returncode == 0 and "RREO_RESULT OK" in report, report
 
 
-def test_gui_flatten_command_under_xvfb(freecadcmd, tmp_path):
+def _gui(script, tmp_path, min_bytes=10000):
+    """Run a GUI script of tests/freecad under Xvfb; its JSON report (checked ok) and screenshot."""
     freecad = _need("freecad")
     xvfb = _need("xvfb-run")
     result, shot = tmp_path / "gui.json", tmp_path / "screenshot.png"
     env = _env(
         RREO_FC_RESULT=str(result), RREO_FC_SHOT=str(shot), QTWEBENGINE_DISABLE_SANDBOX="1", RREO_FC_HOME=str(tmp_path)
     )
-    cmd = [xvfb, "-a", "-s", "-screen 0 1600x1000x24", freecad, os.path.join(HERE, "gui_script.py"), "-M", REPO]
+    cmd = [xvfb, "-a", "-s", "-screen 0 1600x1000x24", freecad, os.path.join(HERE, script), "-M", REPO]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert result.exists(), "FreeCAD wrote no result:\n" + proc.stdout[-3000:] + proc.stderr[-3000:]
     report = json.loads(result.read_text())
     assert proc.returncode == 0 and report["ok"], json.dumps(report, indent=1)
     data = shot.read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > min_bytes
+    return report
+
+
+def test_gui_flatten_command_under_xvfb(freecadcmd, tmp_path):
+    _gui("gui_script.py", tmp_path)
+
+
+def test_gui_one_solve_per_change_under_xvfb(freecadcmd, tmp_path):
+    solves = _gui("gui_solves.py", tmp_path, min_bytes=4000)["solves"]  # two grey shapes on white
+    changes = {"Flatten (preview)", "edit, change PoissonRatio, OK"}
+    assert solves == {k: (1 if k in changes else 0) for k in solves} and len(solves) == 7, solves
