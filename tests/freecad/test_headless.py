@@ -302,6 +302,22 @@ class TestOneSolvePerChange(WorkbenchCase):
             self.doc.recompute()
 
         self.assertEqual(self.counted(edit_cancel), 0, "opening the panel and Cancel")
+        key = b.CacheKey
+
+        self.doc.UndoMode = 1  # as in the GUI
+
+        def preview_cancel():
+            self.doc.openTransaction("Edit blank")
+            b.PoissonRatio = 0.45
+            rw.recompute_blank(b)  # the preview of a change
+            self.doc.abortTransaction()
+            self.doc.recompute()  # back to the stored result
+
+        self.assertEqual(self.counted(preview_cancel), 1, "a previewed change, then Cancel")
+        self.assertAlmostEqual(b.PoissonRatio, 0.3)
+        self.assertEqual(b.CacheKey, key)
+        self.assertEqual(self.counted(lambda: (apply_panel(b), rw.recompute_blank(b))), 0, "back to the old result")
+        self.assertAlmostEqual(b.Shape.Area, area, delta=1e-9 * area)
         self.assertEqual(self.counted(lambda: (c.touch(), self.doc.recompute())), 0, "unchanged part")
         self.assertEqual(self.counted(lambda: (b.Sketch.touch(), self.doc.recompute())), 0, "the Sketch")
         self.assertNotIn("Touched", b.State)
