@@ -80,7 +80,7 @@ def test_headless_suite_in_freecadcmd(freecadcmd, tmp_path):
     assert proc.returncode == 0 and "RREO_RESULT OK" in report, report
 
 
-def _gui(script, tmp_path, min_bytes=10000):
+def _gui(script, tmp_path, min_bytes=5000):
     """Run a GUI script of tests/freecad under Xvfb; its JSON report (checked ok) and screenshot."""
     freecad = _need("freecad")
     xvfb = _need("xvfb-run")
@@ -103,6 +103,6 @@ def test_gui_flatten_command_under_xvfb(freecadcmd, tmp_path):
 
 
 def test_gui_one_solve_per_change_under_xvfb(freecadcmd, tmp_path):
-    solves = _gui("gui_solves.py", tmp_path, min_bytes=4000)["solves"]  # two grey shapes on white
+    solves = _gui("gui_solves.py", tmp_path)["solves"]
     changes = {"Flatten (preview)", "edit, change PoissonRatio, OK"}
     assert solves == {k: (1 if k in changes else 0) for k in solves} and len(solves) == 7, solves

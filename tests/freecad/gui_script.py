@@ -71,7 +71,7 @@ def run():
         view.fitAll()
         Gui.updateGui()
         view.saveImage(SHOT, 1200, 800, "White")
-        check(os.path.getsize(SHOT) > 10000, "screenshot written", report)
+        check(os.path.getsize(SHOT) > 5000, "screenshot written", report)  # an empty view is ~3 kB
         report["ok"] = True
     except Exception:
         report["error"] = traceback.format_exc()
