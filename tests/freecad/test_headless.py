@@ -178,6 +178,26 @@ class TestParametric(WorkbenchCase):
         self.assertEqual(kinds.count("Circle"), 1)
         self.assertEqual(kinds.count("LineSegment"), 4)
 
+    def test_rounded_corners_become_arcs_with_tangent_constraints_that_the_sketcher_keeps(self):
+        box = Part.makeBox(100.0, 50.0, 2.0)
+        vertical = [e for e in box.Edges if abs(e.Vertexes[0].Point.z - e.Vertexes[1].Point.z) > 1.0]
+        plate = self.doc.addObject("Part::Feature", "Rounded")
+        plate.Shape = box.makeFillet(8.0, vertical)
+        self.doc.recompute()
+        top = [f"Face{i + 1}" for i, f in enumerate(plate.Shape.Faces) if abs(f.CenterOfMass.z - 2.0) < 1e-9][0]
+        b = rw.flatten_faces(plate, [top], Deflection=0.01)
+        sk = b.Sketch
+        kinds = [type(g).__name__ for g in sk.Geometry]
+        self.assertEqual((kinds.count("LineSegment"), kinds.count("ArcOfCircle")), (4, 4))
+        self.assertEqual(sorted(k.Type for k in sk.Constraints), ["Tangent"] * 8)
+        self.assertEqual(sk.solve(), 0)  # consistent: the solver does not move anything
+        exact = 100.0 * 50.0 - (4 - math.pi) * 8.0**2
+        self.assertAlmostEqual(Part.Face(sk.Shape.Wires[0]).Area, exact, delta=1e-3)
+        self.assertAlmostEqual(b.Shape.Area, exact, delta=1e-3)
+        arcs = [g for g in sk.Geometry if type(g).__name__ == "ArcOfCircle"]
+        for g in arcs:  # one per corner
+            self.assertAlmostEqual(g.Radius, 8.0, delta=1e-3)
+
     def test_save_reopen_recompute(self):
         c = self.cylinder(10.0, 20.0, 120.0)
         b = rw.flatten_faces(c, ["Face1"], Deflection=DEFLECTION_MM, PoissonRatio=0.4)
