@@ -52,9 +52,10 @@ try:
         t1 = time.perf_counter()
         rw.export_dxf(b, os.path.join(cfg["dir"], "b%d.dxf" % i))
         t2 = time.perf_counter()
+        m = b.Proxy.engine_blank.metrics
         out.append(dict(flatten_s=t1 - t, dxf_s=t2 - t1, elements=int(b.Elements), iterations=int(b.Iterations),
-                        converged=bool(b.Converged), d_area=float(b.AreaDistortion), area3d=float(b.Area3D),
-                        area2d=float(b.Area2D), flipped=int(b.FlippedElements)))
+                        converged=bool(b.Converged), d_area=m["d_area"], area3d=m["area_3d"],
+                        area2d=m["area_2d"], flipped=int(b.FlippedElements)))
     with open(cfg["result"], "w") as fh:
         json.dump(out, fh)
 except Exception:

@@ -41,14 +41,15 @@ def main():
     deflection = float(os.environ.get("RREO_BENCH_DEFLECTION", "0.03"))
     t0 = time.perf_counter()
     b = rw.flatten_faces(s, ["Face1"], Deflection=deflection)
+    m = b.Proxy.engine_blank.metrics  # the properties are text for reading (AreaDistortion "3.2e-05 (...)")
     out["rreo"] = {
         "time_s": time.perf_counter() - t0,
         "elements": b.Elements,
         "iterations": b.Iterations,
-        "d_area": b.AreaDistortion,
-        "angle_distortion": b.AngleDistortion,
+        "d_area": m["d_area"],
+        "angle_distortion": m["angle_distortion"],
         "flipped": b.FlippedElements,
-        "area_ratio": b.Area2D.Value / b.Area3D.Value,
+        "area_ratio": m["area_2d"] / m["area_3d"],
     }
     (mesh,), _ = adapter.meshes_from_links(b.Source, deflection=deflection)
     eng = b.Proxy.blank(b)
