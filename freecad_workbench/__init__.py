@@ -58,7 +58,8 @@ def flatten_faces(obj, faces, *, recompute=True, name="FlatBlank", with_sketch=T
     Raises
     ------
     rreo_core.errors.RreoError
-        The engine's typed error when the recompute fails (the object is kept, marked invalid).
+        The engine's typed error when the recompute fails (the object is kept, its ``Status``
+        says why, and the same inputs are not solved again).
     """
     from . import feature
 

@@ -333,20 +333,19 @@ class FlatBlank:
     # ------------------------------------------------------------------ recompute
     def execute(self, obj):
         """Develop the faces (or reuse the cached result) and rebuild Shape, results and Sketch."""
+        from rreo_core.arcfit import fit_outlines
+
         self.last_error = None
         try:
             raw = self.solve(obj)
+            if obj.CacheKey != self._key or not obj.ResultData:
+                self._store(obj, raw)
+            shown = self.shown_blank(obj)
+            geometry = GEOMETRY_OF_MODE.get(str(obj.OutlineMode), "arcs")
+            fitted = fit_outlines(shown.outline, float(obj.OutlineTolerance), geometry)  # a too coarse tolerance
         except RreoError as exc:
             self._fail(obj, exc)
             return
-        if obj.CacheKey != self._key or not obj.ResultData:
-            self._store(obj, raw)
-        shown = self.shown_blank(obj)
-        tol = float(obj.OutlineTolerance)
-        geometry = GEOMETRY_OF_MODE.get(str(obj.OutlineMode), "arcs")
-        from rreo_core.arcfit import fit_outlines
-
-        fitted = fit_outlines(shown.outline, tol, geometry)
         obj.Shape = outline_shape(fitted)
         self._set_results(obj, shown)
         self._update_sketch(obj, fitted, shown)
