@@ -17,7 +17,9 @@ default tessellation: Flatten (create + first preview), OK (the panel applies it
 recomputes), edit + Cancel, a recompute of the untouched part, one parameter change, and
 save / reopen / DXF export.  It times each step and counts the solves (calls of
 ``rreo_core.cad.develop_cad_meshes``) of each; ``--repo`` runs another checkout (e.g. an
-older commit exported with ``git archive``) for a before/after comparison.
+older commit exported with ``git archive``) for a before/after comparison.  The table gives the
+CPU seconds of FreeCAD's process (wall seconds are in ``--json``: on a shared machine they
+measure the neighbours).
 """
 
 from __future__ import annotations
@@ -107,13 +109,16 @@ def apply_panel(b):
 
 
 def step(rows, name, fn):
-    before, t = solves[0], time.perf_counter()
+    if cfg["short"] and len(rows) >= 2:
+        return  # --short: Flatten and OK only
+    before, t, c = solves[0], time.perf_counter(), time.process_time()
     err = None
     try:
         fn()
     except Exception as exc:
         err = f"{type(exc).__name__}: {exc}"[:200]
-    rows.append(dict(action=name, seconds=time.perf_counter() - t, solves=solves[0] - before, error=err))
+    rows.append(dict(action=name, seconds=time.perf_counter() - t, cpu_s=time.process_time() - c,
+                     solves=solves[0] - before, error=err))
 
 
 out = []
@@ -123,6 +128,9 @@ for case in cfg["cases"]:
     rows = []
     step(rows, "flatten (first preview)", lambda: rw.flatten_faces(obj, case["faces"], name="Blank"))
     b = doc.getObject("Blank")
+    if b is None:
+        out.append(dict(case=case["name"], rows=rows, elements=0, warnings=[]))
+        continue
     step(rows, "OK", lambda: (apply_panel(b), rw.recompute_blank(b)))
 
     def edit_cancel():
@@ -168,7 +176,7 @@ def interaction_cases():
             dict(name="sphere cap R100 30 deg", kind="sphere", faces=["Face1"])]
 
 
-def run_interactions(repo=None) -> list:
+def run_interactions(repo=None, names=None, short=False) -> list:
     import peers
 
     exe = peers.freecadcmd_path()
@@ -180,7 +188,8 @@ def run_interactions(repo=None) -> list:
             fh.write(INTERACTIONS)
         res = os.path.join(d, "res.json")
         env = _env(repo)
-        env["RREO_BENCH_CFG"] = json.dumps(dict(cases=interaction_cases(), dir=d, result=res))
+        cases = [c for c in interaction_cases() if not names or c["name"].split()[0] in names or c["name"] in names]
+        env["RREO_BENCH_CFG"] = json.dumps(dict(cases=cases, dir=d, result=res, short=short))
         p = subprocess.run([exe, script], env=env, capture_output=True, text=True, timeout=7200)
         if not os.path.exists(res):
             return [dict(case="all", error=p.stderr[-1000:] or f"exit {p.returncode}")]
@@ -192,7 +201,7 @@ def interactions_markdown(runs) -> str:
     lines = ["| part | elements | " + " | ".join(r["action"] for r in runs[0]["rows"]) + " |",
              "|---|---|" + "---|" * len(runs[0]["rows"])]
     for r in runs:  # one row per part
-        cells = [f"{x['seconds']:.1f} s / {x['solves']}" + (" (error)" if x["error"] else "") for x in r["rows"]]
+        cells = [f"{x['cpu_s']:.1f} s / {x['solves']}" + (" (error)" if x["error"] else "") for x in r["rows"]]
         lines.append(f"| {r['case']} | {r['elements']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -264,9 +273,11 @@ def main(argv=None):
     p.add_argument("--interactions", action="store_true", help="replay the task panel's actions on real parts")
     p.add_argument("--repo", help="checkout to run (default: this one)")
     p.add_argument("--json", help="also write the raw interaction timings here")
+    p.add_argument("--cases", nargs="*", help="interaction cases by first word: flange nose cylinder sphere")
+    p.add_argument("--short", action="store_true", help="interactions: Flatten and OK only")
     a = p.parse_args(argv)
     if a.interactions:
-        runs = run_interactions(a.repo)
+        runs = run_interactions(a.repo, a.cases, a.short)
         if a.json:
             with open(a.json, "w") as fh:
                 json.dump(runs, fh, indent=1)

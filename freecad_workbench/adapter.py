@@ -74,10 +74,12 @@ TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
 # ----------------------------------------------------------------------------- pure arrays
 def subdivide(vertices, triangles, size):
-    """Split every triangle into k x k similar triangles so no edge exceeds ``size``.
+    """Split every triangle into k x k similar triangles so the typical edge is at most ``size``.
 
-    One global ``k = ceil(longest edge / size)`` keeps the mesh conforming (each edge is
-    split into k equal parts on both sides).  New nodes lie on the flat triangles: the
+    One global ``k = ceil(median edge / size)`` keeps the mesh conforming (each edge is
+    split into k equal parts on both sides).  The median, not the longest edge: a chord
+    tessellation has a few long slivers along flat directions, and splitting every triangle
+    until those are short multiplied the elements by hundreds.  New nodes lie on the flat triangles: the
     geometry stays the tessellation's (its accuracy is set by the chord deflection); only
     the solver's element size changes.
 
@@ -86,7 +88,7 @@ def subdivide(vertices, triangles, size):
     vertices : (n, 3) float
     triangles : (t, 3) int
     size : float
-        Target maximum edge length (mm); <= 0 returns the input.
+        Target edge length (mm) of the median edge; <= 0 returns the input.
 
     Returns
     -------
@@ -102,8 +104,8 @@ def subdivide(vertices, triangles, size):
     t = np.asarray(triangles, dtype=np.int64)
     if size is None or size <= 0 or len(t) == 0:
         return v, t
-    longest = np.linalg.norm(v[t[:, TRI_EDGES[:, 1]]] - v[t[:, TRI_EDGES[:, 0]]], axis=2).max()
-    k = int(np.ceil(longest / size - 1e-9))
+    typical = np.median(np.linalg.norm(v[t[:, TRI_EDGES[:, 1]]] - v[t[:, TRI_EDGES[:, 0]]], axis=2))
+    k = int(np.ceil(typical / size - 1e-9))
     if k <= 1:
         return v, t
     if len(t) * k * k > MAX_ELEMENTS:
