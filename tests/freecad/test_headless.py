@@ -197,6 +197,20 @@ class TestParametric(WorkbenchCase):
         arcs = [g for g in sk.Geometry if type(g).__name__ == "ArcOfCircle"]
         for g in arcs:  # one per corner
             self.assertAlmostEqual(g.Radius, 8.0, delta=1e-3)
+        # long outlines: unconstrained, then not in the Sketch at all (the Sketcher would take minutes)
+        from freecad_workbench import feature
+
+        limits = feature.MAX_CONSTRAINED_CURVES, feature.MAX_SKETCH_CURVES
+        try:
+            for constrained, most, curves, constraints in ((4, 10, 8, 0), (4, 6, 0, 0)):
+                feature.MAX_CONSTRAINED_CURVES, feature.MAX_SKETCH_CURVES = constrained, most
+                b.OutlineTolerance = b.OutlineTolerance.Value * 1.5  # a new outline for the Sketch
+                rw.recompute_blank(b)
+                self.assertEqual((len(b.Sketch.Geometry), len(b.Sketch.Constraints)), (curves, constraints))
+            self.assertIn("EMPTY", b.Sketch.Label2)
+            self.assertAlmostEqual(b.Shape.Area, exact, delta=1e-3)
+        finally:
+            feature.MAX_CONSTRAINED_CURVES, feature.MAX_SKETCH_CURVES = limits
 
     def test_save_reopen_recompute(self):
         c = self.cylinder(10.0, 20.0, 120.0)
