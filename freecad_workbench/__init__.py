@@ -58,7 +58,8 @@ def flatten_faces(obj, faces, *, recompute=True, name="FlatBlank", with_sketch=T
     Raises
     ------
     rreo_core.errors.RreoError
-        The engine's typed error when the recompute fails (the object is kept, marked invalid).
+        The engine's typed error when the recompute fails (the object is kept, its ``Status``
+        says why, and the same inputs are not solved again).
     """
     from . import feature
 
@@ -111,20 +112,23 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
     """
     from rreo_core.formats.dxf import write_dxf
 
+    from .feature import GEOMETRY_OF_MODE
+
     blanks = _blanks(blank_or_list)
-    engine = [b.Proxy.blank(b) for b in blanks]
+    engine = [b.Proxy.blank(b) for b in blanks]  # as shown: stored results, no solve
     tol = float(blanks[0].OutlineTolerance) if tolerance is None else float(tolerance)
+    geometry = GEOMETRY_OF_MODE.get(str(blanks[0].OutlineMode), "arcs")
     if len(engine) == 1:
         from rreo_core.formats.dxf import write_blank_dxf
 
-        return write_blank_dxf(path, engine[0], version=version, tolerance=tol)
+        return write_blank_dxf(path, engine[0], version=version, tolerance=tol, geometry=geometry)
     from rreo_core.layout import side_by_side
 
     offsets = side_by_side([eb.outline.bounds() for eb in engine], DXF_GAP_MM)
     outlines = [eb.outline.translated(off) for eb, off in zip(engine, offsets)]
     # several blanks in one file: each part labelled (layer MARK) so the cutter knows which is which
     labels = part_labels([b.Label for b in blanks], outlines)
-    return write_dxf(path, outlines, version=version, tolerance=tol, labels=labels)
+    return write_dxf(path, outlines, version=version, tolerance=tol, labels=labels, geometry=geometry)
 
 
 __all__ = ["flatten_faces", "export_dxf", "recompute_blank", "icon", "WORKBENCH_ICON"]
