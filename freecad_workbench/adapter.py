@@ -307,6 +307,21 @@ def selected_faces(shape, face_names):
     return faces
 
 
+def faces_of_solids(links) -> bool:
+    """True when every linked face belongs to a solid of its object (its outward normal then points
+    out of the material, which is what a sheet thickness with ``Side = auto`` needs)."""
+    if not links:
+        return False
+    for obj, subs in links:  # one iteration per linked object
+        solids = getattr(obj.Shape, "Solids", [])
+        if not solids:
+            return False
+        for face in selected_faces(obj.Shape, subs):  # one iteration per face
+            if not any(face.isSame(f) for sol in solids for f in sol.Faces):
+                return False
+    return True
+
+
 def _merged_links(links):
     """``{name: (obj, [face names])}`` of a link list, entries of the same object merged."""
     merged = {}

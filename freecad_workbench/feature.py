@@ -306,12 +306,17 @@ class FlatBlank:
         if blank is None:
             from rreo_core import cad
 
+            from . import adapter
+
             progress = SolverProgress(obj.Label, opts.max_iter)
             try:
                 with _Busy():
                     meshes, sources = self.meshes(obj, opts)
                     SOLVES += 1
-                    blank = cad.develop_cad_meshes(meshes, options=opts, sources=sources, progress=progress)
+                    # faces of a solid know their material side: a thickness with Side = auto uses it
+                    outward = opts.thickness is not None and adapter.faces_of_solids(obj.Source)
+                    blank = cad.develop_cad_meshes(meshes, options=opts, sources=sources, progress=progress,
+                                                   outward=outward)
             except Cancelled:
                 raise
             except RreoError as exc:

@@ -111,6 +111,22 @@ class TestDevelopable(WorkbenchCase):
             self.assertAlmostEqual(length, 2 * math.pi * 8.0, delta=EXACT_MM)
 
 
+class TestSheetThickness(WorkbenchCase):
+    def test_a_tube_wall_develops_its_neutral_surface_from_either_face(self):
+        """Faces of a solid know their material side: Side = auto, K 0.5, the mid-wall circumference."""
+        r_in, r_out, h = 20.0, 22.0, 30.0
+        tube = self.doc.addObject("Part::Feature", "Tube")
+        tube.Shape = Part.makeCylinder(r_out, h).cut(Part.makeCylinder(r_in, h))
+        self.doc.recompute()
+        faces = {round(f.Surface.Radius, 6): f"Face{i + 1}" for i, f in enumerate(tube.Shape.Faces)
+                 if hasattr(f.Surface, "Radius")}
+        for r in (r_in, r_out):  # the inner face, then the outer face
+            b = rw.flatten_faces(tube, [faces[r]], Deflection=DEFLECTION_MM, Thickness=r_out - r_in)
+            (w, length), _ = sorted_size(b.Shape)
+            self.assertAlmostEqual(w, h, delta=EXACT_MM)
+            self.assertAlmostEqual(length, 2 * math.pi * 0.5 * (r_in + r_out), delta=EXACT_MM)
+
+
 class TestDoublyCurved(WorkbenchCase):
     def test_spherical_cap_keeps_its_area_without_flips(self):
         s = self.doc.addObject("Part::Sphere", "Sphere")
