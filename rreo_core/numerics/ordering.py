@@ -3,12 +3,13 @@
 The stiffness graph of a surface mesh is a planar-like graph with coordinates (the solver
 passes the flat start, a planar embedding).  Cutting it recursively in half and numbering
 each cut (the separator) after both halves gives the O(n log n) fill of nested dissection
-(George 1973; the geometric variant of Miller, Teng, Thurston and Vavasis).  Here the cuts
-halve the bounding box's cells, always across their longest side, so a vertex's place in
-the dissection tree is a bit code of its coordinates and the whole ordering is a few
-vectorised passes, without a sort per level (a median split needs one).  Its fill is lower
-than that of CHOLMOD's AMD order on large meshes (the numbers are in benchmarks/RESULTS.md,
-"Facts behind the code").
+(George 1973; the geometric variant of Miller, Teng, Thurston and Vavasis).  Here each cut
+splits a cell at its median vertex across the longest side of the cell's bounding box, so
+both halves hold the same number of vertices on graded meshes too (an o-grid, a CAD
+tessellation refined at its edges); a vertex's place in the dissection tree is a bit code,
+and the whole ordering is one sort per level and a few vectorised passes.  Its fill is
+lower than that of CHOLMOD's AMD order on large meshes and does not depend on the input's
+vertex numbering (the numbers are in benchmarks/RESULTS.md).
 
 The separator of a cut is the set of vertices on the low side with a neighbour on the high
 side: removing it leaves no edge between the two halves.
@@ -27,9 +28,9 @@ MAX_LEVELS = 40
 def nested_dissection(xyz: np.ndarray, pairs: np.ndarray, leaf: int = LEAF_SIZE) -> np.ndarray:
     """Permutation ``perm`` (new position -> old vertex id) by geometric nested dissection.
 
-    The bounding box is cut in half ``depth`` times (about ``log2(n / leaf)``), each time
-    across the axis along which the cells are longest; a vertex's cell is a binary code
-    whose bits say on which side of each cut it lies.  A coupled pair first separated by
+    Every cell is cut at its median ``depth`` times (about ``log2(n / leaf)``), each time
+    across the longest side of its bounding box; a vertex's cell is a binary code whose
+    bits say on which side of each cut it lies.  A coupled pair first separated by
     the cut of level ``l`` (the leading bit in which their codes differ) puts its low-side
     vertex into the separator of level ``l`` (the coarsest such level wins).  The order is
     the post-order of this dissection tree: both halves of a cell, then its separator.
@@ -55,25 +56,7 @@ def nested_dissection(xyz: np.ndarray, pairs: np.ndarray, leaf: int = LEAF_SIZE)
     if n <= leaf:
         return np.arange(n, dtype=np.int64)
     depth = int(min(MAX_LEVELS, np.ceil(np.log2(n / leaf))))
-    lo = xyz.min(axis=0)
-    ext = xyz.max(axis=0) - lo
-    ext = np.where(ext > 0, ext, 0.0)
-    # the axis of every cut: always the one along which the cells are longest
-    cell = ext.copy()
-    axes = []
-    for _ in range(depth):  # over the levels (at most MAX_LEVELS)
-        a = int(np.argmax(cell))
-        axes.append(a)
-        cell[a] /= 2.0
-    bits = np.bincount(np.array(axes, dtype=np.int64), minlength=xyz.shape[1])
-    # integer cell coordinates per axis, then their bits interleaved in cut order
-    safe = np.where(ext > 0, ext, 1.0)
-    q = np.minimum(((xyz - lo) / safe * (2.0 ** bits)).astype(np.int64), (2 ** bits) - 1)
-    code = np.zeros(n, dtype=np.int64)
-    used = np.zeros(xyz.shape[1], dtype=np.int64)
-    for a in axes:  # over the levels
-        used[a] += 1
-        code = (code << 1) | ((q[:, a] >> (bits[a] - used[a])) & 1)
+    code = _median_codes(xyz, depth)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     ci, cj = code[pairs[:, 0]], code[pairs[:, 1]]
     differ = ci != cj
@@ -97,6 +80,36 @@ def nested_dissection(xyz: np.ndarray, pairs: np.ndarray, leaf: int = LEAF_SIZE)
     r1 = ((part + 1) << (depth - sep)) - 1
     key = 2 * r1 - _popcount(r1) + (depth - sep)
     return np.lexsort((np.arange(n), key)).astype(np.int64)
+
+
+def _median_codes(xyz: np.ndarray, depth: int) -> np.ndarray:
+    """(n,) int64 cell codes of ``depth`` median cuts, one bit per level, coarsest first.
+
+    At every level each cell is cut across the longest side of its own bounding box, at the
+    median vertex: both halves get the same number of vertices however the mesh is graded
+    (a cut at the middle of the box leaves the fine half with most of the vertices and
+    their fill).  The vertices are kept sorted by cell; one sort per level, vectorised
+    over all the cells of that level.
+    """
+    n = len(xyz)
+    order = np.arange(n)
+    code = np.zeros(n, dtype=np.int64)  # in the current order
+    ar = np.arange(n)
+    for _ in range(depth):  # over the levels (at most MAX_LEVELS)
+        x = xyz[order]
+        starts = np.flatnonzero(np.r_[True, code[1:] != code[:-1]])
+        seg = np.cumsum(np.r_[True, code[1:] != code[:-1]]) - 1
+        ext = np.maximum.reduceat(x, starts, axis=0) - np.minimum.reduceat(x, starts, axis=0)
+        key = x[ar, np.argmax(ext, axis=1)[seg]]
+        s = np.lexsort((key, code))  # within each cell, along its longest side
+        order, code, seg = order[s], code[s], seg[s]
+        key = key[s]
+        # at the median vertex, ties kept on one side: a cut along a grid line stays straight
+        med = key[starts + np.diff(np.r_[starts, n]) // 2]
+        code = 2 * code + (key >= med[seg])  # upper half: bit 1
+    out = np.empty(n, dtype=np.int64)
+    out[order] = code
+    return out
 
 
 def _popcount(x: np.ndarray) -> np.ndarray:
