@@ -266,12 +266,19 @@ def lscm(mesh: SurfaceMesh, loops=None) -> np.ndarray:
     return uv
 
 
-#: The orthogonal projection is used as a start only if every element keeps at least this
+#: The orthogonal projection is a valid start only if every element keeps at least this
 #: fraction of its 3D area in projection (no element close to standing on edge).
 PROJECTION_MIN_AREA_RATIO = 0.3
+#: ``init="auto"`` takes the projection only if every element keeps at least this fraction
+#: (tilted by at most about 45 degrees from the average plane).  A steeper wall must rotate
+#: by its tilt during the iteration, and its projected elements are shrunk across the
+#: slope: on the Machina flange (walls to 60 degrees) the projection start took 20
+#: iterations with 4 rejected steps, LSCM's start (rotations already right) 14 with none
+#: (benchmarks/RESULTS.md).
+AUTO_PROJECTION_MIN_AREA_RATIO = 0.7
 
 
-def projection(mesh: SurfaceMesh):
+def projection(mesh: SurfaceMesh, min_area_ratio: float = PROJECTION_MIN_AREA_RATIO):
     """Orthogonal projection on the plane of the average normal: a free start for height fields.
 
     Sheet-metal parts are mostly height fields over their average plane; then the
@@ -282,7 +289,7 @@ def projection(mesh: SurfaceMesh):
     uv : (n, 2) float
     ok : bool
         True when every element projects with positive orientation and keeps at least
-        :data:`PROJECTION_MIN_AREA_RATIO` of its area.
+        ``min_area_ratio`` of its area.
     """
     n = average_normal(mesh)
     e1, e2 = plane_basis(n)
@@ -295,5 +302,5 @@ def projection(mesh: SurfaceMesh):
         X, Y = uv[el, 0].T, uv[el, 1].T
         if name == "quad":  # every corner must stay convex (no bow-tie in projection)
             ok = ok and bool(np.all(fem.min_corner_cross(X, Y) > 0))
-        ok = ok and bool(np.all(fem.signed_area(X, Y) >= PROJECTION_MIN_AREA_RATIO * a3))
+        ok = ok and bool(np.all(fem.signed_area(X, Y) >= min_area_ratio * a3))
     return uv, ok

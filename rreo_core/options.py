@@ -203,7 +203,7 @@ class FlattenOptions:
     max_iter: int = option(300, "iteration cap", group="solver", kind="count", low=0,
                            freecad=_fc("MaxIterations", "App::PropertyInteger", "Solver"))
     init: str = option("auto", "initial map: lscm, floater (the paper's), projection (onto the average plane); "
-                       "auto = projection if free of folds, else LSCM, else Floater", group="solver", kind="choice",
+                       "auto = projection if free of folds and of walls steeper than about 45 degrees, else LSCM, else Floater", group="solver", kind="choice",
                        choices=("auto", "lscm", "floater", "projection"),
                        freecad=_fc("InitialMap", "App::PropertyEnumeration", "Solver"))
     mode: str = option("fast", "solver policy: fast, or paper (re-factorise K every iteration); same answer",

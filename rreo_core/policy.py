@@ -37,9 +37,13 @@ ANDERSON_START = 1.0
 #: ... or below this fraction of the part size (sqrt of its area), whichever is larger: on a
 #: fine mesh one edge length is a tiny deformation.
 ANDERSON_START_SIZE = 0.01
-#: fast: a step that grows by more than this factor is rejected (back to the best iterate,
-#: fresh K from the current elements).
+#: fast: a step that grows by more than this factor is rejected (back to the best iterate),
+#: unless K is fresh from the current elements (the paper's step).
 FAST_GROWTH = 1.2
+#: fast: after an Anderson extrapolation made the step grow, acceleration waits until the
+#: step is this fraction of the best step so far (an extrapolation of the first, nonlinear
+#: steps of a doubly curved part overshoots; a smaller step is closer to linear).
+ANDERSON_BACKOFF = 0.1
 #: fast: below this Poisson's ratio K is factorised on the registered rest shapes E'' (the
 #: shape the elements converge to: one factorisation usually suffices); at higher nu on
 #: the current elements, as the paper (the registered K makes the first steps overshoot at
@@ -119,10 +123,9 @@ class Policy:
     Attributes
     ----------
     mode : str
-        The policy in force: ``"fast"`` until a fallback, then ``"paper"``.
     factorizations : int
-    fallback_at : int or None
-        Iteration at which the fast policy fell back to the paper's.
+    retreats : int
+        Steps rejected (the iteration went back to its best iterate).
     """
 
     def __init__(self, mode: str, nu: float, h_rel: float, start):
@@ -131,10 +134,13 @@ class Policy:
         self.accelerate_below = max(ANDERSON_START * h_rel, ANDERSON_START_SIZE)
         self.anderson = Anderson(ANDERSON_MEMORY)
         self.factorizations = 0
-        self.fallback_at = None
+        self.retreats = 0
         self.age = 0  # plain steps taken with the current factor
         self.stale = True  # the next iteration factorises K
         self.fresh = False  # ... on the current elements (after a rejected step)
+        self.on = None  # the geometry of the factor in use
+        self.extrapolated = False  # the current iterate is an Anderson extrapolation
+        self.paper_phase = False  # the paper's policy until the step is the smallest so far
         self.best_step, self.best_P = np.inf, start
 
     def stiffness(self):
@@ -147,7 +153,8 @@ class Policy:
         return "current" if self.fresh else self.fast_on
 
     def factorised(self):
-        """Record a new factor of K."""
+        """Record a new factor of K (on the geometry :meth:`stiffness` returned)."""
+        self.on = self.stiffness()
         self.factorizations += 1
         self.age = 0
         self.stale = self.fresh = False
@@ -158,24 +165,40 @@ class Policy:
         rejected, else None (and ``P`` is kept if its step is the smallest so far).
 
         Only the fast policy rejects steps: one that grew by more than FAST_GROWTH, or is not
-        finite.  The paper policy keeps every step (the stopping rules judge it).
+        finite.  It goes back once per best iterate: a step that grows again before a better
+        iterate is found (or that a K fresh from the current elements made: the paper's own
+        step) is taken, and the paper's policy (a fresh K every iteration, plain steps) holds
+        until the step is the smallest so far; the stopping rules judge those steps.
         """
-        if self.mode == "fast" and (not np.isfinite(step) or step > FAST_GROWTH * prev):
-            if self.age <= 1:  # it grew right after a fresh K: the paper's policy from here
-                self.mode, self.fallback_at = "paper", it
+        grown = not np.isfinite(step) or step > FAST_GROWTH * prev
+        if self.mode == "fast" and grown and not self.paper_phase:
+            if self.extrapolated:  # the extrapolation overshot: same factor, later acceleration
+                self.accelerate_below = ANDERSON_BACKOFF * min(self.accelerate_below, self.best_step)
+                self.anderson.reset()
+                self.extrapolated = False
+                self.retreats += 1
+                return self.best_P
+            self.paper_phase = True
             self.stale = self.fresh = True
-            return self.best_P
+            if not (self.age == 0 and self.on == "current"):  # an older or registered K
+                self.retreats += 1
+                return self.best_P
         if step < self.best_step:
             self.best_step, self.best_P = step, P
+            self.paper_phase = False
         return None
 
     def advance(self, P, q, step: float, prev: float):
         """The next iterate after the accepted plain RR/EO step ``P + q`` (relative size ``step``)."""
-        if self.mode == "fast" and step < self.accelerate_below:
+        if self.mode == "fast" and not self.paper_phase and step < self.accelerate_below:
             P = self.anderson.mix(P, q)
+            self.extrapolated = bool(self.anderson.dF)
         else:
             P = P + q
+            self.extrapolated = False
         self.age += 1
+        if self.paper_phase:
+            self.stale = self.fresh = True
         if self.mode == "fast" and ((self.age >= 2 and step / prev > REFACTOR_RATIO) or self.age >= REFACTOR_EVERY):
             self.stale = True
         return P

@@ -10,7 +10,8 @@ of ``_run``, each step one call, for all elements of both blocks at once:
 3. **solve** ``K q = theta F_in`` (eq. 11) with the three rigid-body modes removed exactly
    (three DOFs pinned, then the rigid part of ``q`` projected out: no penalty);
 4. **update** ``P <- P + q``;
-5. **stop** when the step is small relative to the part size (or stalls, or diverges).
+5. **stop** when the undamped step ``q / theta`` is small relative to the part size (or
+   stalls, or diverges).
 
 Which ``K`` is factorised when, and how the update extrapolates, is the policy's
 (:mod:`rreo_core.policy`): ``mode="paper"`` re-assembles and re-factorises ``K`` from the
@@ -54,10 +55,11 @@ DIVERGE_GROWTH = 100.0
 #: Stop as stalled when the step has not halved for this many iterations (a converging
 #: run shrinks it by 0.3-0.7 per iteration; strongly non-developable input wanders).
 STALL_WINDOW = 40
-#: From this many vertices on (with CHOLMOD), K is assembled in the nested-dissection order
-#: of the flat positions (``rreo_core.numerics.ordering``) and factorised in that order instead of
-#: CHOLMOD's AMD, which leaves more fill in L on these 2D meshes (benchmarks/RESULTS.md: from
-#: about 1e4 elements on the reordering pays for itself).
+#: From this many vertices on, K is assembled in the nested-dissection order of the flat
+#: positions (``rreo_core.numerics.ordering``) and factorised in that order by every backend,
+#: instead of CHOLMOD's AMD or SuperLU's MMD, which leave more fill in L on these 2D meshes
+#: and depend on the input's vertex numbering (benchmarks/RESULTS.md: from about 1e4
+#: elements on the reordering pays for itself).
 ND_MIN_VERTICES = 2_000
 #: The local step runs in one thread per core (at most MAX_THREADS, RREO_THREADS in the
 #: environment overrides) when every thread gets at least this many elements of a block.
@@ -71,6 +73,10 @@ LOCAL_CHUNK = 16_384
 #: ... for ranges of at least this many elements (shorter ranges fit the cache anyway, and
 #: more, smaller numpy calls from two threads contend for the GIL).
 LOCAL_CHUNK_MIN_RANGE = 8 * LOCAL_CHUNK
+#: theta outside this range is warned about: the paper uses 0.6-0.8; 1 is the undamped step
+#: (the fast mode's default would be as good); below 0.5 every iteration does less than half
+#: of its step and the run slows in proportion.
+THETA_SENSIBLE = (0.5, 1.0)
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
 
@@ -141,8 +147,9 @@ def flatten(
         Poisson's ratio, ``0 <= nu < 1``: the dial between angle preservation (0, equal to
         ARAP) and area preservation (towards 1).  0.3 is sheet steel.
     tol : float
-        Stop when the RMS nodal step divided by the part size (square root of its area) is below ``tol``
-        (scale-free: the same part in metres or millimetres takes the same steps).
+        Stop when the RMS nodal step, undamped (divided by ``theta``), divided by the part size
+        (square root of its area) is below ``tol`` (scale-free: the same part in metres or
+        millimetres takes the same steps).
     max_iter : int
         Iteration cap.
     init : {"auto", "lscm", "floater", "projection"}
@@ -383,7 +390,7 @@ class _Solver:
         """The K pattern, in nested-dissection order of the flat positions ``P`` when large."""
         blocks = [b["el"] for b in self.blocks]
         pairs, local_pairs = self.mesh.node_pairs  # from the edge table: no sort of element pairs
-        if self.n >= ND_MIN_VERTICES and linalg.backend_name() == "cholmod":
+        if self.n >= ND_MIN_VERTICES:
             t = time.perf_counter()
             self.perm = ordering.nested_dissection(P, pairs)
             self.inv = np.empty_like(self.perm)
@@ -582,7 +589,8 @@ def _initial_map(mesh: SurfaceMesh, init: str, loops, S, warnings):
     elif init == "floater":
         P, used = initial.floater(mesh, loops), "floater"
     else:
-        P, ok = initial.projection(mesh) if init in ("auto", "projection") else (None, False)
+        least = initial.AUTO_PROJECTION_MIN_AREA_RATIO if init == "auto" else initial.PROJECTION_MIN_AREA_RATIO
+        P, ok = initial.projection(mesh, least) if init in ("auto", "projection") else (None, False)
         used = "projection"
         if not ok:
             if init == "projection":
@@ -609,6 +617,10 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     """Algorithm 1 on a connected mesh: start, then register, forces, solve, update, stop."""
     theta, tol, max_iter = opts["theta"], opts["tol"], opts["max_iter"]
     warnings = []
+    if not THETA_SENSIBLE[0] <= theta <= THETA_SENSIBLE[1]:
+        warnings.append(f"theta = {theta:g} is outside {THETA_SENSIBLE[0]:g}-{THETA_SENSIBLE[1]:g}: each step moves "
+                        f"only theta of the way, so the run takes about 1/theta times the iterations "
+                        f"(the paper uses 0.6-0.8)")
     size = float(np.sqrt(mesh.area()))  # the stopping rule's length: intrinsic part size
     h_rel = float(np.mean(metrics.edge_lengths(mesh.vertices, mesh.edge_table[0]))) / size
     t = time.perf_counter()
@@ -630,7 +642,9 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
             factor = S.factor(ks, pins, P)
             policy.factorised()
         q = S.step(factor, pins, theta * F, P)  # eq. 11
-        step = float(np.sqrt(np.mean(q**2)) / size)
+        # judged undamped (the step of theta = 1): a strong damping does not make a large
+        # residual look converged
+        step = float(np.sqrt(np.mean(q**2)) / (theta * size))
         prev = history[-1] if history else np.inf
         it += 1
         history.append(step)
@@ -658,8 +672,8 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     met["self_intersections"] = _boundary_crossings(P, loops)
     strains = metrics.element_strains(mesh, P, S.rest)
     options = dict(opts, init=used_init)
-    if policy.fallback_at is not None:
-        options["fast_fallback_at"] = policy.fallback_at
+    if policy.retreats:
+        options["fast_retreats"] = policy.retreats
     return FlatResult(
         uv=P,
         iterations=it,

@@ -28,7 +28,7 @@ def test_paper_policy_factorises_the_current_k_every_iteration_and_takes_plain_s
         assert pol.retreat(it, 2.0 ** it, 1.0, P) is None  # a growing step is the stopping rule's business
         P2 = pol.advance(P, q, 1e-9, 1e-9)
         assert np.array_equal(P2, P + q)
-    assert pol.factorizations == 5 and pol.fallback_at is None
+    assert pol.factorizations == 5 and pol.retreats == 0
 
 
 @pytest.mark.parametrize("nu,geometry", [(0.0, "registered"), (0.3, "registered"), (0.5, "current"), (0.9, "current")])
@@ -64,9 +64,10 @@ def test_refactor_rule_fires_when_the_step_stops_shrinking():
     assert pol.stiffness() is None
 
 
-def test_a_growing_step_returns_to_the_best_iterate_then_falls_back_to_the_paper_policy():
+def test_a_step_grown_with_an_old_factor_goes_back_and_refactorises_on_the_current_elements():
     P0 = _P(seed=2)
     pol = Policy("fast", 0.3, H_REL, P0)
+    assert pol.stiffness() == "registered"
     pol.factorised()
     P1 = P0 + 0.1
     assert pol.retreat(1, 1.0, np.inf, P0) is None
@@ -75,17 +76,52 @@ def test_a_growing_step_returns_to_the_best_iterate_then_falls_back_to_the_paper
     best = P
     P = pol.advance(P, np.full_like(P, 0.01), 0.5, 1.0)
     grown = 2.0 * policy.FAST_GROWTH  # grew by more than FAST_GROWTH after a factor of age 2
-    back = pol.retreat(3, grown * 0.5, 0.5, P)
-    assert back is best
-    assert pol.mode == "fast" and pol.fallback_at is None
+    assert pol.retreat(3, grown * 0.5, 0.5, P) is best
+    assert pol.retreats == 1
     assert pol.stiffness() == "current"  # a fresh K on the current elements, not E''
     pol.factorised()
-    back = pol.retreat(4, 10.0, 0.5, best)  # grew again right after the fresh K
-    assert back is best
-    assert pol.mode == "paper" and pol.fallback_at == 4
-    assert pol.stiffness() == "current"
+    # growing again before a better iterate: taken, with the paper's policy (a fresh K per
+    # iteration) until the step is the smallest so far; no going back and forth
+    assert pol.retreat(4, 10.0, 0.5, best) is None
+    assert pol.mode == "fast" and pol.retreats == 1
+    P = pol.advance(best, np.full_like(P, 0.01), 10.0, 0.5)
+    prev = 10.0
+    for it, step in enumerate([3.0, 1.0, 0.3, 0.1], start=5):
+        assert pol.stiffness() == ("current" if prev >= 0.5 else None)
+        if prev >= 0.5:
+            pol.factorised()
+        assert pol.retreat(it, step, prev, P) is None
+        P = pol.advance(P, np.zeros_like(P), step, prev)
+        prev = step
+    # the steps contract below the best (0.5) again: the factor is kept from there on
+    assert pol.stiffness() is None
+    assert pol.factorizations == 5 and pol.retreats == 1
+
+
+def test_an_overshooting_extrapolation_goes_back_with_the_same_factor_and_accelerates_later():
+    P = _P(n=50, seed=7)
+    pol = Policy("fast", 0.3, H_REL, P)
     pol.factorised()
-    assert pol.stiffness() == "current"  # the paper's policy from here on
+    small = 0.5 * pol.accelerate_below
+    rng = np.random.default_rng(8)
+    steps = [small, 0.5 * small]
+    for it, step in enumerate(steps, start=1):
+        assert pol.retreat(it, step, np.inf if it == 1 else steps[0], P) is None
+        P = pol.advance(P, 1e-3 * rng.normal(size=P.shape), step, np.inf if it == 1 else steps[0])
+    assert pol.extrapolated  # two residuals: the second iterate is extrapolated
+    best = pol.best_P
+    assert pol.retreat(3, 10 * small, 0.5 * small, P) is best
+    assert pol.stiffness() is None  # the factor was not the cause: kept
+    assert pol.accelerate_below == pytest.approx(policy.ANDERSON_BACKOFF * 0.5 * small)
+    q = 1e-3 * rng.normal(size=P.shape)
+    assert np.array_equal(pol.advance(best, q, 0.5 * small, 0.5 * small), best + q)  # plain until smaller
+
+
+def test_a_non_finite_step_of_a_fresh_current_factor_is_left_to_the_stopping_rule():
+    P0 = _P()
+    pol = Policy("fast", 0.9, H_REL, P0)  # nu = 0.9: K on the current elements
+    pol.factorised()
+    assert pol.retreat(1, float("nan"), np.inf, P0) is None  # the paper's step: it diverged
 
 
 def test_a_non_finite_first_step_returns_to_the_start():
@@ -171,19 +207,21 @@ def test_refactor_rule_fires_in_a_run_and_keeps_the_fixed_point():
     f = flatten(mesh, nu=0.9)
     p = flatten(mesh, nu=0.9, mode="paper")
     assert f.converged and p.converged
-    assert "fast_fallback_at" not in f.options
+    assert "fast_retreats" not in f.options
     assert 2 <= f.factorizations < p.factorizations
     err, _ = procrustes_error(f.uv, p.uv)
     assert err < 1e-6 * 100
 
 
-def test_a_growing_step_triggers_the_fallback_and_the_development_stays_exact():
-    """On the all-triangle cylinder the first fast step overshoots (the step grows): the run
-    goes back, falls back to the paper's policy and still finds the exact development."""
+def test_a_growing_step_goes_back_and_the_development_stays_exact():
+    """On the all-triangle cylinder from its projection (the walls tilt to 57 degrees) the
+    fast steps overshoot (the step grows): the run goes back to its best iterate with a
+    fresh K and still finds the exact development."""
     mesh, exact = cylinder_patch("tri")
-    r = flatten(mesh)
+    r = flatten(mesh, init="projection")
     assert r.converged
-    assert r.options.get("fast_fallback_at") is not None
+    assert r.options.get("fast_retreats", 0) >= 1
     assert max(np.array(r.history[1:]) / np.array(r.history[:-1])) > policy.FAST_GROWTH  # it did grow
+    assert r.factorizations < r.iterations
     err, _ = procrustes_error(r.uv, exact)
     assert err / 100 < 1e-6

@@ -321,3 +321,80 @@ def test_one_definition_of_a_flipped_element_for_metrics_and_certificate():
     assert r.converged and r.metrics["flipped"] == 0
     assert not metrics.flipped_elements(dart, r.uv).any()
     assert certify(dart, r.uv, outline(dart, r.uv)).checks["no_flipped_elements"][0]
+
+
+def _available_backends():
+    import importlib.util
+
+    have = {"cholmod": importlib.util.find_spec("sksparse") is not None,
+            "cvxopt": importlib.util.find_spec("cvxopt") is not None, "superlu": True}
+    return [pytest.param(b, marks=pytest.mark.skipif(not have[b], reason=f"{b} is not installed")) for b in have]
+
+
+@pytest.mark.parametrize("backend", _available_backends())
+@pytest.mark.parametrize("ordering", ["amd", "natural"])
+def test_every_backend_solves_an_spd_system_in_either_ordering(monkeypatch, backend, ordering):
+    import scipy.sparse as sp
+
+    from rreo_core.numerics import linalg
+
+    monkeypatch.setenv(linalg.BACKEND_ENV, backend)
+    assert linalg.backend_name() == backend
+    rng = np.random.default_rng(3)
+    n = 300
+    B = sp.random(n, n, density=0.02, random_state=4)
+    A = (B @ B.T + sp.identity(n)).tocsr()  # SPD, unsymmetric pattern of B
+    x = rng.normal(size=n)
+    solve = linalg.factorize_spd(A, ordering=ordering)
+    assert np.abs(solve(A @ x) - x).max() < 1e-9
+    X = rng.normal(size=(n, 2))  # several right-hand sides at once
+    assert np.abs(solve(A @ X) - X).max() < 1e-9
+    # an indefinite matrix is not refused: the LU with pivoting takes it
+    C = (A - 3.0 * sp.identity(n)).tocsr()
+    assert np.abs(linalg.factorize_spd(C, ordering=ordering)(C @ x) - x).max() < 1e-6
+
+
+@pytest.mark.parametrize("backend", _available_backends())
+def test_every_backend_gives_the_same_blank_in_the_nested_dissection_order(monkeypatch, backend):
+    """Above ND_MIN_VERTICES every backend factorises K in the solver's own order, also a
+    randomly renumbered copy: the same iterations and blank as SuperLU in MMD order."""
+    from rreo_core import solver
+    from rreo_core.mesh import SurfaceMesh
+    from rreo_core.numerics import linalg
+
+    mesh = spherical_cap(n=40)
+    assert mesh.n_vertices >= solver.ND_MIN_VERTICES
+    perm = np.random.default_rng(9).permutation(mesh.n_vertices)
+    inv = np.argsort(perm)
+    renum = SurfaceMesh(mesh.vertices[perm], triangles=inv[mesh.triangles][::-1])
+    monkeypatch.setenv(linalg.BACKEND_ENV, "superlu")
+    monkeypatch.setattr(solver, "ND_MIN_VERTICES", 10**12)
+    ref = flatten(mesh)
+    monkeypatch.setattr(solver, "ND_MIN_VERTICES", 2_000)
+    monkeypatch.setenv(linalg.BACKEND_ENV, backend)
+    for m, back in ((mesh, np.arange(mesh.n_vertices)), (renum, inv)):
+        r = flatten(m)
+        assert "ordering" in r.timings
+        assert r.converged and abs(r.iterations - ref.iterations) <= 1
+        err, _ = procrustes_error(r.uv[back], ref.uv)  # the pins follow the numbering
+        assert err < 1e-7 * 140
+
+
+def test_convergence_is_judged_on_the_undamped_step():
+    """A heavily damped run does not look converged: its steps are theta times the RR/EO
+    step, the test divides them out.  The paper's plain steps with theta = 1e-6 barely move
+    and are not converged; the fast mode's Anderson extrapolation undoes the damping and
+    does converge, to the blank of theta = 0.7 (and of theta = 1)."""
+    mesh = spherical_cap(n=12)
+    a = flatten(mesh, theta=0.7)
+    assert a.converged and not any("theta" in w for w in a.warnings)
+    plain = flatten(mesh, theta=1e-6, max_iter=30, mode="paper")
+    assert not plain.converged and plain.iterations == 30
+    assert any("theta = 1e-06 is outside" in w for w in plain.warnings)
+    # the recorded step is the undamped one: the first step does not depend on theta
+    assert plain.history[0] == pytest.approx(flatten(mesh, theta=0.7, max_iter=1, mode="paper").history[0], rel=1e-6)
+    for theta in (1e-6, 1.0):
+        r = flatten(mesh, theta=theta)
+        assert r.converged
+        err, _ = procrustes_error(r.uv, a.uv)
+        assert err < 1e-6 * 140
