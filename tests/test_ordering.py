@@ -48,6 +48,23 @@ def test_separators_come_last_the_top_cut_splits_the_grid():
     assert below.max() < above.min() or above.max() < below.min()  # one half, then the other
 
 
+def test_the_cuts_halve_a_graded_mesh_by_vertex_count():
+    """On a grid graded towards one side (x = t^3) the top cut still leaves as many vertices
+    on each side: it is at the median vertex column, not at the middle of the bounding box
+    (where 79 % of the vertices would be on one side)."""
+    n = 64
+    xy, pairs = _grid_graph(n)
+    xy = xy.copy()
+    xy[:, 0] = 2 * n * (xy[:, 0] / n) ** 3  # the long, graded side: the top cut is a column
+    p = nested_dissection(xy, pairs)
+    top = p[-(n + 1):]
+    assert np.ptp(xy[top, 0]) == 0
+    col = xy[top[0], 0]
+    others = np.setdiff1d(np.arange(len(xy)), top)
+    assert abs(np.mean(xy[others, 0] < col) - 0.5) < 0.02
+    assert col < 0.3 * n  # far left of the middle of the box, 64
+
+
 @pytest.mark.skipif(linalg.backend_name() != "cholmod", reason="needs scikit-sparse (CHOLMOD) for nnz(L)")
 def test_less_fill_than_amd_on_a_grid_laplacian():
     from sksparse.cholmod import cholesky
@@ -75,5 +92,5 @@ def test_solver_gives_the_same_blank_with_and_without_the_ordering(monkeypatch, 
     assert abs(a.iterations - b.iterations) <= 1
     scale = np.sqrt(mesh.area())
     assert np.max(np.abs(a.uv - b.uv)) < 1e-7 * scale
-    assert ("ordering" in a.timings) == (linalg.backend_name() == "cholmod")
+    assert "ordering" in a.timings  # every backend factorises in that order
     assert "ordering" not in b.timings
