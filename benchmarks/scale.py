@@ -378,6 +378,7 @@ def main(argv=None):
                    help="an install to run rreo under (repeatable); default: full=this interpreter")
     p.add_argument("--quick", action="store_true", help="--sizes 1e4 --repeat 1 --real '' --no-renumbered")
     p.add_argument("--json-out", metavar="FILE", help="also write the raw results as JSON")
+    p.add_argument("--md-out", metavar="FILE", help="also write the table after every mesh")
     a = p.parse_args(argv)
     if a.child:
         print(json.dumps(child(json.loads(a.child))))
@@ -400,6 +401,9 @@ def main(argv=None):
                 row["runs"]["arap"].append(r)
                 B.log(f"{label} round {rnd + 1} ARAP: {r.get('error') or B.fmt_time(r['time_s'])}")
             rows.append(row)
+            if a.md_out:  # the table so far: a long run shows its rows as they come
+                with open(a.md_out, "w") as fh:
+                    fh.write(report(rows, [n for n, _ in installs], a) + "\n")
     if a.json_out:
         with open(a.json_out, "w") as fh:
             json.dump(rows, fh, indent=1)

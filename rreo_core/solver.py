@@ -73,9 +73,9 @@ LOCAL_CHUNK = 16_384
 #: ... for ranges of at least this many elements (shorter ranges fit the cache anyway, and
 #: more, smaller numpy calls from two threads contend for the GIL).
 LOCAL_CHUNK_MIN_RANGE = 8 * LOCAL_CHUNK
-#: theta outside this range is warned about: the paper uses 0.6-0.8; 1 is the undamped step
-#: (the fast mode's default would be as good); below 0.5 every iteration does less than half
-#: of its step and the run slows in proportion.
+#: theta outside this range is warned about: the paper uses 0.6-0.8 and 1 is the undamped
+#: step; below 0.5 every plain iteration does less than half of its step and the run slows
+#: in proportion.
 THETA_SENSIBLE = (0.5, 1.0)
 #: Gap between separate patches laid side by side, relative to the larger patch size.
 PATCH_GAP_REL = 0.05
@@ -98,7 +98,7 @@ class FlatResult:
     area_strain, major_strain, minor_strain : (m,) float
         Per element (triangles first, then quads).
     history : list of float
-        Relative step size of every iteration.
+        Relative step size of every iteration, undamped (divided by theta).
     time_s : float
     warnings : list of str
     options : dict
