@@ -350,7 +350,7 @@ def build_meshes(args, tmp):
     for n in parse_sizes(args.sizes):
         for surface in args.surfaces.split(","):
             for kind in args.kinds.split(","):
-                add(f"{surface} {kind} ~{n:.0e}", make_mesh(surface, kind, n))
+                add(f"{surface} {kind} ~{n:.2g}", make_mesh(surface, kind, n))
     for name in [s for s in args.real.split(",") if s]:
         try:
             add(name, real_mesh(name, args.data))
