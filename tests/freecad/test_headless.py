@@ -179,7 +179,8 @@ class TestParametric(WorkbenchCase):
             b = rw.flatten_faces(src, faces, Deflection=0.05, OutlineMode=mode, name="B" + mode)
             sk = b.Sketch
             self.assertNotIn(sk, b.OutList)  # an output, not an input of the blank
-            kinds = [type(g).__name__ for g in sk.Geometry]
+            # the outline; construction geometry (marks: bend lines, hole centres) aside
+            kinds = [type(g).__name__ for i, g in enumerate(sk.Geometry) if not sk.getConstruction(i)]
             self.assertTrue(set(kinds) <= {"LineSegment", "ArcOfCircle", "Circle"}, kinds)
             joined = [k for k in sk.Constraints if k.Type in ("Coincident", "Tangent")]
             self.assertEqual(len(joined), len(kinds) - kinds.count("Circle"))  # every joint, once
