@@ -16,6 +16,10 @@ commands (for :func:`export_dxf`).
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
+
 from .common import ICON_DIR, WORKBENCH_ICON, icon, part_labels, recompute_blank  # noqa: F401
 
 #: Gap between blanks written to one DXF file, in mm.
@@ -128,7 +132,12 @@ def export_dxf(blank_or_list, path, *, version="R2000", tolerance=None):
     outlines = [eb.outline.translated(off) for eb, off in zip(engine, offsets)]
     # several blanks in one file: each part labelled (layer MARK) so the cutter knows which is which
     labels = part_labels([b.Label for b in blanks], outlines)
-    return write_dxf(path, outlines, version=version, tolerance=tol, labels=labels, geometry=geometry)
+    # each blank's marks (bend lines, points, the lips of cuts) moved with it
+    from rreo_core.formats.dxf import cut_marks
+
+    marks = [dataclasses.replace(m, points=m.points + np.asarray(off, dtype=float))
+             for eb, off in zip(engine, offsets) for m in list(eb.marks) + cut_marks(eb)]
+    return write_dxf(path, outlines, version=version, tolerance=tol, labels=labels, geometry=geometry, marks=marks)
 
 
 __all__ = ["flatten_faces", "export_dxf", "recompute_blank", "icon", "WORKBENCH_ICON"]

@@ -108,3 +108,21 @@ class MarksCase(unittest.TestCase):
         msp = ezdxf.readfile(path).modelspace()
         self.assertEqual(len([e for e in msp if e.dxf.layer == "BEND"]), 2)
         self.assertEqual(len(msp.query("POINT")), 1)
+        # the workbench's export: one blank as above, two blanks side by side with their marks moved along
+        import freecad_workbench as rw
+
+        rw.export_dxf(blank, path)
+        msp = ezdxf.readfile(path).modelspace()
+        self.assertEqual(len([e for e in msp if e.dxf.layer == "BEND"]), 2)
+        other = feature.create([(part, names)], doc=self.doc)
+        self.doc.recompute()
+        rw.export_dxf([blank, other], path)
+        msp = ezdxf.readfile(path).modelspace()
+        bends = [e for e in msp if e.dxf.layer == "BEND"]
+        self.assertEqual(len(bends), 4)
+        self.assertEqual(len(msp.query("POINT")), 2)
+        outer = [e for e in msp if e.dxf.layer == "CUT_OUTER"]
+        xs = sorted(min(p[0] for p in e.get_points("xy")) for e in outer)
+        # two bend lines left of the second blank's outline, two right of its start
+        first = [e for e in bends if max(p[0] for p in e.get_points("xy")) < xs[-1]]
+        self.assertEqual(len(first), 2)
