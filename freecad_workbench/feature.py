@@ -434,7 +434,7 @@ class FlatBlank:
         place = App.Placement(obj.Placement)
         place.move(App.Vector(0, 0, lift))
         key = (f"{self._key} {obj.OutlineTolerance.Value!r} {obj.OutlineMode} {obj.AlignDirection!r} "
-               f"{[(m.kind, m.source, len(m.points)) for m in blank.marks]!r}")
+               f"{[(m.kind, m.source, len(m.points)) for m in blank.marks]!r} {len(blank.info.get('cuts', ()))}")
         if key == obj.SketchKey:
             if not np.allclose(sk.Placement.toMatrix().A, place.toMatrix().A, rtol=0, atol=1e-12):
                 sk.Placement = place
@@ -461,7 +461,10 @@ class FlatBlank:
         fill_sketch(sk, fitted if n <= MAX_SKETCH_CURVES else [], constrain=n <= MAX_CONSTRAINED_CURVES)
         from . import marks
 
-        marks.draw_in_sketch(sk, blank.marks)  # construction geometry: bend lines, marks, points
+        from rreo_core.formats.dxf import cut_marks
+
+        # construction geometry: bend lines, marks, points, and the lips of cuts
+        marks.draw_in_sketch(sk, list(blank.marks) + cut_marks(blank))
         obj.SketchKey = key
         obj.SketchDigest = sketch_digest(sk)
 

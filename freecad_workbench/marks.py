@@ -173,9 +173,14 @@ def draw_in_sketch(sketch, marks):
     """Add the marks to the (already filled) sketch as construction geometry."""
     import Part
 
+    from rreo_core.outline import DEFAULT_TOLERANCE_MM, simplify_open
+
     geo = []
     for m in marks:  # one per mark
-        p = [App.Vector(float(x), float(y), 0.0) for x, y in m.points]
+        pts = np.asarray(m.points, dtype=float)
+        if len(pts) > 2 and not m.closed:  # the Sketcher is slow with many segments: as the DXF does
+            pts = pts[simplify_open(pts, DEFAULT_TOLERANCE_MM)]
+        p = [App.Vector(float(x), float(y), 0.0) for x, y in pts]
         if len(p) == 1:
             geo.append(Part.Point(p[0]))
             continue
