@@ -33,7 +33,13 @@ import tempfile
 import numpy as np
 
 # shared with the headless CAD path: the same defaults, cut, seam rule and weld
-from rreo_core.cad.defaults import WELD_RELATIVE_TOLERANCE, default_deflection
+from rreo_core.cad.defaults import (
+    DEFAULT_MAX_ELEMENTS,
+    TRIAL_DEFLECTION_FACTOR,
+    WELD_RELATIVE_TOLERANCE,
+    capped_deflection,
+    default_deflection,
+)
 from rreo_core.cad.faces import CURVATURE_SAMPLES
 from rreo_core.cad.seams import SEAM_MODES, cut_along_edges, cut_seams_of_face, needs_curvature
 from rreo_core.errors import CadError
@@ -356,7 +362,7 @@ def source_digest(links) -> str:
     return h.hexdigest()
 
 
-def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None):
+def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None, max_elements=DEFAULT_MAX_ELEMENTS):
     """Tessellate named faces of one shape into one welded, oriented, seam-cut triangle mesh.
 
     Parameters
@@ -374,6 +380,9 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None
         Target element size (mm): without ``deflection``, the deflection whose chords are
         about this long on the most curved face or edge (:func:`deflection_for_size`), so a
         large size coarsens the default tessellation.
+    max_elements : int
+        Element cap of the default deflection (the option contract's ``max_elements``): a trial
+        tessellation predicts the count, as in :func:`rreo_core.cad.mesh_faces`.
 
     Returns
     -------
@@ -397,6 +406,12 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None
     defl = default_deflection(diag) if not deflection else float(deflection)
     if size and not deflection:
         defl = deflection_for_size(faces, float(size), defl)
+    elif not deflection:  # the default: coarsened where it would exceed the element cap
+        trial = defl * TRIAL_DEFLECTION_FACTOR
+        probe = Part.makeCompound([f.copy(True, False) for f in faces])  # its mesh is thrown away
+        probe.tessellate(trial)
+        n_trial = sum(len(f.tessellate(trial)[1]) for f in probe.Faces)
+        defl = capped_deflection(defl, max(n_trial, 1), trial, max_elements)
     comp.tessellate(defl)  # one BRepMesh call for all faces: shared edges conform
     verts, tris, groups = [], [], []
     offset = 0
@@ -470,7 +485,8 @@ def _quad_meshes(shape, face_names, size, deflection, seams="auto"):
     return meshes
 
 
-def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seams="auto"):
+def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seams="auto",
+                      max_elements=DEFAULT_MAX_ELEMENTS):
     """One SurfaceMesh per linked object from a ``PropertyLinkSubList`` value.
 
     Parameters
@@ -485,6 +501,8 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
         Chord deflection in mm, 0 for the default.
     seams : {"auto", "cut", "weld"}
         Seam cutting, as :func:`tessellate_faces` (and ``rreo_core.cad.mesh_faces``).
+    max_elements : int
+        Element cap of the default tessellation (:func:`tessellate_faces`).
 
     Returns
     -------
@@ -506,7 +524,7 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
             continue
         if element != "Triangles":
             raise CadError(f"ElementType must be 'Triangles' or 'Quads', got {element!r}")
-        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams, size=size or None)
+        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams, size=size or None, max_elements=max_elements)
         v, t = subdivide(v, t, size)
         meshes.append(SurfaceMesh(v, t))
         sources.append(label)

@@ -276,7 +276,8 @@ class FlatBlank:
         o = options or self.options(obj)
         element = {f.name: prop for f, prop in freecad_fields()}["element"].to_property(o.element)  # "Triangles"
         return adapter.meshes_from_links(obj.Source, element=element, size=o.size or 0.0,
-                                         deflection=o.linear_deflection or 0.0, seams=o.seams)
+                                         deflection=o.linear_deflection or 0.0, seams=o.mesh_kwargs()["seams"],
+                                         max_elements=o.max_elements)
 
     def _stored(self, obj, key):
         """The result stored in the document for ``key``, or None."""

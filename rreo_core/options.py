@@ -248,7 +248,7 @@ class FlattenOptions:
                         freecad=_fc("Seams", "App::PropertyEnumeration", "Mesh"))
     max_elements: int = option(200_000, "element cap of the default CAD tessellation: a coarser chord deflection "
                                "is chosen above it (an explicit --linear-deflection is not capped)", group="mesh",
-                               kind="count", low=1)
+                               kind="count", low=1, freecad=_fc("MaxElements", "App::PropertyInteger", "Mesh"))
     # input: rreo_core.blank.develop
     units: str = option("mm", "length unit of a mesh file's coordinates; CAD files carry their own units",
                         group="input", kind="choice", choices=tuple(sorted(UNITS)), cadquery=False)

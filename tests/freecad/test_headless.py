@@ -111,6 +111,19 @@ class TestDevelopable(WorkbenchCase):
             self.assertAlmostEqual(length, 2 * math.pi * 8.0, delta=EXACT_MM)
 
 
+class TestDefaultTessellation(WorkbenchCase):
+    def test_the_element_cap_coarsens_the_default_tessellation(self):
+        """MaxElements (the contract's max_elements) caps the default mesh, as on the command line."""
+        c = self.cylinder(10.0, 20.0, 120.0)
+        full = rw.flatten_faces(c, ["Face1"], name="Full")
+        capped = rw.flatten_faces(c, ["Face1"], MaxElements=max(200, full.Elements // 4), name="Capped")
+        self.assertLess(capped.Elements, 0.5 * full.Elements)
+        self.assertLess(capped.Elements, 1.5 * max(200, full.Elements // 4))
+        (w, length), _ = sorted_size(capped.Shape)  # still the exact development of the cylinder
+        self.assertAlmostEqual(w, 20.0, delta=EXACT_MM)
+        self.assertAlmostEqual(length, 10.0 * math.radians(120.0), delta=EXACT_MM)
+
+
 class TestSheetThickness(WorkbenchCase):
     def test_a_tube_wall_develops_its_neutral_surface_from_either_face(self):
         """Faces of a solid know their material side: Side = auto, K 0.5, the mid-wall circumference."""
