@@ -131,6 +131,29 @@ def test_meshing_in_a_worker_gives_the_same_mesh_and_stops_on_cancel():
     assert multiprocessing.active_children() == []  # the worker is gone
 
 
+@needs_files
+def test_gmsh_in_a_worker_gives_the_same_mesh_and_stops_on_cancel():
+    import multiprocessing
+
+    pytest.importorskip("gmsh", reason="gmsh is not installed: the quad mesher is optional")
+    from rreo_core.cad.quadmesh import gmsh_mesh
+    from rreo_core.cad.shapes import get_faces
+    from rreo_core.cad.worker import run_in_worker
+    from rreo_core.errors import Cancelled
+
+    _, faces = get_faces(cad.load_shape(NOSE), [1])
+    here = gmsh_mesh(faces, size=20.0, recombine=True)
+    there = run_in_worker(gmsh_mesh, faces, size=20.0, recombine=True)
+    for a, b in zip(here[:7], there[:7]):  # vertices, triangles, quads, faces of each, face pairs, seams
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    seen = []
+    with pytest.raises(Cancelled, match="meshing was cancelled"):
+        # fine enough to mesh for minutes; the first poll cancels it
+        run_in_worker(gmsh_mesh, faces, size=0.05, recombine=True, on_wait=lambda s: seen.append(s) or True)
+    assert len(seen) == 1
+    assert multiprocessing.active_children() == []  # the worker is gone
+
+
 def test_readme_init_projection_is_accepted_by_the_cli(tmp_path):
     import json
 

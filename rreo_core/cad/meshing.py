@@ -168,7 +168,7 @@ def mesh_faces(
         ``linear_deflection`` is not capped but is still refused when it would not fit in
         memory (:class:`rreo_core.errors.MemoryLimitError`).
     worker : bool
-        Run OCC's mesher in a forked worker process (:func:`.occmesh.tessellate_in_worker`), so
+        Run OCC's mesher (or gmsh) in a forked worker process (:func:`.worker.run_in_worker`), so
         that Ctrl-C or ``on_wait`` stop it within 0.1 s (the command line does).
     on_wait : callable, optional
         ``on_wait(elapsed_s) -> bool`` while a worker meshes (progress); True cancels
@@ -226,7 +226,13 @@ def mesh_faces(
         "seams": seams,
     }
     if element == "quad" or size is not None:
-        vertices, triangles, quads, tri_face, quad_face, edge_faces, seam_edges, ginfo = gmsh_mesh(
+        if worker:  # gmsh has no interrupt Python reaches mid-mesh: a forked worker stops at once
+            from .worker import run_in_worker
+
+            gm = functools.partial(run_in_worker, gmsh_mesh, on_wait=on_wait, what="meshing with gmsh")
+        else:
+            gm = gmsh_mesh
+        vertices, triangles, quads, tri_face, quad_face, edge_faces, seam_edges, ginfo = gm(
             fcs, size=size, diagonal=diag, recombine=(element == "quad")
         )
         info.update(ginfo)

@@ -11,11 +11,10 @@ again once it has checked the welded surface.
 from __future__ import annotations
 
 import logging
-import time
 
 import numpy as np
 
-from ..errors import CadError, Cancelled, MemoryLimitError
+from ..errors import CadError
 from ..weld import drop_collapsed, weld_points
 from .defaults import INTERIOR_DEFLECTION_FACTOR, coincident_tolerance
 from .seams import polyline_edges, unique_edges
@@ -182,19 +181,10 @@ def tessellate(faces, linear_deflection, angular_deflection, parallel=True):
     return w.mean(nodes), triangles, tri_face[kept], sorted(edge_faces), unique_edges(seam_edges)
 
 
-#: How often (s) the caller's process looks at a meshing worker: Ctrl-C and a cancel callback act
-#: within this time (BRepMesh itself has no interrupt that Python can reach: OCP offers no
-#: constructible Message_ProgressIndicator).
-WORKER_POLL_S = 0.1
-
-
 def tessellate_in_worker(faces, linear_deflection, angular_deflection, *, on_wait=None):
-    """:func:`tessellate` in a forked worker process, so that meshing can be stopped at once.
-
-    The caller's process waits on a pipe in steps of :data:`WORKER_POLL_S`: Ctrl-C
-    (``KeyboardInterrupt``), SIGTERM or a cancel from ``on_wait`` kill the worker and return
-    within that time, however long OCC's BRepMesh would still run.  The worker meshes without
-    OCC's thread pool (a forked process has only the forking thread).
+    """:func:`tessellate` in a forked worker process (:func:`.worker.run_in_worker`), so that
+    meshing can be stopped at once; the worker meshes without OCC's thread pool (a forked process
+    has only the forking thread).
 
     Parameters
     ----------
@@ -216,46 +206,7 @@ def tessellate_in_worker(faces, linear_deflection, angular_deflection, *, on_wai
     CadError
         As :func:`tessellate`, raised in the worker and passed on.
     """
-    import multiprocessing
+    from .worker import run_in_worker
 
-    if multiprocessing.current_process().daemon:
-        # a batch's worker may not have children; its own parent stops it at once
-        return tessellate(faces, linear_deflection, angular_deflection)
-    ctx = multiprocessing.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-
-    def work():  # in the worker: the faces are the parent's, inherited by fork
-        try:
-            out = ("ok", tessellate(faces, linear_deflection, angular_deflection, parallel=False))
-        except BaseException as exc:  # every failure goes back to the caller, typed
-            out = ("error", exc)
-        send.send(out)
-
-    proc = ctx.Process(target=work, daemon=True)
-    t0 = time.monotonic()
-    proc.start()
-    send.close()
-    try:
-        while not recv.poll(WORKER_POLL_S):
-            if not proc.is_alive() and not recv.poll(0):
-                break
-            if on_wait is not None and on_wait(time.monotonic() - t0):
-                raise Cancelled("meshing was cancelled")
-        try:
-            status, value = recv.recv()
-        except EOFError:
-            proc.join()
-            if proc.exitcode is not None and proc.exitcode < 0:
-                raise MemoryLimitError(
-                    f"not enough memory for meshing at {linear_deflection:g} mm: the mesher was killed "
-                    f"(signal {-proc.exitcode}); use --linear-deflection or --size (a coarser tessellation)"
-                ) from None
-            raise CadError(f"OpenCASCADE's mesher stopped without an answer (exit status {proc.exitcode})") from None
-    finally:
-        recv.close()
-        if proc.is_alive():
-            proc.kill()
-        proc.join()
-    if status == "error":
-        raise value
-    return value
+    return run_in_worker(tessellate, faces, linear_deflection, angular_deflection, on_wait=on_wait,
+                         what=f"meshing at {linear_deflection:g} mm", worker_kwargs={"parallel": False})
