@@ -529,6 +529,13 @@ def test_cad_topology_error_names_faces_edges_and_a_position(capsys, tmp_path):
     assert ef.FindFromIndex(k).Size() == 3 and face_map(shape).Extent() == 3
     code, err = run(capsys, "flatten", step, "--faces", "1,3", "-o", tmp_path / "two.dxf", "--quiet")
     assert code == 0, err  # two of the faces are a valid selection
+    # the CadQuery API says it in the same terms
+    import rreo_core.cad.cadquery as rc
+    from rreo_core.errors import CadError
+
+    with pytest.raises(CadError, match="all meet at Edge") as info:
+        rc.flatten_faces(step)
+    assert "vertices" not in str(info.value)
 
 
 @pytest.mark.parametrize("name, text", [

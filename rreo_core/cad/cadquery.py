@@ -20,9 +20,10 @@ import numpy as np
 
 from ..arcfit import fit_outlines
 from ..blank import Blank
-from ..errors import CadError
+from ..errors import CadError, MeshError
 from ..options import FlattenOptions, cadquery_keywords
 from ..outline import DEFAULT_TOLERANCE_MM
+from .faces import in_cad_terms
 from .meshing import develop_cad_meshes, mesh_faces
 from .shapes import face_map, load_shape, parse_face_list
 
@@ -286,8 +287,11 @@ def flatten_faces(shape, faces=None, *, marks="auto", options: FlattenOptions | 
     meshes, info = mesh_faces(topo, numbers, **opts.mesh_kwargs(), **opts.sheet_kwargs())
     sources = [f"faces {','.join(str(n) for n in g)}" for g in info["groups"]]
     repair = False if opts.repair is None else opts.repair  # CAD meshes: see develop_cad_meshes
-    blank = develop_cad_meshes(meshes, options=opts, repair=repair, sources=sources, progress=progress,
-                               neutral=info.pop("sheet", None))
+    try:
+        blank = develop_cad_meshes(meshes, options=opts, repair=repair, sources=sources, progress=progress,
+                                   neutral=info.pop("sheet", None))
+    except MeshError as exc:  # say it in faces and edges, not mesh vertex ids
+        raise (in_cad_terms(exc, topo, numbers) or exc) from None
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})
     out.info = dict(out.info)
     out.info.update(
