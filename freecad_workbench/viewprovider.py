@@ -1,4 +1,4 @@
-"""View provider of FlatBlank: icon, Sketch as a child, edit panel, optional strain colour map."""
+"""View provider of FlatBlank: icon, Sketch as a child, edit panel, optional strain colour map, marks."""
 
 from __future__ import annotations
 
@@ -44,6 +44,34 @@ def strain_legend(limit):
     return f"area strain: blue {-100 * limit:.3g} % (shrunk) - white 0 - red +{100 * limit:.3g} % (stretched)"
 
 
+#: Colours of the marks drawn on the blank (RGB 0-1): bend lines blue, the lips of cuts orange,
+#: other marks (feature edges, the user's curves, hole centres) green, as the DXF's layers part them.
+MARK_COLOURS = {"bend": (0.1, 0.3, 0.95), "cut": (0.95, 0.45, 0.0)}
+OTHER_MARK_COLOUR = (0.0, 0.6, 0.2)
+#: Marks lie this fraction of the blank's diagonal above it (above the strain map, below the Sketch).
+MARK_LIFT_FRACTION = 8e-4
+
+
+def mark_lines(marks, lift):
+    """The marks as coin data: ``(points (n, 3), vertices per line, colour per line)`` of the
+    polylines, and ``(points (k, 3), colour per point)`` of the point marks."""
+    lines = [m for m in marks if len(m.points) > 1]
+    dots = [m for m in marks if len(m.points) == 1]
+
+    def colour(m):
+        return MARK_COLOURS.get(m.kind, OTHER_MARK_COLOUR)
+
+    def lifted(p):
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        return np.column_stack([p, np.full(len(p), lift)])
+
+    closed = [np.vstack([m.points, m.points[:1]]) if m.closed else m.points for m in lines]
+    pts = lifted(np.vstack(closed)) if closed else np.zeros((0, 3))
+    counts = [len(c) for c in closed]
+    dot_pts = lifted(np.vstack([m.points for m in dots])) if dots else np.zeros((0, 3))
+    return (pts, counts, [colour(m) for m in lines]), (dot_pts, [colour(m) for m in dots])
+
+
 class ViewProviderFlatBlank:
     def __init__(self, vobj):
         vobj.Proxy = self
@@ -69,6 +97,9 @@ class ViewProviderFlatBlank:
         self.switch = coin.SoSwitch()
         self.switch.whichChild = -1
         vobj.RootNode.addChild(self.switch)
+        self.marks_switch = coin.SoSwitch()
+        self.marks_switch.whichChild = -1
+        vobj.RootNode.addChild(self.marks_switch)
 
     def getIcon(self):
         return icon("FlatBlank")
@@ -80,6 +111,46 @@ class ViewProviderFlatBlank:
     def updateData(self, obj, prop):
         if prop == "Shape":
             self.update_strain(obj.ViewObject)
+            self.update_marks(obj.ViewObject)
+
+    def update_marks(self, vobj):
+        """Draw the blank's marks and the lips of its cuts over it, coloured by kind."""
+        from pivy import coin
+
+        from rreo_core.formats.dxf import cut_marks
+
+        sw = getattr(self, "marks_switch", None)
+        if sw is None:
+            return
+        sw.removeAllChildren()
+        proxy = vobj.Object.Proxy
+        blank = proxy.loaded(vobj.Object) if hasattr(proxy, "loaded") else None
+        marks = [] if blank is None else list(blank.marks) + cut_marks(blank)
+        if not marks:
+            sw.whichChild = -1
+            return
+        x0, y0, x1, y1 = blank.outline.bounds()
+        (pts, counts, colours), (dots, dot_colours) = mark_lines(marks, MARK_LIFT_FRACTION * float(np.hypot(x1 - x0, y1 - y0)))
+        sep = coin.SoSeparator()
+        style = coin.SoDrawStyle()
+        style.lineWidth, style.pointSize = 2.0, 6.0
+        sep.addChild(style)
+        for p, n, c, shape in ((pts, counts, colours, coin.SoLineSet()), (dots, None, dot_colours, coin.SoPointSet())):
+            if not len(p):
+                continue
+            coords = coin.SoCoordinate3()
+            coords.point.setValues(0, len(p), p.tolist())
+            mat = coin.SoMaterial()
+            mat.diffuseColor.setValues(0, len(c), [list(x) for x in c])
+            mat.emissiveColor.setValues(0, len(c), [list(x) for x in c])  # seen unlit, from any side
+            bind = coin.SoMaterialBinding()
+            bind.value = coin.SoMaterialBinding.PER_PART if n is not None else coin.SoMaterialBinding.PER_VERTEX
+            if n is not None:
+                shape.numVertices.setValues(0, len(n), [int(k) for k in n])
+            for node in (coords, mat, bind, shape):
+                sep.addChild(node)
+        sw.addChild(sep)
+        sw.whichChild = 0
 
     def onChanged(self, vobj, prop):
         if prop in ("StrainColors", "StrainLimit"):

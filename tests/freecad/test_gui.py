@@ -37,7 +37,11 @@ def close_next_modal(seen, answer=None):
         seen.append({"class": type(w).__name__, "text": w.text() if hasattr(w, "text") else "",
                      "folder": w.directory().absolutePath() if hasattr(w, "directory") else None})
         if answer and isinstance(w, QtGui.QFileDialog):
+            w.setDirectory(os.path.dirname(answer))
             w.selectFile(answer)
+            edit = w.findChild(QtGui.QLineEdit)  # Qt's own dialog: what a user types is the name field
+            if edit is not None:
+                edit.setText(os.path.basename(answer))
             w.accept()
         else:
             w.reject()
@@ -199,3 +203,41 @@ class TestExport(GuiCase):
             self.assertEqual(common.dialog_folder(other), self.tmp)  # remembered as FreeCAD's last folder
         finally:
             App.closeDocument(other.Name)
+
+
+class TestMarksOnTheBlank(GuiCase):
+    def test_bend_lines_and_the_hole_centre_are_drawn_over_the_blank_in_their_colours(self):
+        import Part
+
+        from freecad_workbench import feature
+        from freecad_workbench.viewprovider import MARK_COLOURS, OTHER_MARK_COLOUR
+
+        box = Part.makeBox(100, 60, 40)
+        edge = next(e for e in box.Edges if abs(e.BoundBox.ZMin - 40) < 1e-9 and abs(e.BoundBox.YMin - 60) < 1e-9)
+        shape = box.makeFillet(10, [edge]).cut(Part.makeCylinder(4, 100, App.Vector(30, 25, -10)))
+        part = self.doc.addObject("Part::Feature", "Bent")
+        part.Shape = shape
+        self.doc.recompute()
+        names = [f"Face{i + 1}" for i, f in enumerate(shape.Faces)
+                 if (f.Surface.TypeId == "Part::GeomCylinder" and abs(f.Surface.Radius - 10) < 1e-9)
+                 or (f.Surface.TypeId == "Part::GeomPlane"
+                     and (abs(f.CenterOfMass.z - 40) < 1e-6 or abs(f.CenterOfMass.y - 60) < 1e-6))]
+        blank = feature.create([(part, names)], doc=self.doc)
+        self.doc.recompute()
+        vp = blank.ViewObject.Proxy
+        self.assertEqual(vp.marks_switch.whichChild.getValue(), 0)
+        sep = vp.marks_switch.getChild(0)
+        kinds = sorted(m.kind for m in blank.Proxy.loaded(blank).marks)
+        self.assertEqual(kinds, ["bend", "bend", "point"])
+        nodes = [sep.getChild(i) for i in range(sep.getNumChildren())]
+        lines = [n for n in nodes if n.getTypeId().getName() == "LineSet"]
+        points = [n for n in nodes if n.getTypeId().getName() == "PointSet"]
+        self.assertEqual(len(lines), 1)
+        self.assertEqual(len(points), 1)
+        self.assertEqual(lines[0].numVertices.getNum(), 2)  # the two bend lines
+        mats = [n for n in nodes if n.getTypeId().getName() == "Material"]
+        bend = [tuple(round(c, 3) for c in mats[0].diffuseColor[i].getValue()) for i in range(2)]
+        self.assertEqual(bend, [tuple(round(c, 3) for c in MARK_COLOURS["bend"])] * 2)
+        dot = tuple(round(c, 3) for c in mats[1].diffuseColor[0].getValue())
+        self.assertEqual(dot, tuple(round(c, 3) for c in OTHER_MARK_COLOUR))
+
