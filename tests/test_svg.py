@@ -124,7 +124,7 @@ def test_svg_has_mm_size_groups_and_the_outline_within_tolerance(tmp_path):
     assert vb[2:] == pytest.approx([w, h])
     # y up: the viewBox spans -ymax .. -ymin, and the drawing lies inside it
     assert vb[0] <= 0 and vb[0] + vb[2] >= W and vb[1] <= -H and vb[1] + vb[3] >= 0
-    assert set(loops) == {"CUT_OUTER", "CUT_INNER", "MARK"} and loops["MARK"] == []
+    assert set(loops) == {"CUT_OUTER", "CUT_INNER", "BEND", "MARK"} and loops["MARK"] == loops["BEND"] == []
     for g in root.findall("s:g", NS):
         assert g.get("fill") == "none" and g.get("stroke")
     ((kind_o, outer),) = loops["CUT_OUTER"]
@@ -200,3 +200,27 @@ def test_cli_writes_svg_for_an_svg_output_name_and_refuses_other_endings(tmp_pat
     assert main(["flatten", str(inp), "-o", str(tmp_path / "blank.txt")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and ".svg" in err[0]
+
+
+def test_marks_go_to_their_groups_as_in_the_dxf(tmp_path):
+    """Bend lines in group BEND, other marks as open polylines and points as small circles in MARK."""
+    from rreo_core.formats.svg import POINT_MARK_MM
+    from rreo_core.marks import Mark
+
+    sq = Loop(np.array([[0.0, 0], [100, 0], [100, 50], [0, 50]]), np.arange(4), True)
+    bend = Mark("bend", np.array([[30.0, 0], [30.0, 50]]), 0, "edge 3 (faces 1, 2)")
+    # a straight scribe line sampled densely: simplified to its two ends within the tolerance
+    scribe = Mark("mark", np.column_stack([np.linspace(10, 90, 50), np.full(50, 25.0)]), 0, "marks[0]")
+    centre = Mark("point", np.array([[70.0, 10.0]]), 0, "hole of face 2")
+    path = tmp_path / "m.svg"
+    write_svg(path, Outline((sq,)), marks=[bend, scribe, centre])
+    root = ET.parse(path).getroot()
+    ns = {"s": "http://www.w3.org/2000/svg"}
+    g = {e.get("id"): e for e in root.findall("s:g", ns)}
+    (bl,) = g["BEND"].findall("s:polyline", ns)
+    assert [tuple(map(float, p.split(","))) for p in bl.get("points").split()] == [(30.0, -0.0), (30.0, -50.0)]
+    (sl,) = g["MARK"].findall("s:polyline", ns)
+    assert [tuple(map(float, p.split(","))) for p in sl.get("points").split()] == [(10.0, -25.0), (90.0, -25.0)]
+    (c,) = g["MARK"].findall("s:circle", ns)
+    assert (float(c.get("cx")), float(c.get("cy")), float(c.get("r"))) == (70.0, -10.0, POINT_MARK_MM)
+    assert g["BEND"].get("stroke") != g["MARK"].get("stroke")

@@ -9,8 +9,9 @@ Conventions:
 * one ``<path>`` per loop (``M``, ``L``, ``A`` commands, closed by ``Z``) and a loop that is a
   circle as ``<circle>``, from :func:`rreo_core.arcfit.fit_outlines`; ``geometry="polyline"``
   writes the dense loops as straight chords instead;
-* groups with ids ``CUT_OUTER`` (outer contours), ``CUT_INNER`` (holes) and ``MARK`` (empty,
-  reserved for markings), stroke only (``fill="none"``), like the DXF layers;
+* groups with ids ``CUT_OUTER`` (outer contours), ``CUT_INNER`` (holes), ``BEND`` (bend lines) and
+  ``MARK`` (other marks as open ``<polyline>``, points as small ``<circle>``, the lips of cuts),
+  stroke only (``fill="none"``), like the DXF layers;
 * written atomically (temporary file in the same folder, then rename).
 """
 
@@ -20,9 +21,10 @@ import math
 import os
 from xml.sax.saxutils import escape
 
+import numpy as np
 
 from .atomic import check_output_path, write_text_atomic
-from .dxf import LAYER_INNER, LAYER_MARK, LAYER_OUTER, geometry_bounds, loop_summary, written_summary
+from .dxf import LAYER_BEND, LAYER_INNER, LAYER_MARK, LAYER_OUTER, cut_marks, geometry_bounds, loop_summary, written_summary
 from ..arcfit import GEOMETRIES, fit_outlines
 from ..errors import InputError, OutputError
 from ..outline import DEFAULT_TOLERANCE_MM
@@ -32,7 +34,9 @@ MARGIN_MM = 1.0
 #: Stroke width (mm): thin, the cutter follows the path, not the stroke.
 STROKE_MM = 0.1
 #: Stroke colours of the groups (the DXF's ACI 7 black, 1 red, 3 green).
-STROKES = {LAYER_OUTER: "#000000", LAYER_INNER: "#ff0000", LAYER_MARK: "#00a000"}
+STROKES = {LAYER_OUTER: "#000000", LAYER_INNER: "#ff0000", LAYER_BEND: "#0000ff", LAYER_MARK: "#00a000"}
+#: Radius (mm) of the small circle that marks a point (a hole centre).
+POINT_MARK_MM = 0.5
 #: Decimal places written (mm): 1e-6 mm is far below any tolerance.
 DIGITS = 6
 
@@ -65,7 +69,7 @@ def loop_path(fl) -> str:
     return " ".join(parts)
 
 
-def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs") -> dict:
+def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs", marks=()) -> dict:
     """Write the blank's loops to an SVG file in millimetres, atomically.
 
     Parameters
@@ -78,6 +82,9 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
         Largest deviation of the written geometry from the dense loops (mm).
     geometry : {"arcs", "polyline"}
         Lines, arcs and circles (default) or straight chords.
+    marks : sequence of Mark, optional
+        :class:`rreo_core.marks.Mark`: kind ``"bend"`` in group ``BEND``, the others in ``MARK``
+        (polylines simplified within ``tolerance``; a point as a circle of ``POINT_MARK_MM``).
 
     Returns
     -------
@@ -120,6 +127,19 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
         else:
             groups[layer].append(f'<path d="{loop_path(fl)}"/>')
         loops.append(loop_summary(fl, layer))
+    groups[LAYER_BEND], groups[LAYER_MARK] = [], []
+    for m in marks or ():  # one per mark: bend lines, other marks, points
+        from ..outline import simplify_open
+
+        pts = np.asarray(m.points, dtype=float).reshape(-1, 2)
+        layer = LAYER_BEND if m.kind == "bend" else LAYER_MARK
+        if len(pts) == 1:
+            groups[layer].append(f'<circle cx="{_num(pts[0, 0])}" cy="{_num(-pts[0, 1])}" r="{_num(POINT_MARK_MM)}"/>')
+            continue
+        if not getattr(m, "closed", False):
+            pts = pts[simplify_open(pts, tolerance)]
+        tag = "polygon" if getattr(m, "closed", False) else "polyline"
+        groups[layer].append(f'<{tag} points="{" ".join(f"{_num(x)},{_num(-y)}" for x, y in pts)}"/>')
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         # the viewBox's top is -ymax: y is written flipped
@@ -127,7 +147,7 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
         f'viewBox="{_num(x0)} {_num(-(y0 + h))} {_num(w)} {_num(h)}">',
         f"<title>{escape(os.path.basename(os.fspath(path)))}</title>",
     ]
-    for layer in (LAYER_OUTER, LAYER_INNER, LAYER_MARK):
+    for layer in (LAYER_OUTER, LAYER_INNER, LAYER_BEND, LAYER_MARK):
         lines.append(f'<g id="{layer}" fill="none" stroke="{STROKES[layer]}" stroke-width="{_num(STROKE_MM)}">')
         lines += groups.get(layer, [])
         lines.append("</g>")
@@ -139,7 +159,9 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
     return dict(written_summary(path, tolerance, geometry, loops, lo, hi), width=float(w), height=float(h))
 
 
-def write_blank_svg(path, blank, *, tolerance=0.01, geometry="arcs"):
-    """Write a :class:`rreo_core.blank.Blank`'s parts to an SVG in mm, see :func:`write_svg`."""
-    return write_svg(path, [p.outline for p in blank.parts], tolerance=tolerance, geometry=geometry)
+def write_blank_svg(path, blank, *, tolerance=0.01, geometry="arcs", marks=True):
+    """Write a :class:`rreo_core.blank.Blank`'s parts to an SVG in mm, see :func:`write_svg`;
+    ``marks=True`` writes ``blank.marks`` and the lips of its cuts, as the DXF writer does."""
+    return write_svg(path, [p.outline for p in blank.parts], tolerance=tolerance, geometry=geometry,
+                     marks=(list(getattr(blank, "marks", ())) + cut_marks(blank)) if marks else ())
 
