@@ -4,7 +4,7 @@ An input that does not fit must be refused with a sentence naming the setting to
 end in the kernel's OOM killer after many minutes or in SuperLU's "malloc fails ... gstrf was
 called with invalid arguments".  :func:`check_memory` compares an estimate (bytes per element,
 measured with benchmarks/meshing.py and recorded in benchmarks/RESULTS.md) with the memory this
-process can still get (``MemAvailable`` of /proc/meminfo, a cgroup's limit when lower, or
+process can still get (``MemAvailable`` of /proc/meminfo, a cgroup's limit or ``RLIMIT_AS`` when lower, or
 ``os.sysconf`` physical pages); :func:`memory_guard` turns any allocation failure of a solver
 into the same typed error.
 """
@@ -34,7 +34,7 @@ ADVICE = "use --linear-deflection or --size (a coarser tessellation) or select f
 
 def available_bytes() -> int | None:
     """Bytes this process can still allocate: ``MemAvailable`` (Linux), lowered to the room left
-    under a cgroup v2 limit, else free physical pages; None when unknown."""
+    under a cgroup v2 limit and under ``RLIMIT_AS``, else free physical pages; None when unknown."""
     avail = None
     try:
         with open("/proc/meminfo") as fh:
@@ -49,10 +49,27 @@ def available_bytes() -> int | None:
             avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
         except (ValueError, OSError, AttributeError):
             avail = None
-    room = _cgroup_room()
-    if room is not None:
-        avail = room if avail is None else min(avail, room)
+    for room in (_cgroup_room(), _address_space_room()):  # the tighter of the limits that are set
+        if room is not None:
+            avail = room if avail is None else min(avail, room)
     return avail
+
+
+def _address_space_room():
+    """Bytes of address space left under this process's ``RLIMIT_AS`` (``ulimit -v``), None
+    without a limit: past it every allocation fails, and some (OpenBLAS's buffers inside a
+    sparse Cholesky) end the process instead of raising."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft == resource.RLIM_INFINITY:
+            return None
+        with open("/proc/self/statm") as fh:
+            size = int(fh.read().split()[0]) * resource.getpagesize()
+        return max(int(soft) - size, 0)
+    except (ImportError, OSError, ValueError, IndexError):
+        return None
 
 
 def _cgroup_room():
