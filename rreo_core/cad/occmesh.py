@@ -182,29 +182,10 @@ def tessellate(faces, linear_deflection, angular_deflection, parallel=True):
 
 
 def tessellate_in_worker(faces, linear_deflection, angular_deflection, *, on_wait=None):
-    """:func:`tessellate` in a forked worker process (:func:`.worker.run_in_worker`), so that
-    meshing can be stopped at once; the worker meshes without OCC's thread pool (a forked process
-    has only the forking thread).
-
-    Parameters
-    ----------
-    faces, linear_deflection, angular_deflection
-        As :func:`tessellate`.
-    on_wait : callable, optional
-        ``on_wait(elapsed_s) -> bool`` called at every poll (progress); True cancels.
-
-    Returns
-    -------
-    As :func:`tessellate`.
-
-    Raises
-    ------
-    Cancelled
-        ``on_wait`` returned True.
-    MemoryLimitError
-        The worker was killed by a signal (the kernel's OOM killer) before it answered.
-    CadError
-        As :func:`tessellate`, raised in the worker and passed on.
+    """:func:`tessellate` (same arguments and result) in a forked worker process
+    (:func:`.worker.run_in_worker`: ``on_wait``, Cancelled, MemoryLimitError, the worker's own
+    errors passed on), so that meshing can be stopped at once; the worker meshes without OCC's
+    thread pool (a forked process has only the forking thread).
     """
     from .worker import run_in_worker
 

@@ -316,22 +316,29 @@ def write_dxf(path, outlines, *, version="R2000", tolerance=DEFAULT_TOLERANCE_MM
                 marks=written_marks)
 
 
-def _add_marks(doc, msp, marks, version, tolerance):
-    """Draw marks on their layers; their summaries."""
+def mark_geometry(mark, tolerance):
+    """``(layer, points (k, 2), closed)`` of a mark as every blank writer draws it: bend lines on
+    ``BEND``, the rest on ``MARK``; a polyline simplified within ``tolerance``, a point as it is."""
     from ..outline import simplify_open
 
+    layer = LAYER_BEND if mark.kind == "bend" else LAYER_MARK
+    pts = np.asarray(mark.points, dtype=float).reshape(-1, 2)
+    if len(pts) > 1:
+        pts = pts[simplify_open(pts, tolerance)]
+    return layer, pts, bool(getattr(mark, "closed", False))
+
+
+def _add_marks(doc, msp, marks, version, tolerance):
+    """Draw marks on their layers; their summaries."""
     out = []
     for m in marks or ():  # one per mark
-        layer = LAYER_BEND if m.kind == "bend" else LAYER_MARK
+        layer, pts, closed = mark_geometry(m, tolerance)
         if layer == LAYER_BEND and LAYER_BEND not in doc.layers:
             doc.layers.add(LAYER_BEND, color=LAYER_BEND_COLOR)
-        pts = np.asarray(m.points, dtype=float).reshape(-1, 2)
-        closed = bool(getattr(m, "closed", False))
         if len(pts) == 1:
             msp.add_point((float(pts[0, 0]), float(pts[0, 1])), dxfattribs={"layer": layer})
         else:
-            keep = simplify_open(pts, tolerance)
-            pts = [(float(x), float(y)) for x, y in pts[keep]]
+            pts = [(float(x), float(y)) for x, y in pts]
             if version == "R12":
                 msp.add_polyline2d(pts, close=closed, dxfattribs={"layer": layer})
             else:

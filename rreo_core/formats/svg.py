@@ -21,10 +21,18 @@ import math
 import os
 from xml.sax.saxutils import escape
 
-import numpy as np
-
 from .atomic import check_output_path, write_text_atomic
-from .dxf import LAYER_BEND, LAYER_INNER, LAYER_MARK, LAYER_OUTER, cut_marks, geometry_bounds, loop_summary, written_summary
+from .dxf import (
+    LAYER_BEND,
+    LAYER_INNER,
+    LAYER_MARK,
+    LAYER_OUTER,
+    cut_marks,
+    geometry_bounds,
+    loop_summary,
+    mark_geometry,
+    written_summary,
+)
 from ..arcfit import GEOMETRIES, fit_outlines
 from ..errors import InputError, OutputError
 from ..outline import DEFAULT_TOLERANCE_MM
@@ -128,17 +136,12 @@ def write_svg(path, outlines, *, tolerance=DEFAULT_TOLERANCE_MM, geometry="arcs"
             groups[layer].append(f'<path d="{loop_path(fl)}"/>')
         loops.append(loop_summary(fl, layer))
     groups[LAYER_BEND], groups[LAYER_MARK] = [], []
-    for m in marks or ():  # one per mark: bend lines, other marks, points
-        from ..outline import simplify_open
-
-        pts = np.asarray(m.points, dtype=float).reshape(-1, 2)
-        layer = LAYER_BEND if m.kind == "bend" else LAYER_MARK
+    for m in marks or ():  # one per mark: bend lines, other marks, points (as the DXF draws them)
+        layer, pts, closed = mark_geometry(m, tolerance)
         if len(pts) == 1:
             groups[layer].append(f'<circle cx="{_num(pts[0, 0])}" cy="{_num(-pts[0, 1])}" r="{_num(POINT_MARK_MM)}"/>')
             continue
-        if not getattr(m, "closed", False):
-            pts = pts[simplify_open(pts, tolerance)]
-        tag = "polygon" if getattr(m, "closed", False) else "polyline"
+        tag = "polygon" if closed else "polyline"
         groups[layer].append(f'<{tag} points="{" ".join(f"{_num(x)},{_num(-y)}" for x, y in pts)}"/>')
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
