@@ -113,18 +113,25 @@ class ViewProviderFlatBlank:
             self.update_strain(obj.ViewObject)
             self.update_marks(obj.ViewObject)
 
+    def _cleared(self, vobj, name):
+        """The overlay switch ``name`` emptied (None before ``attach``) and the blank as shown
+        from the last recompute (None when none is cached: the overlays never solve)."""
+        sw = getattr(self, name, None)
+        if sw is None:
+            return None, None
+        sw.removeAllChildren()
+        proxy = vobj.Object.Proxy
+        return sw, (proxy.loaded(vobj.Object) if hasattr(proxy, "loaded") else None)
+
     def update_marks(self, vobj):
         """Draw the blank's marks and the lips of its cuts over it, coloured by kind."""
         from pivy import coin
 
         from rreo_core.formats.dxf import cut_marks
 
-        sw = getattr(self, "marks_switch", None)
+        sw, blank = self._cleared(vobj, "marks_switch")
         if sw is None:
             return
-        sw.removeAllChildren()
-        proxy = vobj.Object.Proxy
-        blank = proxy.loaded(vobj.Object) if hasattr(proxy, "loaded") else None
         marks = [] if blank is None else list(blank.marks) + cut_marks(blank)
         if not marks:
             sw.whichChild = -1
@@ -160,12 +167,9 @@ class ViewProviderFlatBlank:
         """Rebuild the strain map from the last recompute (hidden when none is cached)."""
         from pivy import coin
 
-        sw = getattr(self, "switch", None)
+        sw, blank = self._cleared(vobj, "switch")
         if sw is None:
             return
-        sw.removeAllChildren()
-        proxy = vobj.Object.Proxy
-        blank = proxy.loaded(vobj.Object) if hasattr(proxy, "loaded") else None
         if not getattr(vobj, "StrainColors", False) or blank is None:
             sw.whichChild = -1
             return
