@@ -606,22 +606,20 @@ def run_batch(inputs, outdir, *, flatten, options: dict, defaults: dict, jobs=No
                 rows[name] = _failed_row(name, p.input, p.faces, "cancelled", "not run: the batch was interrupted")
     # a worker killed while writing (a retried Dask task, a cancelled or crashed local part)
     # leaves its temporaries; every local writer of this batch has ended
-    remove_temporaries(outdir, list(order))
+    remove_temporaries(outdir)
     table = sorted(rows.values(), key=lambda r: order.get(r["name"], len(order)))
     code = exit_status(table, interrupted)
     write_summary(outdir, table, code, time.perf_counter() - t0, scheduler or f"local:{jobs}")
     return code, table
 
 
-def remove_temporaries(outdir, names):
-    """Delete the hidden temporary files that killed part processes left for ``names``.
+def remove_temporaries(outdir):
+    """Delete the temporary files that killed part processes left in ``outdir``
+    (:func:`rreo_core.formats.atomic.is_temporary`: every writer stages through it)."""
+    from .formats.atomic import is_temporary
 
-    They are the ``.<name>.dxf.*.part*`` / ``.<name>.json.*.part*`` files of
-    :mod:`rreo_core.formats.atomic` and of the command line's staging.
-    """
-    prefixes = tuple(f".{n}{ext}." for n in names for ext in (".dxf", ".json"))
     for entry in os.listdir(outdir):  # one per file of OUTDIR
-        if entry.startswith(prefixes) and ".part" in entry:
+        if is_temporary(entry):
             with contextlib.suppress(OSError):
                 os.unlink(os.path.join(outdir, entry))
 

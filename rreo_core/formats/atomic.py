@@ -34,6 +34,16 @@ DEFAULT_MAX_INPUT_MB = 4096
 #: Extensions longer than this are not repeated in a temporary file's name (writers that pick a
 #: format from the name only know short ones; a long one could push the name over NAME_MAX).
 MAX_TEMP_EXTENSION = 16
+#: Start and mark of every temporary file's name (``.rreo-XXXXXXXX.part.dxf``): short, so any
+#: legal target name can be staged, and recognisable, so that a killed writer's leftovers can be
+#: found (:func:`is_temporary`).
+TEMP_PREFIX = ".rreo-"
+TEMP_MARK = ".part"
+
+
+def is_temporary(name) -> bool:
+    """True for the name of a temporary file of :class:`Staging` (what a killed writer leaves)."""
+    return os.path.basename(os.fspath(name)).startswith(TEMP_PREFIX) and TEMP_MARK in os.fspath(name)
 #: Signals held off while the staged files are moved onto their targets (a few renames), so that
 #: a run ends with all of its outputs new or all old.
 COMMIT_SIGNALS = tuple(getattr(signal, s) for s in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, s))
@@ -230,9 +240,9 @@ class Staging:
         # streams stage in the temporary folder: /dev has no room for them
         folder = os.path.dirname(real) if kind == "file" else None
         ext = os.path.splitext(os.path.basename(target))[1]
-        suffix = ".part" + (ext if len(ext) <= MAX_TEMP_EXTENSION else "")
+        suffix = TEMP_MARK + (ext if len(ext) <= MAX_TEMP_EXTENSION else "")
         try:
-            fd, tmp = tempfile.mkstemp(prefix=".rreo-", suffix=suffix, dir=folder)
+            fd, tmp = tempfile.mkstemp(prefix=TEMP_PREFIX, suffix=suffix, dir=folder)
         except OSError as exc:
             raise OutputError(f"cannot write {target!r}: {exc.strerror or exc}") from None
         os.close(fd)
