@@ -14,6 +14,7 @@ import re
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -66,6 +67,18 @@ def test_freecad_0_20_runs_TestRreoGui_under_xvfb_as_a_user_mod(tmp_path):
     assert _unittest_ok(out), out[-4000:]
 
 
+def _drawn(png) -> float:
+    """Fraction of a screenshot's pixels that differ from its corner's background colour.
+
+    A PNG's byte size says little (a flat-shaded blank compresses to under 10 kB); an empty
+    view or a black window is what this tells apart.
+    """
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("RGB"), dtype=np.int16)
+    return float((np.abs(img - img[0, 0]).sum(axis=2) > 30).mean())
+
+
 def test_freecad_1_0_headless_and_gui_in_its_chroot(tmp_path):
     if os.geteuid() != 0:
         _absent("the FreeCAD 1.0 chroot needs root")
@@ -82,10 +95,8 @@ def test_freecad_1_0_headless_and_gui_in_its_chroot(tmp_path):
     assert (out / "gui.json").exists(), (out / "gui.txt").read_text(errors="replace")[-3000:]
     report = json.loads((out / "gui.json").read_text())
     assert report["ok"], json.dumps(report, indent=1)
-    shot = (out / "screenshot.png").read_bytes()
-    assert shot[:8] == b"\x89PNG\r\n\x1a\n" and len(shot) > 10000
-    window = (out / "screenshot_window.png").read_bytes()  # the window with the task panel
-    assert window[:8] == b"\x89PNG\r\n\x1a\n" and len(window) > 10000
+    assert _drawn(out / "screenshot.png") > 0.02  # the blank covers a part of the 3D view
+    assert _drawn(out / "screenshot_window.png") > 0.02  # the window with the task panel
     keep = os.environ.get("RREO_FREECAD1_SHOT")
     if keep:  # CI keeps the screenshots for a person to look at
         shutil.copy(out / "screenshot.png", keep)
