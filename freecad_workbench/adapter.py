@@ -39,6 +39,7 @@ from rreo_core.cad.defaults import (
     WELD_RELATIVE_TOLERANCE,
     capped_deflection,
     default_deflection,
+    predicted_elements,
 )
 from rreo_core.cad.faces import CURVATURE_SAMPLES
 from rreo_core.cad.seams import SEAM_MODES, cut_along_edges, cut_seams_of_face, needs_curvature
@@ -362,7 +363,8 @@ def source_digest(links) -> str:
     return h.hexdigest()
 
 
-def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None, max_elements=DEFAULT_MAX_ELEMENTS):
+def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None, max_elements=DEFAULT_MAX_ELEMENTS,
+                     report=None):
     """Tessellate named faces of one shape into one welded, oriented, seam-cut triangle mesh.
 
     Parameters
@@ -383,6 +385,10 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None
     max_elements : int
         Element cap of the default deflection (the option contract's ``max_elements``): a trial
         tessellation predicts the count, as in :func:`rreo_core.cad.mesh_faces`.
+    report : dict, optional
+        Filled with how the deflection was chosen: ``rule`` ("given", "size", "accuracy" or
+        "element cap"), ``deflection``, ``accuracy_deflection`` (the outline tolerance's,
+        :func:`default_deflection`) and, for the default, ``predicted_elements`` at that one.
 
     Returns
     -------
@@ -403,15 +409,22 @@ def tessellate_faces(shape, face_names, deflection=None, seams="auto", size=None
     faces = selected_faces(shape, face_names)
     comp = Part.makeCompound(faces)
     diag = comp.BoundBox.DiagonalLength
-    defl = default_deflection(diag) if not deflection else float(deflection)
+    accurate = default_deflection(diag)
+    defl = accurate if not deflection else float(deflection)
+    rule = {"rule": "given" if deflection else "size" if size else "accuracy", "accuracy_deflection": accurate}
     if size and not deflection:
         defl = deflection_for_size(faces, float(size), defl)
     elif not deflection:  # the default: coarsened where it would exceed the element cap
         trial = defl * TRIAL_DEFLECTION_FACTOR
         probe = Part.makeCompound([f.copy(True, False) for f in faces])  # its mesh is thrown away
         probe.tessellate(trial)
-        n_trial = sum(len(f.tessellate(trial)[1]) for f in probe.Faces)
-        defl = capped_deflection(defl, max(n_trial, 1), trial, max_elements)
+        n_trial = max(sum(len(f.tessellate(trial)[1]) for f in probe.Faces), 1)
+        rule["predicted_elements"] = int(round(predicted_elements(n_trial, trial, accurate)))
+        defl = capped_deflection(defl, n_trial, trial, max_elements)
+        if defl > accurate:
+            rule.update(rule="element cap", max_elements=int(max_elements))
+    if report is not None:
+        report.update(rule, deflection=defl)
     comp.tessellate(defl)  # one BRepMesh call for all faces: shared edges conform
     verts, tris, groups = [], [], []
     offset = 0
@@ -486,7 +499,7 @@ def _quad_meshes(shape, face_names, size, deflection, seams="auto"):
 
 
 def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seams="auto",
-                      max_elements=DEFAULT_MAX_ELEMENTS):
+                      max_elements=DEFAULT_MAX_ELEMENTS, reports=None):
     """One SurfaceMesh per linked object from a ``PropertyLinkSubList`` value.
 
     Parameters
@@ -503,6 +516,9 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
         Seam cutting, as :func:`tessellate_faces` (and ``rreo_core.cad.mesh_faces``).
     max_elements : int
         Element cap of the default tessellation (:func:`tessellate_faces`).
+    reports : list, optional
+        Receives one ``(label, report)`` per triangle mesh: how its deflection was chosen
+        (``report`` of :func:`tessellate_faces`).
 
     Returns
     -------
@@ -524,7 +540,11 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
             continue
         if element != "Triangles":
             raise CadError(f"ElementType must be 'Triangles' or 'Quads', got {element!r}")
-        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams, size=size or None, max_elements=max_elements)
+        report = {}
+        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams, size=size or None, max_elements=max_elements,
+                                   report=report)
+        if reports is not None:
+            reports.append((label, report))
         v, t = subdivide(v, t, size)
         meshes.append(SurfaceMesh(v, t))
         sources.append(label)

@@ -174,16 +174,35 @@ class _Busy:
         return False
 
 
-def cache_key(obj, options) -> str:
-    """Digest of everything a solve depends on: faces (geometry, placement, names), options."""
+def cache_key(obj, options, digest=None, group=None) -> str:
+    """Digest of everything a solve depends on: faces (geometry, placement, names), options.
+
+    ``digest`` is the faces' :func:`.adapter.source_digest` when already known; ``group``
+    (``"mesh"``) keys only the options of that group: the tessellation's key.
+    """
     from rreo_core import __version__
 
     from . import adapter
 
+    # the whole key as before the mesh key existed, so stored results of saved files stay valid
+    head = [CACHE_VERSION, __version__, options.to_dict()] if group is None else \
+        [CACHE_VERSION, __version__, group, options.group(group)]
     h = hashlib.sha256()
-    h.update(json.dumps([CACHE_VERSION, __version__, options.to_dict()], sort_keys=True).encode())
-    h.update(adapter.source_digest(obj.Source).encode())
+    h.update(json.dumps(head, sort_keys=True).encode())
+    h.update((digest or adapter.source_digest(obj.Source)).encode())
     return h.hexdigest()
+
+
+def coarse_mesh_note(label, report):
+    """The warning of a tessellation that the element cap made coarser than the outline tolerance
+    asks for (None otherwise): what it costs in accuracy and how to refine it."""
+    if report.get("rule") != "element cap":
+        return None
+    d = report["deflection"]
+    return (f"{label}: tessellated for a preview: MaxElements {report['max_elements']} gives a chord "
+            f"deflection of {d:.2g} mm, so the outline can lie up to about {d:.2g} mm inside the part's "
+            f"edges; the outline tolerance needs {report['accuracy_deflection']:.2g} mm (about "
+            f"{report['predicted_elements']} elements): raise MaxElements or set Deflection for the final blank")
 
 
 class FlatBlank:
@@ -199,6 +218,7 @@ class FlatBlank:
         self._raw = None  # the engine's Blank for self._key
         self._shown = None  # (align, Blank turned as shown)
         self._failure = None  # (key, error) of the last failed solve
+        self._mesh = None  # (mesh key, meshes, sources, notes): a solver option's change does not re-mesh
         self.last_error = None  # the error of the last recompute, or None
 
     # ------------------------------------------------------------------ properties
@@ -270,14 +290,29 @@ class FlatBlank:
         """The :class:`rreo_core.FlattenOptions` of the properties (validated there)."""
         return FlattenOptions(**{f.name: prop.from_property(getattr(obj, prop.name)) for f, prop in freecad_fields()})
 
-    def meshes(self, obj, options=None):
+    def meshes(self, obj, options=None, reports=None):
         from . import adapter
 
         o = options or self.options(obj)
         element = {f.name: prop for f, prop in freecad_fields()}["element"].to_property(o.element)  # "Triangles"
         return adapter.meshes_from_links(obj.Source, element=element, size=o.size or 0.0,
                                          deflection=o.linear_deflection or 0.0, seams=o.mesh_kwargs()["seams"],
-                                         max_elements=o.max_elements)
+                                         max_elements=o.max_elements, reports=reports)
+
+    def _meshes_for(self, obj, options, key):
+        """``(meshes, sources, notes)`` of the faces and mesh options keyed by ``key``, meshed once.
+
+        The last tessellation is kept in memory, so a change of a solver option (PoissonRatio,
+        Theta, ...) solves without tessellating again (on a large face the tessellation is about
+        half of a solve).
+        """
+        if self._mesh is None or self._mesh[0] != key:
+            self._mesh = None  # the old meshes go before the new ones are made
+            reports = []
+            meshes, sources = self.meshes(obj, options, reports)
+            notes = [n for n in (coarse_mesh_note(label, r) for label, r in reports) if n]
+            self._mesh = (key, meshes, sources, notes)
+        return self._mesh[1:]
 
     def _stored(self, obj, key):
         """The result stored in the document for ``key``, or None."""
@@ -294,9 +329,12 @@ class FlatBlank:
 
         Raises the engine's error (cached too: the same inputs do not fail twice).
         """
+        from . import adapter
+
         global SOLVES
         opts = self.options(obj)
-        key = cache_key(obj, opts)
+        digest = adapter.source_digest(obj.Source)
+        key = cache_key(obj, opts, digest)
         if key == self._key and self._raw is not None:
             return self._raw
         if self._failure is not None and self._failure[0] == key:
@@ -307,17 +345,16 @@ class FlatBlank:
         if blank is None:
             from rreo_core import cad
 
-            from . import adapter
-
             progress = SolverProgress(obj.Label, opts.max_iter)
             try:
                 with _Busy():
-                    meshes, sources = self.meshes(obj, opts)
+                    meshes, sources, notes = self._meshes_for(obj, opts, cache_key(obj, opts, digest, "mesh"))
                     SOLVES += 1
                     # faces of a solid know their material side: a thickness with Side = auto uses it
                     outward = opts.thickness is not None and adapter.faces_of_solids(obj.Source)
                     blank = cad.develop_cad_meshes(meshes, options=opts, sources=sources, progress=progress,
                                                    outward=outward)
+                    blank.warnings[:0] = notes  # stored with the result: said once per solve, kept on reopening
             except Cancelled:
                 raise
             except RreoError as exc:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from rreo_core.cad.defaults import PREVIEW_ELEMENTS
 from rreo_core.options import freecad_fields, spec_of
 from rreo_core.outline import DEFAULT_TOLERANCE_MM
 
@@ -18,6 +19,10 @@ OUTLINE_MODES = ["arcs", "lines"]
 DEFAULT_OUTLINE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
 #: Upper end of an editor field whose option has no upper bound.
 FIELD_MAX = 1e6
+#: Contract fields whose FlatBlank default differs from the command line's, and why: a new blank
+#: is a preview that must come in seconds, refined by raising MaxElements or setting Deflection
+#: (README, "Responsive by default"); files keep the value they were saved with.
+INTERACTIVE_DEFAULTS = {"max_elements": PREVIEW_ELEMENTS}
 
 
 class Parameter(NamedTuple):
@@ -51,7 +56,10 @@ def _contract_parameter(field, prop):
         high -= step
     choices = tuple(prop.to_property(c) for c in spec.choices)
     unit = f" ({spec.unit}{', 0 = automatic' if prop.none_as is not None else ''})" if spec.unit else ""
-    return Parameter(prop.type, prop.name, prop.group, spec.doc + unit, prop.to_property(field.default), choices,
+    default = INTERACTIVE_DEFAULTS.get(field.name, field.default)
+    if default != field.default:
+        unit += f"; {default} here, a preview in seconds ({field.default} on the command line)"
+    return Parameter(prop.type, prop.name, prop.group, spec.doc + unit, prop.to_property(default), choices,
                      low, high, prop.decimals, field.name)
 
 

@@ -39,6 +39,33 @@ def test_cap_law():
     assert capped_deflection(0.01, n_t, d_t, max_elements=1e6) == 0.01  # under the cap: unchanged
 
 
+
+def test_freecad_differs_from_the_command_line_only_by_the_preview_element_cap():
+    """The same meshing rule in every front end; FreeCAD's FlatBlank only starts with a smaller cap."""
+    import argparse
+
+    from freecad_workbench.parameters import INTERACTIVE_DEFAULTS, PARAMETERS
+    from rreo_core.cad.defaults import PREVIEW_ELEMENTS
+    from rreo_core.cli import add_flatten_arguments, options_from_args
+    from rreo_core.options import FlattenOptions, freecad_fields
+
+    assert INTERACTIVE_DEFAULTS == {"max_elements": PREVIEW_ELEMENTS}
+    assert PREVIEW_ELEMENTS < DEFAULT_MAX_ELEMENTS
+    props = dict(freecad_fields())
+    for p in PARAMETERS:  # one per FlatBlank parameter
+        if p.field is None:
+            continue
+        field = next(f for f in props if f.name == p.field)
+        default = PREVIEW_ELEMENTS if p.field == "max_elements" else field.default
+        assert p.default == props[field].to_property(default), p.name
+    tip = next(p.tooltip for p in PARAMETERS if p.field == "max_elements")
+    assert f"{PREVIEW_ELEMENTS} here" in tip and f"{DEFAULT_MAX_ELEMENTS} on the command line" in tip
+    # the command line and CadQuery keep the contract's cap (CadQuery's keywords default to the contract)
+    parser = argparse.ArgumentParser()
+    add_flatten_arguments(parser)
+    assert options_from_args(parser.parse_args([])).max_elements == DEFAULT_MAX_ELEMENTS
+    assert FlattenOptions().max_elements == DEFAULT_MAX_ELEMENTS
+
 cad = pytest.importorskip("rreo_core.cad")
 needs_files = pytest.mark.skipif(not os.path.exists(IGES), reason="real CAD files of ../shared are absent")
 pytest.importorskip("OCP")

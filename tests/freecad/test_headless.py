@@ -283,8 +283,10 @@ class TestOptionContract(WorkbenchCase):
             self.assertEqual(b.getTypeIdOfProperty(name), prop.type, name)
             self.assertTrue(b.getDocumentationOfProperty(name), name)
         self.assertIn("projection", b.getEnumerationsOfProperty("InitialMap"))
-        # a new blank's properties are the contract's defaults
-        self.assertEqual(b.Proxy.options(b), FlattenOptions())
+        # a new blank's properties are the contract's defaults, but for the preview's element cap
+        from freecad_workbench.parameters import INTERACTIVE_DEFAULTS
+
+        self.assertEqual(b.Proxy.options(b), FlattenOptions(**INTERACTIVE_DEFAULTS))
 
     def test_bad_property_value_is_refused_by_the_contract(self):
         from rreo_core.errors import InputError
@@ -543,6 +545,74 @@ class TestDxf(WorkbenchCase):
         boxes = [np.array([q[:2] for q in e.get_points()]) for e in polys]
         # side by side, not overlapping
         self.assertLess(min(boxes[0][:, 0].max(), boxes[1][:, 0].max()), max(boxes[0][:, 0].min(), boxes[1][:, 0].min()))
+
+
+
+class TestResponsiveDefault(WorkbenchCase):
+    """A new blank is a preview in seconds; MaxElements (or Deflection) refines it (issue 16)."""
+
+    def cap(self, radius=100.0):
+        """A spherical cap of 30 degrees whose accurate tessellation exceeds the preview's cap."""
+        s = self.doc.addObject("Part::Sphere", "Cap")
+        s.Radius, s.Angle1, s.Angle2 = radius, -90.0, -60.0
+        self.doc.recompute()
+        return s
+
+    def test_a_new_blank_is_capped_at_the_preview_size_says_so_and_refines_within_what_it_says(self):
+        from rreo_core.cad.defaults import PREVIEW_ELEMENTS
+
+        s = self.cap()
+        b = rw.flatten_faces(s, ["Face1"], name="Preview")
+        self.assertEqual(b.MaxElements, PREVIEW_ELEMENTS)
+        self.assertLessEqual(b.Elements, 1.5 * PREVIEW_ELEMENTS)
+        note = [w for w in b.Warnings if "tessellated for a preview" in w]
+        self.assertEqual(len(note), 1, b.Warnings)
+        self.assertIn(f"MaxElements {PREVIEW_ELEMENTS}", note[0])
+        coarse = float(note[0].split("chord deflection of ")[1].split(" mm")[0])
+        fine = rw.flatten_faces(s, ["Face1"], name="Fine", MaxElements=200_000)
+        self.assertGreater(fine.Elements, b.Elements)
+        self.assertFalse([w for w in fine.Warnings if "tessellated for a preview" in w])
+        self.assertEqual(b.Status, "ok")
+        self.assertEqual(fine.Status, "ok")
+        # what the note promises: the preview's outline within about its deflection of the fine one
+        (w0, l0), _ = sorted_size(b.Shape)
+        (w1, l1), _ = sorted_size(fine.Shape)
+        self.assertLess(abs(w1 - w0), 2 * coarse)
+        self.assertLess(abs(l1 - l0), 2 * coarse)
+        self.assertGreater(fine.Shape.Area, b.Shape.Area)  # chords cut the rim short: finer, larger
+        self.assertLess(fine.Shape.Area - b.Shape.Area, coarse * 2 * math.pi * 0.5 * (w1 + l1) / 2)
+
+    def test_a_solver_option_change_solves_without_tessellating_again(self):
+        from freecad_workbench import feature
+
+        calls = []
+        real = adapter.tessellate_faces
+
+        def counting(*a, **k):
+            calls.append(1)
+            return real(*a, **k)
+
+        adapter.tessellate_faces = counting
+        try:
+            c = self.cylinder(10.0, 20.0, 120.0)
+            b = rw.flatten_faces(c, ["Face1"], Deflection=0.01)
+            self.assertEqual(len(calls), 1)
+            before = feature.SOLVES
+            b.PoissonRatio = 0.4
+            rw.recompute_blank(b)
+            self.assertEqual((feature.SOLVES - before, len(calls)), (1, 1), "a solver option: no new mesh")
+            b.Deflection = 0.02
+            rw.recompute_blank(b)
+            self.assertEqual((feature.SOLVES - before, len(calls)), (2, 2), "a mesh option meshes again")
+            c.Height = 25.0
+            self.doc.recompute()
+            self.assertEqual((feature.SOLVES - before, len(calls)), (3, 3), "a changed part meshes again")
+        finally:
+            adapter.tessellate_faces = real
+        # the reused mesh gives what a fresh blank with the same inputs gives
+        fresh = rw.flatten_faces(c, ["Face1"], Deflection=0.02, PoissonRatio=0.4, name="Fresh")
+        for a, e in zip(b.Proxy.engine_blank.outline.loops, fresh.Proxy.engine_blank.outline.loops):
+            np.testing.assert_array_equal(a.points, e.points)
 
 
 if __name__ == "__main__":
