@@ -194,15 +194,23 @@ def cache_key(obj, options, digest=None, group=None) -> str:
 
 
 def coarse_mesh_note(label, report):
-    """The warning of a tessellation that the element cap made coarser than the outline tolerance
-    asks for (None otherwise): what it costs in accuracy and how to refine it."""
-    if report.get("rule") != "element cap":
+    """The warning of a tessellation that the element cap made coarser than the outline's accuracy
+    target (None otherwise): what it costs in accuracy and how to refine it.
+
+    The chord deflection bounds how far the outline's chords cut the part's curved edges short;
+    within the target (:func:`rreo_core.cad.defaults.default_deflection` times
+    :data:`~rreo_core.cad.defaults.LENGTH_ERROR_PER_DEFLECTION`) there is nothing to say.
+    """
+    from rreo_core.cad.defaults import LENGTH_ERROR_PER_DEFLECTION
+
+    d = report.get("deflection", 0.0)
+    if report.get("rule") != "element cap" or d <= report["accuracy_deflection"] * LENGTH_ERROR_PER_DEFLECTION:
         return None
-    d = report["deflection"]
+    predicted = float(f"{report['predicted_elements']:.2g}")  # the trial's prediction: two digits
     return (f"{label}: tessellated for a preview: MaxElements {report['max_elements']} gives a chord "
             f"deflection of {d:.2g} mm, so the outline can lie up to about {d:.2g} mm inside the part's "
-            f"edges; the outline tolerance needs {report['accuracy_deflection']:.2g} mm (about "
-            f"{report['predicted_elements']} elements): raise MaxElements or set Deflection for the final blank")
+            f"edges; the outline tolerance needs a deflection of {report['accuracy_deflection']:.2g} mm (predicted "
+            f"{predicted:.0f} elements): raise MaxElements or set Deflection for the final blank")
 
 
 class FlatBlank:

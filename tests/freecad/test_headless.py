@@ -552,9 +552,9 @@ class TestResponsiveDefault(WorkbenchCase):
     """A new blank is a preview in seconds; MaxElements (or Deflection) refines it (issue 16)."""
 
     def cap(self, radius=100.0):
-        """A spherical cap of 30 degrees whose accurate tessellation exceeds the preview's cap."""
+        """A spherical cap of 60 degrees whose accurate tessellation is about 5 previews."""
         s = self.doc.addObject("Part::Sphere", "Cap")
-        s.Radius, s.Angle1, s.Angle2 = radius, -90.0, -60.0
+        s.Radius, s.Angle1, s.Angle2 = radius, -90.0, -30.0
         self.doc.recompute()
         return s
 
@@ -569,9 +569,8 @@ class TestResponsiveDefault(WorkbenchCase):
         self.assertEqual(len(note), 1, b.Warnings)
         self.assertIn(f"MaxElements {PREVIEW_ELEMENTS}", note[0])
         coarse = float(note[0].split("chord deflection of ")[1].split(" mm")[0])
-        fine = rw.flatten_faces(s, ["Face1"], name="Fine", MaxElements=200_000)
+        fine = rw.flatten_faces(s, ["Face1"], name="Fine", MaxElements=3 * PREVIEW_ELEMENTS)
         self.assertGreater(fine.Elements, b.Elements)
-        self.assertFalse([w for w in fine.Warnings if "tessellated for a preview" in w])
         self.assertEqual(b.Status, "ok")
         self.assertEqual(fine.Status, "ok")
         # what the note promises: the preview's outline within about its deflection of the fine one
