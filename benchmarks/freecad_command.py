@@ -20,6 +20,13 @@ save / reopen / DXF export.  It times each step and counts the solves (calls of
 older commit exported with ``git archive``) for a before/after comparison.  The table gives the
 CPU seconds of FreeCAD's process (wall seconds are in ``--json``: on a shared machine they
 measure the neighbours).
+
+``--accuracy`` measures, through the FreeCAD adapter (``freecad_workbench.adapter.meshes_from_links``,
+FreeCAD's own BRepMesh), what the element cap ``MaxElements`` costs in blank accuracy on the same
+parts: for each cap the elements, the chord deflection, the CPU seconds of tessellating and of
+developing, and the blank's size figures (outer contour length, all loops, area) and its outline's
+distance (symmetric Hausdorff after the best rigid fit) from the blank of the finest tessellation
+of the series.
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ import statistics
 import subprocess
 import sys
 import tempfile
+
+import numpy as np
 
 import benchlib as B
 
@@ -67,25 +76,13 @@ except Exception:
 os._exit(0)
 """
 
-INTERACTIONS = r"""
+#: The parts of ``--interactions`` and ``--accuracy`` (``case`` of :func:`interaction_cases`), in freecadcmd.
+PARTS = r"""
 import json, os, sys, time, traceback
 import FreeCAD as App
 import Part
-import rreo_core.cad as rc
-import freecad_workbench as rw
-from freecad_workbench.parameters import PARAMETERS
 
 cfg = json.loads(os.environ["RREO_BENCH_CFG"])
-solves = [0]
-real_develop = rc.develop_cad_meshes
-
-
-def counting(*a, **k):
-    solves[0] += 1
-    return real_develop(*a, **k)
-
-
-rc.develop_cad_meshes = counting
 
 
 def part(doc, case):
@@ -100,6 +97,29 @@ def part(doc, case):
         obj.Radius, obj.Angle1, obj.Angle2 = 100.0, -90.0, -60.0
     doc.recompute()
     return obj
+"""
+
+INTERACTIONS = PARTS + r"""
+import resource
+import rreo_core.cad as rc
+import freecad_workbench as rw
+from freecad_workbench.parameters import PARAMETERS
+
+solves = [0]
+develop_cpu = [0.0]
+real_develop = rc.develop_cad_meshes
+
+
+def counting(*a, **k):
+    solves[0] += 1
+    c = time.process_time()
+    try:
+        return real_develop(*a, **k)
+    finally:
+        develop_cpu[0] += time.process_time() - c
+
+
+rc.develop_cad_meshes = counting
 
 
 def apply_panel(b):
@@ -111,14 +131,18 @@ def apply_panel(b):
 def step(rows, name, fn):
     if cfg["short"] and len(rows) >= 2:
         return  # --short: Flatten and OK only
-    before, t, c = solves[0], time.perf_counter(), time.process_time()
+    before, t, c, dc = solves[0], time.perf_counter(), time.process_time(), develop_cpu[0]
+    r0 = resource.getrusage(resource.RUSAGE_SELF)
     err = None
     try:
         fn()
     except Exception as exc:
         err = f"{type(exc).__name__}: {exc}"[:200]
     rows.append(dict(action=name, seconds=time.perf_counter() - t, cpu_s=time.process_time() - c,
-                     solves=solves[0] - before, error=err))
+                     develop_cpu_s=develop_cpu[0] - dc, solves=solves[0] - before, error=err,
+                     # system time and major page faults: a loaded machine's paging shows here
+                     sys_s=resource.getrusage(resource.RUSAGE_SELF).ru_stime - r0.ru_stime,
+                     major_faults=resource.getrusage(resource.RUSAGE_SELF).ru_majflt - r0.ru_majflt))
 
 
 out = []
@@ -158,7 +182,9 @@ for case in cfg["cases"]:
 
     step(rows, "save, reopen, export DXF", reopen_export)
     bb = doc.getObject("Blank")
-    info = dict(elements=int(getattr(bb, "Elements", 0)), warnings=list(getattr(bb, "Warnings", [])))
+    from rreo_core.numerics.linalg import backend_name
+    info = dict(elements=int(getattr(bb, "Elements", 0)), warnings=list(getattr(bb, "Warnings", [])),
+                backend=backend_name())
     out.append(dict(case=case["name"], rows=rows, **info))
     App.closeDocument(doc.Name)
     with open(cfg["result"], "w") as fh:
@@ -166,6 +192,141 @@ for case in cfg["cases"]:
 os._exit(0)
 """
 
+
+ACCURACY = PARTS + r"""
+import numpy as np
+from rreo_core.cad import develop_cad_meshes
+from rreo_core.mesh import SurfaceMesh
+from rreo_core.options import FlattenOptions
+from freecad_workbench import adapter
+
+out = []
+for ci, case in enumerate(cfg["cases"]):
+    doc = App.newDocument("acc")
+    obj = part(doc, case)
+    for cap in cfg["caps"]:
+        c0 = time.process_time()
+        v, t, defl = adapter.tessellate_faces(obj.Shape, case["faces"], max_elements=cap)
+        c1 = time.process_time()
+        blank = develop_cad_meshes([SurfaceMesh(v, t)], options=FlattenOptions(max_elements=cap, force=True))
+        c2 = time.process_time()
+        loops = blank.outline.loops
+        name = os.path.join(cfg["dir"], "%d_%d.npz" % (ci, cap))
+        np.savez(name, *[lp.points for lp in loops])
+        m = blank.metrics
+        out.append(dict(case=case["name"], cap=cap, elements=len(t), deflection=defl, mesh_cpu_s=c1 - c0,
+                        develop_cpu_s=c2 - c1, outer_length=sum(lp.length for lp in loops if lp.is_outer),
+                        loop_length=sum(lp.length for lp in loops), area=float(blank.outline.area),
+                        iterations=int(m["iterations"]), d_area=float(m["d_area"]),
+                        max_area_strain=float(m["max_area_strain"]), ok=bool(blank.ok), loops=name))
+        with open(cfg["result"], "w") as fh:
+            json.dump(out, fh)
+    App.closeDocument(doc.Name)
+os._exit(0)
+"""
+
+#: Element caps of ``--accuracy`` (the last, the contract's default, is the reference).
+ACCURACY_CAPS = (2500, 5000, 10_000, 20_000, 40_000, 200_000)
+#: Point spacing (mm) of the outlines compared by :func:`outline_distance` (at most, and as a
+#: fraction of their length), and of the subsample the rigid fit iterates on.
+COMPARE_SPACING_MM = 0.01
+COMPARE_MAX_POINTS = 500_000
+FIT_POINTS = 20_000
+FIT_ITERATIONS = 30
+
+
+def _resample(loops, points):
+    """About ``points`` points evenly spaced along closed loops ((k, 2) arrays), one array."""
+    closed = [np.vstack([lp, lp[:1]]) for lp in loops]
+    seg = [np.linalg.norm(np.diff(c, axis=0), axis=1) for c in closed]
+    step = sum(x.sum() for x in seg) / points
+    out = []
+    for c, d in zip(closed, seg):  # one iteration per loop
+        s = np.concatenate([[0.0], np.cumsum(d)])
+        t = np.arange(0.0, s[-1], step)
+        out.append(np.stack([np.interp(t, s, c[:, 0]), np.interp(t, s, c[:, 1])], axis=1))
+    return np.concatenate(out)
+
+
+def outline_distance(ref_loops, loops) -> float:
+    """Symmetric Hausdorff distance (mm) of two outlines after the rigid motion that fits them best.
+
+    Start from their centroids and principal axes (both turns by pi), refine by point-to-point
+    ICP (Kabsch, proper rotations only) on a subsample against the dense reference; the
+    distance is then measured on both outlines resampled at :data:`COMPARE_SPACING_MM` (its
+    error is at most half that spacing).
+    """
+    from scipy.spatial import cKDTree
+
+    length = sum(np.linalg.norm(np.diff(np.vstack([lp, lp[:1]]), axis=0), axis=1).sum() for lp in ref_loops)
+    n = int(min(COMPARE_MAX_POINTS, length / COMPARE_SPACING_MM))
+    R, P = _resample(ref_loops, n), _resample(loops, n)
+    tree = cKDTree(R)
+    sub = P[:: max(1, len(P) // FIT_POINTS)]
+
+    def axes(X):
+        c = X.mean(axis=0)
+        w, v = np.linalg.eigh(np.cov((X - c).T))
+        return c, v[:, ::-1] * np.sign(np.linalg.det(v[:, ::-1]))
+
+    cr, ar = axes(R)
+    cp, ap = axes(P)
+    best = None
+    for flip in (1.0, -1.0):  # the principal axis has two directions
+        rot = ar @ np.diag([flip, flip]) @ ap.T
+        shift = cr - cp @ rot.T
+        for _ in range(FIT_ITERATIONS):  # ICP steps
+            X = sub @ rot.T + shift
+            _, i = tree.query(X)
+            Y = R[i]
+            mx, my = X.mean(axis=0), Y.mean(axis=0)
+            u, _, vt = np.linalg.svd((X - mx).T @ (Y - my))
+            d = np.diag([1.0, np.sign(np.linalg.det(vt.T @ u.T))])
+            step = vt.T @ d @ u.T
+            rot, shift = step @ rot, step @ (shift - mx) + my
+        err = tree.query(sub @ rot.T + shift)[0].mean()
+        if best is None or err < best[0]:
+            best = (err, rot, shift)
+    Q = P @ best[1].T + best[2]
+    return float(max(tree.query(Q)[0].max(), cKDTree(Q).query(R)[0].max()))
+
+
+def run_accuracy(names=None, caps=ACCURACY_CAPS, repo=None) -> list:
+    """Rows of ``--accuracy``: each part at each element cap, compared with its finest."""
+    with tempfile.TemporaryDirectory() as d:
+        rows = _run_cases(ACCURACY, d, repo, names, caps=sorted(caps))
+        return rows if "error" in rows[0] else compare_rows(rows)
+
+
+def compare_rows(rows) -> list:
+    """Add to each row of ``--accuracy`` its differences from the finest row of its part."""
+    def loops(row):
+        with np.load(row["loops"]) as z:
+            return [z[k] for k in z.files]
+
+    for case in dict.fromkeys(r["case"] for r in rows):  # one iteration per part
+        mine = [r for r in rows if r["case"] == case]
+        ref = max(mine, key=lambda r: r["elements"])
+        ref_loops = loops(ref)
+        for r in mine:  # one iteration per cap
+            r["outer_length_diff_mm"] = r["outer_length"] - ref["outer_length"]
+            r["loop_length_diff_mm"] = r["loop_length"] - ref["loop_length"]
+            r["area_rel_diff"] = r["area"] / ref["area"] - 1
+            r["outline_distance_mm"] = 0.0 if r["elements"] == ref["elements"] else outline_distance(ref_loops, loops(r))
+    for r in rows:  # the files go with the folder
+        r.pop("loops")
+    return rows
+
+
+def accuracy_markdown(rows) -> str:
+    lines = ["| part | MaxElements | elements | deflection mm | tessellate CPU s | develop CPU s | outer contour diff mm |"
+             " all loops diff mm | area diff | outline distance mm |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:  # one row per part and cap
+        lines.append(f"| {r['case']} | {r['cap']} | {r['elements']} | {r['deflection']:.3g} | {r['mesh_cpu_s']:.1f} |"
+                     f" {r['develop_cpu_s']:.1f} | {r['outer_length_diff_mm']:+.3f} | {r['loop_length_diff_mm']:+.3f} |"
+                     f" {r['area_rel_diff']:+.1e} | {r['outline_distance_mm']:.3f} |")
+    return "\n".join(lines)
 
 def interaction_cases():
     flange, nose = str(B.real("machina-labs__application_engineer_hw_2.stp")), str(B.real("ansys-example-data__race_car_nose.stp"))
@@ -176,25 +337,33 @@ def interaction_cases():
             dict(name="sphere cap R100 30 deg", kind="sphere", faces=["Face1"])]
 
 
-def run_interactions(repo=None, names=None, short=False) -> list:
+def _run_cases(text, d, repo=None, names=None, **cfg) -> list:
+    """Run a script of this module in freecadcmd on the cases named (first word or whole name),
+    its files in the folder ``d``; its JSON rows, or one row with the error."""
     import peers
 
     exe = peers.freecadcmd_path()
     if exe is None:
         return [dict(case="all", error="freecadcmd is not installed")]
+    script = os.path.join(d, "script.py")
+    with open(script, "w") as fh:
+        fh.write(text)
+    res = os.path.join(d, "res.json")
+    env = _env(repo)
+    cases = [c for c in interaction_cases() if not names or c["name"].split()[0] in names or c["name"] in names]
+    env["RREO_BENCH_CFG"] = json.dumps(dict(cases=cases, dir=d, result=res, **cfg))
+    p = subprocess.run([exe, script], env=env, capture_output=True, text=True, timeout=7200)
+    if not os.path.exists(res):
+        return [dict(case="all", error=p.stderr[-1000:] or f"exit {p.returncode}")]
+    if p.returncode:  # the cases before it are kept
+        B.log(f"freecadcmd stopped (exit {p.returncode}) after the cases in the table:\n{p.stdout[-2000:]}{p.stderr[-2000:]}")
+    with open(res) as fh:
+        return json.load(fh)
+
+
+def run_interactions(repo=None, names=None, short=False) -> list:
     with tempfile.TemporaryDirectory() as d:
-        script = os.path.join(d, "interactions.py")
-        with open(script, "w") as fh:
-            fh.write(INTERACTIONS)
-        res = os.path.join(d, "res.json")
-        env = _env(repo)
-        cases = [c for c in interaction_cases() if not names or c["name"].split()[0] in names or c["name"] in names]
-        env["RREO_BENCH_CFG"] = json.dumps(dict(cases=cases, dir=d, result=res, short=short))
-        p = subprocess.run([exe, script], env=env, capture_output=True, text=True, timeout=7200)
-        if not os.path.exists(res):
-            return [dict(case="all", error=p.stderr[-1000:] or f"exit {p.returncode}")]
-        with open(res) as fh:
-            return json.load(fh)
+        return _run_cases(INTERACTIONS, d, repo, names, short=short)
 
 
 def interactions_markdown(runs) -> str:
@@ -223,11 +392,16 @@ def deflection_for(elements: int) -> float:
     return TESSELLATION_DENSITY_FACTOR * edge ** 2 / (8 * ZONE_RADIUS)
 
 
+#: Folders put first on FreeCAD's Python path (``--pythonpath``: a private ``pip install --target``
+#: of cvxopt, say, so the solve uses its CHOLMOD; never FreeCAD's own site-packages).
+EXTRA_PATH = []
+
+
 def _env(repo=None):
     venv = os.environ.get("RREO_FREECAD_VENV") or os.path.join(os.path.expanduser("~"), ".cache", "rreo-freecad-venv")
     site = glob.glob(os.path.join(venv, "lib", "python3*", "site-packages"))
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
-    env["PYTHONPATH"] = os.pathsep.join(site[:1] + [str(repo or B.REPO)])
+    env["PYTHONPATH"] = os.pathsep.join(EXTRA_PATH + site[:1] + [str(repo or B.REPO)])
     return env
 
 
@@ -275,13 +449,20 @@ def main(argv=None):
     p.add_argument("--json", help="also write the raw interaction timings here")
     p.add_argument("--cases", nargs="*", help="interaction cases by first word: flange nose cylinder sphere")
     p.add_argument("--short", action="store_true", help="interactions: Flatten and OK only")
+    p.add_argument("--accuracy", action="store_true", help="blank accuracy and time against MaxElements")
+    p.add_argument("--caps", nargs="*", type=int, default=list(ACCURACY_CAPS), help="accuracy: element caps")
+    p.add_argument("--pythonpath", nargs="*", default=[], help="folders put first on FreeCAD's Python path")
     a = p.parse_args(argv)
-    if a.interactions:
-        runs = run_interactions(a.repo, a.cases, a.short)
+    EXTRA_PATH[:] = [os.path.abspath(x) for x in a.pythonpath]
+    if a.accuracy or a.interactions:
+        rows = run_accuracy(a.cases, a.caps, a.repo) if a.accuracy else run_interactions(a.repo, a.cases, a.short)
         if a.json:
             with open(a.json, "w") as fh:
-                json.dump(runs, fh, indent=1)
-        print(interactions_markdown(runs) if "rows" in runs[0] else runs[0]["error"])
+                json.dump(rows, fh, indent=1)
+        if "error" in rows[0]:
+            print(rows[0]["error"])
+        else:
+            print(accuracy_markdown(rows) if a.accuracy else interactions_markdown(rows))
         return 0
     print(markdown(run(a.elements, a.repeat)))
     return 0
