@@ -232,7 +232,7 @@ ACCURACY_CAPS = (2500, 5000, 10_000, 20_000, 40_000, 200_000)
 COMPARE_SPACING_MM = 0.01
 COMPARE_MAX_POINTS = 500_000
 FIT_POINTS = 20_000
-FIT_ITERATIONS = 30
+FIT_ITERATIONS = 20
 
 
 def _resample(loops, points):
@@ -251,7 +251,7 @@ def _resample(loops, points):
 def outline_distance(ref_loops, loops) -> float:
     """Symmetric Hausdorff distance (mm) of two outlines after the rigid motion that fits them best.
 
-    Start from their centroids and principal axes (both turns by pi), refine by point-to-point
+    Start from their centroids and principal axes (of the two turns by pi, the closer), refine by point-to-point
     ICP (Kabsch, proper rotations only) on a subsample against the dense reference; the
     distance is then measured on both outlines resampled at :data:`COMPARE_SPACING_MM` (its
     error is at most half that spacing).
@@ -271,23 +271,23 @@ def outline_distance(ref_loops, loops) -> float:
 
     cr, ar = axes(R)
     cp, ap = axes(P)
-    best = None
-    for flip in (1.0, -1.0):  # the principal axis has two directions
+    coarse = cKDTree(R[:: max(1, len(R) // FIT_POINTS)])
+    starts = []
+    for flip in (1.0, -1.0):  # the principal axis has two directions: start from the closer one
         rot = ar @ np.diag([flip, flip]) @ ap.T
         shift = cr - cp @ rot.T
-        for _ in range(FIT_ITERATIONS):  # ICP steps
-            X = sub @ rot.T + shift
-            _, i = tree.query(X)
-            Y = R[i]
-            mx, my = X.mean(axis=0), Y.mean(axis=0)
-            u, _, vt = np.linalg.svd((X - mx).T @ (Y - my))
-            d = np.diag([1.0, np.sign(np.linalg.det(vt.T @ u.T))])
-            step = vt.T @ d @ u.T
-            rot, shift = step @ rot, step @ (shift - mx) + my
-        err = tree.query(sub @ rot.T + shift)[0].mean()
-        if best is None or err < best[0]:
-            best = (err, rot, shift)
-    Q = P @ best[1].T + best[2]
+        starts.append((coarse.query(sub[:: max(1, len(sub) // 1000)] @ rot.T + shift)[0].mean(), flip, rot, shift))
+    _, _, rot, shift = min(starts, key=lambda x: x[0])
+    for _ in range(FIT_ITERATIONS):  # ICP steps
+        X = sub @ rot.T + shift
+        _, i = tree.query(X)
+        Y = R[i]
+        mx, my = X.mean(axis=0), Y.mean(axis=0)
+        u, _, vt = np.linalg.svd((X - mx).T @ (Y - my))
+        d = np.diag([1.0, np.sign(np.linalg.det(vt.T @ u.T))])
+        step = vt.T @ d @ u.T
+        rot, shift = step @ rot, step @ (shift - mx) + my
+    Q = P @ rot.T + shift
     return float(max(tree.query(Q)[0].max(), cKDTree(Q).query(R)[0].max()))
 
 

@@ -197,8 +197,10 @@ def coarse_mesh_note(label, report):
     """The warning of a tessellation that the element cap made coarser than the outline's accuracy
     target (None otherwise): what it costs in accuracy and how to refine it.
 
-    The chord deflection bounds how far the outline's chords cut the part's curved edges short;
-    within the target (:func:`rreo_core.cad.defaults.default_deflection` times
+    The outline of a coarser mesh differs from the accurate blank by a few times the chord
+    deflection (its chords cut the curved edges short, and the strain spreads a little
+    differently: 2-6 times on the flange and the race-car nose, benchmarks/RESULTS.md); within the target
+    (:func:`rreo_core.cad.defaults.default_deflection` times
     :data:`~rreo_core.cad.defaults.LENGTH_ERROR_PER_DEFLECTION`) there is nothing to say.
     """
     from rreo_core.cad.defaults import LENGTH_ERROR_PER_DEFLECTION
@@ -208,8 +210,8 @@ def coarse_mesh_note(label, report):
         return None
     predicted = float(f"{report['predicted_elements']:.2g}")  # the trial's prediction: two digits
     return (f"{label}: tessellated for a preview: MaxElements {report['max_elements']} gives a chord "
-            f"deflection of {d:.2g} mm, so the outline can lie up to about {d:.2g} mm inside the part's "
-            f"edges; the outline tolerance needs a deflection of {report['accuracy_deflection']:.2g} mm (predicted "
+            f"deflection of {d:.2g} mm, and the outline can differ from the accurate blank's by a few times "
+            f"that; the outline tolerance needs a deflection of {report['accuracy_deflection']:.2g} mm (predicted "
             f"{predicted:.0f} elements): raise MaxElements or set Deflection for the final blank")
 
 
