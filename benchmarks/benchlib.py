@@ -112,6 +112,14 @@ def run_igl_arap(mesh, iterations=ARAP_ITERATIONS):
     return dict(uv=uv, time_s=time.perf_counter() - t, iterations=iterations, info={})
 
 
+def run_igl_slim(mesh, iterations=ARAP_ITERATIONS):
+    import peers
+
+    t = time.perf_counter()
+    uv = peers.igl_slim(mesh, iterations)
+    return dict(uv=uv, time_s=time.perf_counter() - t, iterations=iterations, info={})
+
+
 def run_flatmesh(mesh):
     import peers
 

@@ -2,6 +2,11 @@
 
 libigl (``pip install libigl``, test extra) is imported lazily; FreeCAD's own ``flatmesh`` is
 run through ``freecadcmd`` in a subprocess (it lives in FreeCAD's interpreter).
+
+Every peer gets the triangulated mesh without unused vertices (:func:`compact`): flatmesh
+returns garbage for a mesh with a vertex no triangle uses, and libigl's boundary and LSCM
+code would see such a vertex as an isolated component.  The ``uv`` returned has a row per
+vertex of the mesh given, NaN for the unused ones (as ``rreo_core.flatten`` returns).
 """
 
 from __future__ import annotations
@@ -26,12 +31,37 @@ def _igl():
     return igl
 
 
-def igl_lscm(mesh: SurfaceMesh) -> np.ndarray:
-    """libigl LSCM (two farthest boundary vertices pinned) on the triangulated mesh."""
-    igl = _igl()
+def compact(mesh: SurfaceMesh):
+    """The triangulated mesh with unused vertices dropped, and the original id of each vertex.
+
+    Returns
+    -------
+    tri : SurfaceMesh
+        Triangles only, every vertex used.
+    ids : (k,) int
+        ``tri.vertices[i] == mesh.vertices[ids[i]]``.
+    """
     m = mesh.triangulated() if len(mesh.quads) else mesh
-    V = np.ascontiguousarray(m.vertices, dtype=np.float64)
-    F = np.ascontiguousarray(m.triangles, dtype=np.int64)
+    if m.used_vertices.all():
+        return m, np.arange(m.n_vertices)
+    return m.submesh()
+
+
+def scatter(uv, ids, n_vertices: int) -> np.ndarray:
+    """(n_vertices, 2) float: ``uv`` of the compacted mesh at ``ids``, NaN elsewhere."""
+    out = np.full((n_vertices, 2), np.nan)
+    out[ids] = np.asarray(uv, dtype=np.float64)[:, :2]
+    return out
+
+
+def _arrays(m: SurfaceMesh):
+    return (np.ascontiguousarray(m.vertices, dtype=np.float64),
+            np.ascontiguousarray(m.triangles, dtype=np.int64))
+
+
+def _lscm_compact(m: SurfaceMesh) -> np.ndarray:
+    igl = _igl()
+    V, F = _arrays(m)
     b = np.asarray(igl.boundary_loop(F), dtype=np.int64)
     a = b[np.argmax(np.linalg.norm(V[b] - V[b[0]], axis=1))]
     c = b[np.argmax(np.linalg.norm(V[b] - V[a], axis=1))]
@@ -40,13 +70,21 @@ def igl_lscm(mesh: SurfaceMesh) -> np.ndarray:
     return np.asarray(uv)
 
 
+def igl_lscm(mesh: SurfaceMesh) -> np.ndarray:
+    """libigl LSCM (two farthest boundary vertices pinned) on the triangulated mesh."""
+    m, ids = compact(mesh)
+    return scatter(_lscm_compact(m), ids, mesh.n_vertices)
+
+
 def igl_arap(mesh: SurfaceMesh, iterations: int = 50, init=None) -> np.ndarray:
-    """libigl ARAP parameterisation (free boundary) started from LSCM, as in libigl's tutorial."""
+    """libigl ARAP parameterisation (free boundary) started from LSCM, as in libigl's tutorial.
+
+    ``init``, if given, is a (n, 2) start for the vertices of ``mesh``.
+    """
     igl = _igl()
-    m = mesh.triangulated() if len(mesh.quads) else mesh
-    V = np.ascontiguousarray(m.vertices, dtype=np.float64)
-    F = np.ascontiguousarray(m.triangles, dtype=np.int64)
-    uv0 = igl_lscm(mesh) if init is None else np.asarray(init, dtype=np.float64)
+    m, ids = compact(mesh)
+    V, F = _arrays(m)
+    uv0 = _lscm_compact(m) if init is None else np.asarray(init, dtype=np.float64)[ids]
     data = igl.ARAPData()
     data.max_iter = int(iterations)
     # one pinned vertex removes the translation mode (the energy is rotation invariant, so
@@ -55,7 +93,27 @@ def igl_arap(mesh: SurfaceMesh, iterations: int = 50, init=None) -> np.ndarray:
     b = np.zeros(1, dtype=np.int32)
     igl.arap_precomputation(V, F, 2, b, data)
     uv0 = np.ascontiguousarray(uv0, dtype=np.float64)
-    return np.asarray(igl.arap_solve(np.ascontiguousarray(uv0[b]), data, uv0))
+    return scatter(igl.arap_solve(np.ascontiguousarray(uv0[b]), data, uv0), ids, mesh.n_vertices)
+
+
+def igl_slim(mesh: SurfaceMesh, iterations: int = 50) -> np.ndarray:
+    """libigl SLIM (symmetric Dirichlet energy, free boundary) started from LSCM.
+
+    LSCM's start is scaled to the surface's area first: the symmetric Dirichlet energy is not
+    scale invariant and SLIM's local-global steps need a start near the right size.
+    """
+    igl = _igl()
+    m, ids = compact(mesh)
+    V, F = _arrays(m)
+    uv0 = _lscm_compact(m)
+    d1, d2 = uv0[F[:, 1]] - uv0[F[:, 0]], uv0[F[:, 2]] - uv0[F[:, 0]]
+    a2 = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]).sum()
+    uv0 = np.asfortranarray(uv0 * np.sqrt(m.area() / a2))
+    data = igl.slim_precompute(np.asfortranarray(V), np.asfortranarray(F.astype(np.int32)), uv0,
+                               igl.MappingEnergyType.SYMMETRIC_DIRICHLET, np.zeros(0, dtype=np.int32),
+                               np.zeros((0, 2), order="F"), 0.0)
+    uv = igl.slim_solve(data, int(iterations))
+    return scatter(uv, ids, mesh.n_vertices)
 
 
 FLATMESH_SCRIPT = r"""
@@ -66,7 +124,7 @@ try:
     d = np.load(os.environ["RREO_FLATMESH_IN"])
     t = time.perf_counter()
     u = flatmesh.FaceUnwrapper(d["v"].astype(np.float64), d["f"].astype(np.int64))
-    u.findFlatNodes(5, 0.95)
+    u.findFlatNodes(int(os.environ["RREO_FLATMESH_STEPS"]), 0.95)
     uv = np.asarray(u.ze_nodes)
     dt = time.perf_counter() - t
     np.save(os.environ["RREO_FLATMESH_OUT"], uv)
@@ -84,10 +142,11 @@ def freecadcmd_path():
     return shutil.which("freecadcmd") or shutil.which("FreeCADCmd")
 
 
-def freecad_flatmesh(mesh: SurfaceMesh, timeout: float = 600.0):
+def freecad_flatmesh(mesh: SurfaceMesh, timeout: float = 600.0, steps: int = 5):
     """FreeCAD's own flattener (LSCM + 5 elastic relaxations, nu = 0.9 hard-coded).
 
-    Runs ``flatmesh.FaceUnwrapper(...).findFlatNodes(5, 0.95)`` in ``freecadcmd``.
+    Runs ``flatmesh.FaceUnwrapper(...).findFlatNodes(steps, 0.95)`` in ``freecadcmd``
+    (FreeCAD's Unwrap command uses 5 steps).
 
     Returns
     -------
@@ -98,7 +157,7 @@ def freecad_flatmesh(mesh: SurfaceMesh, timeout: float = 600.0):
     exe = freecadcmd_path()
     if exe is None:
         raise FileNotFoundError("freecadcmd is not installed")
-    m = mesh.triangulated() if len(mesh.quads) else mesh
+    m, ids = compact(mesh)
     with tempfile.TemporaryDirectory() as d:
         inp = os.path.join(d, "in.npz")
         out = os.path.join(d, "out.npy")
@@ -107,13 +166,13 @@ def freecad_flatmesh(mesh: SurfaceMesh, timeout: float = 600.0):
         with open(script, "w") as fh:
             fh.write(FLATMESH_SCRIPT)
         env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
-        env.update(RREO_FLATMESH_IN=inp, RREO_FLATMESH_OUT=out)
+        env.update(RREO_FLATMESH_IN=inp, RREO_FLATMESH_OUT=out, RREO_FLATMESH_STEPS=str(int(steps)))
         p = subprocess.run([exe, script], env=env, capture_output=True, text=True, timeout=timeout)
         if p.returncode != 0 or not os.path.exists(out):
             raise RuntimeError(f"flatmesh failed: {p.stderr[-2000:]}{p.stdout[-500:]}")
         with open(out + ".json") as fh:
             info = json.load(fh)
-        return np.load(out), float(info["time_s"])
+        return scatter(np.load(out), ids, mesh.n_vertices), float(info["time_s"])
 
 
 if __name__ == "__main__":  # pragma: no cover

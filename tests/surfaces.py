@@ -132,3 +132,26 @@ def plate_with_hole(r_hole=12.0, half=40.0, n_around=96, n_rings=10):
     j = np.arange(n_rings)[:, None] * n_around + (np.arange(n_around)[None] + 1) % n_around
     quads = np.stack([i, j, j + n_around, i + n_around], axis=-1).reshape(-1, 4)
     return SurfaceMesh(v, quads=quads)
+
+
+def four_lobed_disk(radius=100.0, n=40, lobe=0.35, height=12.0):
+    """Free-form disk: boundary r = radius (1 + lobe cos 4a), lifted by a smooth bump of both curvature signs.
+
+    Rings of points in the parameter disk (as :func:`spherical_cap`) scaled by the lobed radius,
+    Delaunay triangles, z = height (sin(x/40) cos(y/55) + 0.5 exp(-(x^2 + y^2) / 50^2)) (mm).
+    """
+    pts = [np.zeros((1, 2))]
+    for k in range(1, n + 1):
+        m = 6 * k
+        a = np.linspace(0, 2 * np.pi, m, endpoint=False) + 0.37 * k
+        pts.append(k / n * np.stack([np.cos(a), np.sin(a)], axis=1))
+    p = np.vstack(pts)
+    tri = Delaunay(p).simplices
+    a = np.arctan2(p[:, 1], p[:, 0])
+    xy = p * (radius * (1.0 + lobe * np.cos(4 * a)))[:, None]
+    x, y = xy[:, 0], xy[:, 1]
+    z = height * (np.sin(x / 40.0) * np.cos(y / 55.0) + 0.5 * np.exp(-(x * x + y * y) / 50.0 ** 2))
+    e = p[tri]
+    sa = (e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1]) - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1])
+    tri = np.where((sa < 0)[:, None], tri[:, ::-1], tri)
+    return SurfaceMesh(np.stack([x, y, z], axis=1), tri)
