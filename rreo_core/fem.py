@@ -34,9 +34,13 @@ GAUSS_2X2 = np.array([[-_G, -_G], [_G, -_G], [_G, _G], [-_G, _G]])
 
 
 def plane_stress(nu: float) -> np.ndarray:
-    """Eq. (5): the (3, 3) plane-stress elasticity matrix D for E = 1 (Voigt order xx, yy, 2xy)."""
-    if not (0.0 <= nu < 1.0):
-        raise InputError(f"Poisson's ratio must satisfy 0 <= nu < 1 (plane stress), got {nu}")
+    """Eq. (5): the (3, 3) plane-stress elasticity matrix D for E = 1 (Voigt order xx, yy, 2xy).
+
+    D is positive definite for -1 < nu < 1: its bulk modulus 1 / (2 (1 - nu)) and shear modulus
+    1 / (2 (1 + nu)) trade places at the ends, nu -> 1 keeping areas, nu -> -1 keeping angles.
+    """
+    if not (-1.0 < nu < 1.0):
+        raise InputError(f"Poisson's ratio must satisfy -1 < nu < 1 (plane stress), got {nu}")
     c = 1.0 / (1.0 - nu * nu)
     return c * np.array([[1.0, nu, 0.0], [nu, 1.0, 0.0], [0.0, 0.0, 0.5 * (1.0 - nu)]])
 

@@ -207,8 +207,9 @@ class FlattenOptions:
     theta: float = option(0.7, "load weight / damping of eq. (11); the paper uses 0.6-0.8", group="solver",
                           kind="real", low=0.0, high=1.0, low_open=True,
                           freecad=_fc("Theta", "App::PropertyFloat", "Solver", decimals=3))
-    nu: float = option(0.3, "Poisson's ratio (plane stress): 0 keeps angles (ARAP), towards 1 keeps areas; "
-                       "0.3 is sheet steel", group="solver", kind="real", low=0.0, high=1.0, high_open=True,
+    nu: float = option(0.3, "Poisson's ratio (plane stress): 0 is ARAP, towards 1 keeps areas, towards -1 "
+                       "keeps angles (LSCM's side); 0.3 is sheet steel", group="solver", kind="real", low=-1.0,
+                       low_open=True, high=1.0, high_open=True,
                        freecad=_fc("PoissonRatio", "App::PropertyFloat", "Solver", decimals=3))
     # relative to the part size sqrt(area): scale-free and invariant under rigid motions, so a fine
     # mesh is not held to a tighter absolute accuracy than a coarse one; 1e-9 of a 1 m part is 1 nm

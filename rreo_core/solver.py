@@ -144,8 +144,8 @@ def flatten(
     theta : float
         Weight of the nodal load in eq. (10)-(11), a damping of the step (paper: 0.6-0.8).
     nu : float
-        Poisson's ratio, ``0 <= nu < 1``: the dial between angle preservation (0, equal to
-        ARAP) and area preservation (towards 1).  0.3 is sheet steel.
+        Poisson's ratio, ``-1 < nu < 1``: the dial between angle preservation (0 is ARAP,
+        towards -1 conformal like LSCM) and area preservation (towards 1).  0.3 is sheet steel.
     tol : float
         Stop when the RMS nodal step, undamped (divided by ``theta``), divided by the part size
         (square root of its area) is below ``tol`` (scale-free: the same part in metres or

@@ -122,7 +122,7 @@ def test_a_field_added_to_a_subclass_is_a_new_validated_flag(name, value, group)
     "name, value",
     [
         ("max_iter", 2.5), ("max_iter", True), ("max_iter", -1), ("max_iter", "300"), ("max_iter", math.inf),
-        ("nu", "0.3"), ("nu", 1.0), ("nu", -0.1), ("nu", math.nan), ("nu", np.bool_(False)),
+        ("nu", "0.3"), ("nu", 1.0), ("nu", -1.0), ("nu", math.nan), ("nu", np.bool_(False)),
         ("theta", complex(1, 0)), ("theta", 0.0), ("theta", 1.5), ("theta", math.nan), ("theta", None),
         ("tol", 0.0), ("tol", math.inf), ("tol", -1e-9),
         ("size", -1.0), ("size", 0.0), ("size", math.nan), ("linear_deflection", -0.01),

@@ -161,7 +161,7 @@ def test_unused_vertices_get_nan_and_do_not_disturb():
         (dict(theta=0), "theta"),
         (dict(theta=1.5), "theta"),
         (dict(nu=1.0), "Poisson"),
-        (dict(nu=-0.1), "Poisson"),
+        (dict(nu=-1.0), "Poisson"),
         (dict(tol=0), "tol"),
         (dict(init="tutte"), "init"),
         (dict(mode="slow"), "mode"),

@@ -1,0 +1,327 @@
+"""The frontier per part: this solver's D_area against angle error over nu, with the peers as points.
+
+    python benchmarks/frontier.py                  # every part; writes benchmarks/frontier.png, prints the tables
+    python benchmarks/frontier.py --only cap       # parts whose label contains "cap"
+    python benchmarks/frontier.py --from-json F    # re-plot and re-tabulate a saved run
+    python benchmarks/frontier.py --json F         # save the run
+
+Parts: every mesh of ``../shared/data/real`` (B-rep files: their doubly curved faces,
+tessellated by ``rreo_core.cad`` at its defaults) and the generated cap, saddles and four-lobed
+free-form disk of ``tests/surfaces.py``.  For each part this solver (default options, fast
+mode) runs at the nu of :data:`SWEEP`; the peers (libigl LSCM, ARAP 50 it, SLIM 50 it, FreeCAD
+flatmesh) run once.  Every map is measured by ``rreo_core.metrics.distortion`` on the same
+triangles: a quad mesh is triangulated for the peers and for the metrics, and this solver runs
+on the native quads (the product) and, as a second curve, on the triangles the peers get.
+
+For each peer the question is: is there a nu whose blank is no worse in both D_area and mean
+angle error?  Angle error grows with nu and D_area falls, so the best candidate is the largest nu
+whose angle error is still at most the peer's; it is found by regula falsi on nu between the
+sweep points (:func:`match_angle`).  A map counts as no worse when it is within round-off
+(:data:`D_FLOOR`, :data:`ANGLE_FLOOR_DEG`) of the peer; otherwise the table says by how much the
+peer is better in D_area at its own angle error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+import benchlib as B
+
+#: nu of the sweep.  Below 0 the dial goes on towards angle preservation: nu -> -1 is a plane
+#: stress material with no bulk stiffness left against its shear, i.e. the conformal limit LSCM
+#: also aims at.
+SWEEP = [-0.999, -0.9, -0.6, -0.3, 0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 0.97]
+QUICK_SWEEP = [-0.999, -0.5, 0.0, 0.3, 0.6, 0.9, 0.97]
+#: D_area below this is round-off (developable parts): two such maps are equal.
+D_FLOOR = 1e-12
+#: Mean angle errors closer than this (deg) are equal.
+ANGLE_FLOOR_DEG = 1e-6
+#: Regula falsi steps on nu per peer.
+MATCH_STEPS = 5
+
+PEERS = [("LSCM", "run_igl_lscm", "^", "tab:green"),
+         ("ARAP", "run_igl_arap", "s", "tab:red"),
+         ("SLIM", "run_igl_slim", "v", "tab:orange"),
+         ("flatmesh", "run_flatmesh", "D", "tab:purple")]
+
+
+def _surfaces():
+    return __import__("surfaces")
+
+
+def _brep(name, faces):
+    def load():
+        from rreo_core.cad import load_meshes  # lazy: needs cadquery/OCP
+
+        meshes, _ = load_meshes(B.real(name), faces=faces)
+        return meshes[0]
+    return load
+
+
+#: (label, loader).  Closed and non-manifold files are kept: their row says what happened.
+PARTS = [
+    ("cap (generated)", lambda: _surfaces().spherical_cap()),
+    ("saddle tri (generated)", lambda: _surfaces().saddle("tri")),
+    ("saddle mixed (generated)", lambda: _surfaces().saddle("mixed")),
+    ("four-lobed disk (generated)", lambda: _surfaces().four_lobed_disk()),
+    ("recliner bracket .k", lambda: B.read_real("dynaexamples__recliner_bracket.k")),
+    ("class40 deck .inp", lambda: B.read_real("ansys-example-data__class40_deck_DECK.inp")),
+    ("Scordelis-Lo roof .nas", lambda: B.read_real("cosmic-nastran__t01331a_scordelis_lo_roof.nas")),
+    ("cylinder tube .bdf", lambda: B.read_real("vega-cnes__cyl_sol105.bdf")),
+    ("wheel rim .k", lambda: B.read_real("dynaexamples__ssd_wheel_rim.k")),
+    ("camelhead .off", lambda: B.read_real("libigl__camelhead.off")),
+    ("face .obj", lambda: B.read_real("libigl__face.obj")),
+    ("lion .off", lambda: B.read_real("libigl__lion.off")),
+    ("inspired quads .off", lambda: B.read_real("libigl__inspired_mesh_quads_Conjugate.off")),
+    ("halftunnel .off", lambda: B.read_real("libigl__halftunnel.off")),
+    ("bump domain .obj", lambda: B.read_real("libigl__bump-domain.obj")),
+    ("decimated max .obj (closed)", lambda: B.read_real("libigl__decimated-max.obj")),
+    ("3holes .off (closed)", lambda: B.read_real("libigl__3holes.off")),
+    ("bunny .obj", lambda: B.read_real("common3d__stanford-bunny.obj")),
+    ("hypar .obj", lambda: B.read_real("compas__hypar.obj")),
+    ("tubemesh .obj", lambda: B.read_real("compas__tubemesh.obj")),
+    ("compas mesh .obj", lambda: B.read_real("compas__mesh.obj")),
+    ("eighth sphere .STL", lambda: B.read_real("flatten_surface__sphere_sur_8.STL")),
+    ("bent strip test.STL", lambda: B.read_real("flatten_surface__test.STL")),
+    ("S strip .STL", lambda: B.read_real("flatten_surface__S_flat.STL")),
+    ("Machina flange Face1 .stp", _brep("machina-labs__application_engineer_hw_2.stp", [1])),
+    ("race-car nose Face1 .stp", _brep("ansys-example-data__race_car_nose.stp", [1])),
+    ("race-car nose Face5 .stp", _brep("ansys-example-data__race_car_nose.stp", [5])),
+    ("IGES trimmed face .igs", _brep("occt-testdata__PRO20359-L12.igs", [1])),
+    ("planar face, 6 holes .brep", _brep("occt__face2.brep", [1])),
+]
+
+
+def _point(mesh, uv, **extra):
+    met = B.measure(mesh, uv)
+    return dict(d_area=float(met["d_area"]), angle=float(met["angle_error_deg"]), flipped=int(met["flipped"]),
+                area_ratio=float(met["area_ratio"]), **extra)
+
+
+def _error(exc):
+    return f"{type(exc).__name__}: {str(exc).splitlines()[0][:140] if str(exc) else ''}"
+
+
+class Curve:
+    """This solver's points (nu -> metrics) on one mesh, measured on ``metric`` (the triangles)."""
+
+    def __init__(self, mesh, metric):
+        self.mesh, self.metric, self.points = mesh, metric, {}
+
+    def at(self, nu):
+        nu = round(float(nu), 6)
+        if nu not in self.points:
+            try:
+                res = B.run_rreo(self.mesh, nu=nu)
+                met = B.measure(self.metric, res["uv"])
+                self.points[nu] = dict(nu=nu, d_area=float(met["d_area"]), angle=float(met["angle_error_deg"]),
+                                       flipped=int(met["flipped"]), converged=res["info"]["converged"],
+                                       iterations=res["iterations"], time_s=res["time_s"])
+            except Exception as exc:  # a failing nu is a result too
+                self.points[nu] = dict(nu=nu, error=_error(exc))
+        return self.points[nu]
+
+    def ok(self):
+        return [p for _, p in sorted(self.points.items()) if "error" not in p]
+
+
+def no_worse(ours, peer) -> bool:
+    return (ours["d_area"] <= peer["d_area"] + D_FLOOR) and (ours["angle"] <= peer["angle"] + ANGLE_FLOOR_DEG)
+
+
+def match_angle(curve: Curve, peer, steps=MATCH_STEPS):
+    """This solver's point at the largest nu whose angle error is at most the peer's.
+
+    Regula falsi (Illinois) on angle(nu) - peer angle between the sweep points that bracket it;
+    the sweep's end point when none does.  Returns the point (a dict with ``nu``) and whether it
+    is no worse than the peer in both measures.
+    """
+    pts = curve.ok()
+    if not pts:
+        return None, False
+    target = peer["angle"] + ANGLE_FLOOR_DEG
+    below = [p for p in pts if p["angle"] <= target]
+    if not below:
+        return pts[0], no_worse(pts[0], peer)
+    lo = max(below, key=lambda p: p["nu"])
+    above = [p for p in pts if p["nu"] > lo["nu"]]
+    if above:
+        hi = min(above, key=lambda p: p["nu"])
+        flo, fhi = lo["angle"] - target, hi["angle"] - target
+        for _ in range(steps):
+            if no_worse(lo, peer) or hi["nu"] - lo["nu"] < 1e-4:
+                break
+            nu = lo["nu"] + (hi["nu"] - lo["nu"]) * flo / (flo - fhi) if fhi != flo else 0.5 * (lo["nu"] + hi["nu"])
+            nu = min(max(nu, lo["nu"] + 1e-4), hi["nu"] - 1e-4)
+            p = curve.at(nu)
+            if "error" in p:
+                break
+            if p["angle"] <= target:
+                lo, flo = p, p["angle"] - target
+                fhi *= 0.5
+            else:
+                hi, fhi = p, p["angle"] - target
+                flo *= 0.5
+    best = [p for p in curve.ok() if p["angle"] <= target]
+    good = [p for p in best if no_worse(p, peer)]
+    return (max(good, key=lambda p: p["nu"]) if good else max(best, key=lambda p: p["nu"])), bool(good)
+
+
+def measure_part(label, load, sweep, with_fc):
+    try:
+        mesh = load()
+    except Exception as exc:
+        return dict(label=label, error=f"not loaded: {_error(exc)}")
+    metric = B.metric_mesh(mesh)
+    out = dict(label=label, mesh=B.describe(mesh), quads=bool(len(mesh.quads)), peers={}, curves={})
+    B.log(f"{label}: {out['mesh']}")
+    curves = {"ours": Curve(mesh, metric)}
+    if len(mesh.quads):
+        curves["ours, triangulated"] = Curve(metric, metric)
+    for c in curves.values():
+        for nu in sweep:
+            p = c.at(nu)
+            if "error" in p:
+                B.log(f"    nu {nu:+.3f}: {p['error']}")
+    if not any(c.ok() for c in curves.values()):
+        out["error"] = next(iter(curves["ours"].points.values()))["error"]
+    for name, runner, _, _ in PEERS:
+        if name == "flatmesh" and not with_fc:
+            continue
+        try:
+            res = getattr(B, runner)(mesh)
+            out["peers"][name] = _point(metric, res["uv"], time_s=res["time_s"])
+        except Exception as exc:
+            out["peers"][name] = dict(error=_error(exc))
+            B.log(f"    {name}: {out['peers'][name]['error']}")
+    out["matches"] = {}
+    for cname, c in curves.items():
+        for name, peer in out["peers"].items():
+            if "error" in peer or not c.ok():
+                continue
+            p, ok = match_angle(c, peer)
+            out["matches"][f"{cname}|{name}"] = dict(point=p, no_worse=ok)
+    out["curves"] = {k: c.ok() + [p for p in c.points.values() if "error" in p] for k, c in curves.items()}
+    return out
+
+
+def verdict(peer, m) -> str:
+    p = m["point"]
+    dd = p["d_area"] / peer["d_area"] - 1 if peer["d_area"] > D_FLOOR else 0.0
+    da = p["angle"] - peer["angle"]
+    if m["no_worse"]:
+        if peer["d_area"] <= D_FLOOR and p["d_area"] <= D_FLOOR:
+            return f"nu {p['nu']:g}: both at round-off"
+        return f"nu {p['nu']:.4g} ({dd:+.1%} D_area, {da:+.4f} deg)"
+    return f"**dominated**: +{dd:.1%} D_area at nu {p['nu']:g} ({da:+.4f} deg)"
+
+
+def tables(parts) -> str:
+    peers = [n for n, *_ in PEERS]
+    rows, pts = [], []
+    for part in parts:
+        if "error" in part and not part.get("peers"):
+            rows.append([part["label"], "-", "-"] + [part["error"]] + [""] * (len(peers) - 1))
+            continue
+        for cname in part["curves"]:
+            row = [part["label"], part["mesh"] + (" *" if part["quads"] else ""), cname]
+            for n in peers:
+                peer = part["peers"].get(n)
+                m = part["matches"].get(f"{cname}|{n}")
+                if peer is None:
+                    row.append("not run")
+                elif "error" in peer:
+                    row.append(f"failed: {peer['error'][:60]}")
+                elif m is None:
+                    row.append(part.get("error", "ours failed")[:80])
+                else:
+                    row.append(verdict(peer, m) + (f" [peer: {peer['flipped']} flips]" if peer["flipped"] else ""))
+            rows.append(row)
+        for n in peers:
+            peer = part["peers"].get(n)
+            if peer and "error" not in peer:
+                pts.append([part["label"], n, B.fmt_sci(peer["d_area"], 4), f"{peer['angle']:.4f}", peer["flipped"],
+                            f"{peer['area_ratio'] - 1:+.2e}", B.fmt_time(peer["time_s"])])
+    t1 = B.md_table(["part", "elements", "this solver"] + [f"vs {n}" for n in peers], rows)
+    t2 = B.md_table(["part", "peer", "D_area", "angle err (deg)", "flips", "area ratio - 1", "time"], pts)
+    return t1 + "\n\nThe peers' points:\n\n" + t2
+
+
+def plot(parts, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    parts = [p for p in parts if any(p.get("curves", {}).values())]
+    n = len(parts)
+    cols = 5
+    rows = max(1, math.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 3.3 * rows), squeeze=False)
+    for ax, part in zip(axes.ravel(), parts):
+        for cname, style in (("ours", "-o"), ("ours, triangulated", "--."), ):
+            c = [p for p in part["curves"].get(cname, []) if "error" not in p]
+            if not c:
+                continue
+            c.sort(key=lambda p: p["nu"])
+            y = np.maximum([p["d_area"] for p in c], D_FLOOR)
+            ax.plot([p["angle"] for p in c], y, style, color="tab:blue" if cname == "ours" else "tab:cyan",
+                    ms=3, lw=1, label="rreo, nu -1...0.97" if cname == "ours" else "rreo on the triangles")
+            for p in c:
+                if p["nu"] in (-0.999, 0.0, 0.9):
+                    ax.annotate(f"{p['nu']:g}", (p["angle"], max(p["d_area"], D_FLOOR)), fontsize=6,
+                                color="tab:blue", textcoords="offset points", xytext=(3, 3))
+        for name, _, marker, colour in PEERS:
+            peer = part["peers"].get(name)
+            if peer and "error" not in peer:
+                ax.plot([peer["angle"]], [max(peer["d_area"], D_FLOOR)], marker, color=colour, ms=7,
+                        mec="k", mew=0.5, label=name + (" (flips)" if peer["flipped"] else ""), zorder=4)
+        ax.set_yscale("log")
+        ax.set_title(f"{part['label']}\n{part['mesh']}", fontsize=8)
+        ax.tick_params(labelsize=6)
+        ax.grid(True, which="both", alpha=0.25)
+        ax.legend(fontsize=5, loc="best")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.supxlabel("mean |corner angle error| (deg)", fontsize=9)
+    fig.supylabel("D_area (eq. 13)", fontsize=9)
+    fig.suptitle("This solver's frontier over nu, the peers as points (lower-left is better)", fontsize=10)
+    fig.tight_layout()
+    tmp = path + ".tmp.png"
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--only", metavar="TEXT", help="only parts whose label contains TEXT")
+    p.add_argument("--quick", action="store_true", help="fewer nu")
+    p.add_argument("--no-freecad", action="store_true")
+    p.add_argument("--json", metavar="FILE", help="save the measurements")
+    p.add_argument("--from-json", metavar="FILE", help="plot and tabulate a saved run instead of measuring")
+    p.add_argument("--png", default=str(B.REPO / "benchmarks" / "frontier.png"))
+    a = p.parse_args(argv)
+    if a.from_json:
+        with open(a.from_json) as fh:
+            parts = json.load(fh)
+    else:
+        with_fc = B.have_freecad() and not a.no_freecad
+        parts = [measure_part(label, load, QUICK_SWEEP if a.quick else SWEEP, with_fc)
+                 for label, load in PARTS if not a.only or a.only.lower() in label.lower()]
+        if a.json:
+            with open(a.json, "w") as fh:
+                json.dump(parts, fh, indent=1)
+    plot(parts, a.png)
+    print(tables(parts))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
