@@ -8,10 +8,12 @@
 Parts: every mesh of ``../shared/data/real`` (B-rep files: their doubly curved faces,
 tessellated by ``rreo_core.cad`` at its defaults) and the generated cap, saddles and four-lobed
 free-form disk of ``tests/surfaces.py``.  For each part this solver (default options, fast
-mode) runs at the nu of :data:`SWEEP`; the peers (libigl LSCM, ARAP 50 it, SLIM 50 it, FreeCAD
-flatmesh) run once.  Every map is measured by ``rreo_core.metrics.distortion`` on the same
-triangles: a quad mesh is triangulated for the peers and for the metrics, and this solver runs
-on the native quads (the product) and, as a second curve, on the triangles the peers get.
+mode) runs at the nu of :data:`SWEEP` (:data:`QUICK_SWEEP` above :data:`LARGE` elements) twice:
+``area_strain="linear"`` (the paper, "paper" curve) and ``"exact"``; the peers (libigl LSCM,
+ARAP 50 it, SLIM 50 it, FreeCAD flatmesh) run once.  Every map is measured by
+``rreo_core.metrics.distortion`` on the same triangles: a quad mesh is triangulated for the
+peers and for the metrics, and this solver runs on the native quads (the product) and, as a
+third curve, on the triangles the peers get.
 
 For each peer the question is: is there a nu whose blank is no worse in both D_area and mean
 angle error?  Angle error grows with nu and D_area falls, so the best candidate is the largest nu
@@ -36,14 +38,18 @@ import benchlib as B
 #: nu of the sweep.  Below 0 the dial goes on towards angle preservation: nu -> -1 is a plane
 #: stress material with no bulk stiffness left against its shear, i.e. the conformal limit LSCM
 #: also aims at.
-SWEEP = [-0.999, -0.9, -0.6, -0.3, 0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 0.97]
+SWEEP = [-0.999, -0.9, -0.5, 0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 0.97]
 QUICK_SWEEP = [-0.999, -0.5, 0.0, 0.3, 0.6, 0.9, 0.97]
 #: D_area below this is round-off (developable parts): two such maps are equal.
 D_FLOOR = 1e-12
 #: Mean angle errors closer than this (deg) are equal.
 ANGLE_FLOOR_DEG = 1e-6
+#: Relative difference below which two measures are reported as a tie (not counted as no worse).
+TIE_REL = 1e-3
 #: Regula falsi steps on nu per peer.
-MATCH_STEPS = 5
+MATCH_STEPS = 4
+#: Parts with more elements run the quick sweep.
+LARGE = 30000
 
 PEERS = [("LSCM", "run_igl_lscm", "^", "tab:green"),
          ("ARAP", "run_igl_arap", "s", "tab:red"),
@@ -75,15 +81,11 @@ PARTS = [
     ("Scordelis-Lo roof .nas", lambda: B.read_real("cosmic-nastran__t01331a_scordelis_lo_roof.nas")),
     ("cylinder tube .bdf", lambda: B.read_real("vega-cnes__cyl_sol105.bdf")),
     ("wheel rim .k", lambda: B.read_real("dynaexamples__ssd_wheel_rim.k")),
-    ("camelhead .off", lambda: B.read_real("libigl__camelhead.off")),
-    ("face .obj", lambda: B.read_real("libigl__face.obj")),
-    ("lion .off", lambda: B.read_real("libigl__lion.off")),
     ("inspired quads .off", lambda: B.read_real("libigl__inspired_mesh_quads_Conjugate.off")),
     ("halftunnel .off", lambda: B.read_real("libigl__halftunnel.off")),
     ("bump domain .obj", lambda: B.read_real("libigl__bump-domain.obj")),
     ("decimated max .obj (closed)", lambda: B.read_real("libigl__decimated-max.obj")),
     ("3holes .off (closed)", lambda: B.read_real("libigl__3holes.off")),
-    ("bunny .obj", lambda: B.read_real("common3d__stanford-bunny.obj")),
     ("hypar .obj", lambda: B.read_real("compas__hypar.obj")),
     ("tubemesh .obj", lambda: B.read_real("compas__tubemesh.obj")),
     ("compas mesh .obj", lambda: B.read_real("compas__mesh.obj")),
@@ -95,6 +97,10 @@ PARTS = [
     ("race-car nose Face5 .stp", _brep("ansys-example-data__race_car_nose.stp", [5])),
     ("IGES trimmed face .igs", _brep("occt-testdata__PRO20359-L12.igs", [1])),
     ("planar face, 6 holes .brep", _brep("occt__face2.brep", [1])),
+    ("camelhead .off", lambda: B.read_real("libigl__camelhead.off")),
+    ("face .obj", lambda: B.read_real("libigl__face.obj")),
+    ("lion .off", lambda: B.read_real("libigl__lion.off")),
+    ("bunny .obj", lambda: B.read_real("common3d__stanford-bunny.obj")),
 ]
 
 
@@ -111,14 +117,14 @@ def _error(exc):
 class Curve:
     """This solver's points (nu -> metrics) on one mesh, measured on ``metric`` (the triangles)."""
 
-    def __init__(self, mesh, metric):
-        self.mesh, self.metric, self.points = mesh, metric, {}
+    def __init__(self, mesh, metric, area_strain):
+        self.mesh, self.metric, self.area_strain, self.points = mesh, metric, area_strain, {}
 
     def at(self, nu):
         nu = round(float(nu), 6)
         if nu not in self.points:
             try:
-                res = B.run_rreo(self.mesh, nu=nu)
+                res = B.run_rreo(self.mesh, nu=nu, area_strain=self.area_strain)
                 met = B.measure(self.metric, res["uv"])
                 self.points[nu] = dict(nu=nu, d_area=float(met["d_area"]), angle=float(met["angle_error_deg"]),
                                        flipped=int(met["flipped"]), converged=res["info"]["converged"],
@@ -181,16 +187,18 @@ def measure_part(label, load, sweep, with_fc):
     metric = B.metric_mesh(mesh)
     out = dict(label=label, mesh=B.describe(mesh), quads=bool(len(mesh.quads)), peers={}, curves={})
     B.log(f"{label}: {out['mesh']}")
-    curves = {"ours": Curve(mesh, metric)}
+    curves = {"paper": Curve(mesh, metric, "linear"), "exact": Curve(mesh, metric, "exact")}
     if len(mesh.quads):
-        curves["ours, triangulated"] = Curve(metric, metric)
+        curves["exact, triangulated"] = Curve(metric, metric, "exact")
+    if mesh.n_elements > LARGE:
+        sweep = QUICK_SWEEP
     for c in curves.values():
         for nu in sweep:
             p = c.at(nu)
             if "error" in p:
                 B.log(f"    nu {nu:+.3f}: {p['error']}")
     if not any(c.ok() for c in curves.values()):
-        out["error"] = next(iter(curves["ours"].points.values()))["error"]
+        out["error"] = next(iter(curves["paper"].points.values()))["error"]
     for name, runner, _, _ in PEERS:
         if name == "flatmesh" and not with_fc:
             continue
@@ -212,14 +220,21 @@ def measure_part(label, load, sweep, with_fc):
 
 
 def verdict(peer, m) -> str:
+    """In words: the nu that is no worse, a tie within :data:`TIE_REL`, a peer angle error out
+    of this solver's reach (its D_area then lower), or dominated (and by how much)."""
     p = m["point"]
     dd = p["d_area"] / peer["d_area"] - 1 if peer["d_area"] > D_FLOOR else 0.0
     da = p["angle"] - peer["angle"]
+    where = f"nu {p['nu']:.4g} ({dd:+.2%} D_area, {da:+.4f} deg)"
     if m["no_worse"]:
         if peer["d_area"] <= D_FLOOR and p["d_area"] <= D_FLOOR:
-            return f"nu {p['nu']:g}: both at round-off"
-        return f"nu {p['nu']:.4g} ({dd:+.1%} D_area, {da:+.4f} deg)"
-    return f"**dominated**: +{dd:.1%} D_area at nu {p['nu']:g} ({da:+.4f} deg)"
+            return f"nu {p['nu']:.4g}: both at round-off"
+        return where
+    if dd <= TIE_REL and da <= TIE_REL * peer["angle"]:
+        return f"tie within {TIE_REL:.1%}: {where}"
+    if dd < 0:
+        return f"angle out of reach: {where}"
+    return f"**dominated**: {where}"
 
 
 def tables(parts) -> str:
@@ -253,6 +268,11 @@ def tables(parts) -> str:
     return t1 + "\n\nThe peers' points:\n\n" + t2
 
 
+#: (curve, line style, colour): the paper's linear area strain, the exact one, and the exact one
+#: run on the triangles the peers get (quad meshes).
+CURVE_STYLES = [("paper", ":.", "tab:gray"), ("exact", "-o", "tab:blue"), ("exact, triangulated", "--.", "tab:cyan")]
+
+
 def plot(parts, path):
     import matplotlib
 
@@ -265,16 +285,15 @@ def plot(parts, path):
     rows = max(1, math.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 3.3 * rows), squeeze=False)
     for ax, part in zip(axes.ravel(), parts):
-        for cname, style in (("ours", "-o"), ("ours, triangulated", "--."), ):
+        for cname, style, colour in CURVE_STYLES:
             c = [p for p in part["curves"].get(cname, []) if "error" not in p]
             if not c:
                 continue
             c.sort(key=lambda p: p["nu"])
             y = np.maximum([p["d_area"] for p in c], D_FLOOR)
-            ax.plot([p["angle"] for p in c], y, style, color="tab:blue" if cname == "ours" else "tab:cyan",
-                    ms=3, lw=1, label="rreo, nu -1...0.97" if cname == "ours" else "rreo on the triangles")
+            ax.plot([p["angle"] for p in c], y, style, color=colour, ms=3, lw=1, label=f"rreo {cname}")
             for p in c:
-                if p["nu"] in (-0.999, 0.0, 0.9):
+                if cname == "exact" and p["nu"] in (-0.999, 0.0, 0.9):
                     ax.annotate(f"{p['nu']:g}", (p["angle"], max(p["d_area"], D_FLOOR)), fontsize=6,
                                 color="tab:blue", textcoords="offset points", xytext=(3, 3))
         for name, _, marker, colour in PEERS:
@@ -313,11 +332,14 @@ def main(argv=None):
             parts = json.load(fh)
     else:
         with_fc = B.have_freecad() and not a.no_freecad
-        parts = [measure_part(label, load, QUICK_SWEEP if a.quick else SWEEP, with_fc)
-                 for label, load in PARTS if not a.only or a.only.lower() in label.lower()]
-        if a.json:
-            with open(a.json, "w") as fh:
-                json.dump(parts, fh, indent=1)
+        parts = []
+        for label, load in PARTS:
+            if a.only and a.only.lower() not in label.lower():
+                continue
+            parts.append(measure_part(label, load, QUICK_SWEEP if a.quick else SWEEP, with_fc))
+            if a.json:  # after every part: a long run interrupted keeps what it measured
+                with open(a.json, "w") as fh:
+                    json.dump(parts, fh, indent=1)
     plot(parts, a.png)
     print(tables(parts))
     return 0

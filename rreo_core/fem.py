@@ -282,6 +282,45 @@ def q4_residual_forces(X, Y, vx, vy, c, s, D):
     return fx, fy
 
 
+#: Scale factors of the exact area strain outside this range are not trusted (an element
+#: collapsed or turned inside out by a step): those elements keep the linear strain.
+AREA_SCALE_RANGE = (0.5, 2.0)
+
+
+def exact_area_scale(X, Y, vx, vy, c, s):
+    """(m,) float: the scale of the registered rest shapes that makes the linear strain's trace exact.
+
+    The linear strain of ``q = E'' - E_t`` measures the area change by its trace, tr(G) - 2
+    with G the gradient of E'' over E_t; under a finite shear that is not det(G) - 1, the true
+    relative area change: tr(G) - 2 = 0 lets an element with principal stretches 1 + e and 1 - e
+    lose e^2 of its area, so at high nu the blank keeps tr(G) = 2 instead of its areas.  Scaling
+    E'' about its centroid by ``(1 + det G) / tr G`` (mean values over the element) makes the
+    trace equal det(G) - 1 and leaves the deviatoric strain as it was to second order.
+
+    The means are exact for straight-edged elements: ``A_t tr G`` is the flux of the rotated rest
+    positions through the current element's edges, ``A_t det G`` the rest area.
+
+    Parameters
+    ----------
+    X, Y : (k, m) float
+        Current flat element corners.
+    vx, vy : (k, m) float
+        Centred rest shapes.
+    c, s : (m,) float
+        Rotation of the rigid fit (:func:`rreo_core.local.rigid_rotation`).
+    """
+    ux = c * vx - s * vy
+    uy = s * vx + c * vy
+    Xn, Yn = np.roll(X, -1, axis=0), np.roll(Y, -1, axis=0)
+    a_cur = 0.5 * (X * Yn - Xn * Y).sum(axis=0)
+    a_rest = 0.5 * (vx * np.roll(vy, -1, axis=0) - np.roll(vx, -1, axis=0) * vy).sum(axis=0)
+    flux = 0.5 * ((ux + np.roll(ux, -1, axis=0)) * (Yn - Y) - (uy + np.roll(uy, -1, axis=0)) * (Xn - X)).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = (a_cur + a_rest) / flux
+    lo, hi = AREA_SCALE_RANGE
+    return np.where((k >= lo) & (k <= hi), k, 1.0)
+
+
 def residual_forces(kind, X, Y, vx, vy, c, s, D):
     """Dispatch to :func:`cst_residual_forces` or :func:`q4_residual_forces`."""
     f = cst_residual_forces if kind == "tri" else q4_residual_forces

@@ -225,6 +225,11 @@ class FlattenOptions:
     mode: str = option("fast", "solver policy: fast, or paper (re-factorise K every iteration); same answer",
                        group="solver", kind="choice", choices=("fast", "paper"),
                        freecad=_fc("SolverMode", "App::PropertyEnumeration", "Solver"))
+    area_strain: str = option("linear", "area change of an element: linear (the paper: the trace of the linear "
+                              "strain) or exact (its true relative area change: the blank keeps the surface's "
+                              "area, lower area distortion at the same angle error)", group="solver",
+                              kind="choice", choices=("linear", "exact"),
+                              freecad=_fc("AreaStrain", "App::PropertyEnumeration", "Solver"))
     # meshing of CAD faces: rreo_core.cad.mesh_faces and the FreeCAD adapter
     element: str = option("tri", "element type of CAD faces: tri (OCC tessellation) or quad (needs gmsh)",
                           group="mesh", kind="choice", choices=("tri", "quad"),

@@ -132,6 +132,7 @@ def flatten(
     max_iter: int = DEFAULTS.max_iter,
     init: str = DEFAULTS.init,
     mode: str = DEFAULTS.mode,
+    area_strain: str = DEFAULTS.area_strain,
     progress=None,
 ) -> FlatResult:
     """Flatten a surface mesh by RR/EO.
@@ -159,6 +160,11 @@ def flatten(
     mode : {"fast", "paper"}
         ``"paper"`` re-factorises K from the current elements every iteration; ``"fast"``
         reaches the same fixed point with fewer factorisations (see module docstring).
+    area_strain : {"linear", "exact"}
+        ``"linear"`` (the paper): the area change of an element is the trace of its linear
+        strain.  ``"exact"``: the registered rest shape is scaled so that the trace is the true
+        relative area change (:func:`rreo_core.fem.exact_area_scale`); the blank's total area
+        then equals the surface's and, at the same angle error, its area distortion is lower.
     progress : callable, optional
         ``progress(iteration, step) -> bool``, called after every iteration; returning
         True stops the run (``stop_reason == "cancelled"``).
@@ -185,7 +191,8 @@ def flatten(
     (True, 1.0)
     """
     t0 = time.perf_counter()
-    opts = FlattenOptions(theta=theta, nu=nu, tol=tol, max_iter=max_iter, init=init, mode=mode).solver_kwargs()
+    opts = FlattenOptions(theta=theta, nu=nu, tol=tol, max_iter=max_iter, init=init, mode=mode,
+                          area_strain=area_strain).solver_kwargs()
     mesh.check_topology()
     parts = mesh.split_components()
     if len(parts) == 1:
@@ -256,8 +263,9 @@ def _flatten_used(mesh, opts, progress):
 class _Solver:
     """State of one RR/EO run on a connected mesh whose vertices are all used."""
 
-    def __init__(self, mesh: SurfaceMesh, nu: float):
+    def __init__(self, mesh: SurfaceMesh, nu: float, area_strain: str = "linear"):
         self.mesh = mesh
+        self.exact_area = area_strain == "exact"
         self.n = mesh.n_vertices
         self.D = fem.plane_stress(nu)
         self.blocks = []
@@ -365,6 +373,9 @@ class _Solver:
         X = Px[elT]
         Y = Py[elT]
         c, s = local.rigid_rotation(vx, vy, X, Y)
+        if self.exact_area:  # E'' scaled about its centroid: the rotation's c, s carry the scale
+            k = fem.exact_area_scale(X, Y, vx, vy, c, s)
+            c, s = c * k, s * k
         fx, fy = fem.residual_forces(name, X, Y, vx, vy, c, s, self.D)
         guard = _degenerate_guard(X, Y, b["a0"][sl])
         guarded = 0
@@ -542,7 +553,7 @@ def _remove_rigid(q, P):
 
 
 def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
-    S = _Solver(mesh, opts["nu"])
+    S = _Solver(mesh, opts["nu"], opts["area_strain"])
     if S.n_threads == 1:
         return _run(mesh, opts, progress, S)
     with concurrent.futures.ThreadPoolExecutor(S.n_threads, thread_name_prefix="rreo-local") as pool:

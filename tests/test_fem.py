@@ -45,7 +45,7 @@ def test_oracle_shape_derivatives_are_the_kernels():
 
 
 def test_plane_stress_rejects_nu_out_of_range():
-    for nu in (-0.1, 1.0):
+    for nu in (-1.0, 1.0, -1.5):
         with pytest.raises(InputError):
             fem.plane_stress(nu)
 
