@@ -190,6 +190,8 @@ def measure_part(label, load, sweep, with_fc):
     curves = {"paper": Curve(mesh, metric, "linear"), "exact": Curve(mesh, metric, "exact")}
     if len(mesh.quads):
         curves["exact, triangulated"] = Curve(metric, metric, "exact")
+        curves[ON_QUADS] = Curve(mesh, mesh, "exact")
+        out["peers_quads"] = {}
     if mesh.n_elements > LARGE:
         sweep = QUICK_SWEEP
     for c in curves.values():
@@ -197,20 +199,24 @@ def measure_part(label, load, sweep, with_fc):
             p = c.at(nu)
             if "error" in p:
                 B.log(f"    nu {nu:+.3f}: {p['error']}")
-    if not any(c.ok() for c in curves.values()):
+    if not any(c.ok() for c in curves.values()):  # refused (closed, non-manifold): nothing to compare
         out["error"] = next(iter(curves["paper"].points.values()))["error"]
+        out["curves"] = {k: list(c.points.values()) for k, c in curves.items()}
+        return out
     for name, runner, _, _ in PEERS:
         if name == "flatmesh" and not with_fc:
             continue
         try:
             res = getattr(B, runner)(mesh)
             out["peers"][name] = _point(metric, res["uv"], time_s=res["time_s"])
+            if len(mesh.quads):
+                out["peers_quads"][name] = _point(mesh, res["uv"], time_s=res["time_s"])
         except Exception as exc:
             out["peers"][name] = dict(error=_error(exc))
             B.log(f"    {name}: {out['peers'][name]['error']}")
     out["matches"] = {}
     for cname, c in curves.items():
-        for name, peer in out["peers"].items():
+        for name, peer in out["peers_quads" if cname == ON_QUADS else "peers"].items():
             if "error" in peer or not c.ok():
                 continue
             p, ok = match_angle(c, peer)
@@ -247,7 +253,7 @@ def tables(parts) -> str:
         for cname in part["curves"]:
             row = [part["label"], part["mesh"] + (" *" if part["quads"] else ""), cname]
             for n in peers:
-                peer = part["peers"].get(n)
+                peer = part["peers_quads" if cname == ON_QUADS else "peers"].get(n)
                 m = part["matches"].get(f"{cname}|{n}")
                 if peer is None:
                     row.append("not run")
@@ -268,6 +274,9 @@ def tables(parts) -> str:
     return t1 + "\n\nThe peers' points:\n\n" + t2
 
 
+#: The curve whose metrics (and the peers') are taken on the native quads: a Q4 blank is
+#: judged on its own elements, not on the triangles of a split it never had.
+ON_QUADS = "exact, measured on the quads"
 #: (curve, line style, colour): the paper's linear area strain, the exact one, and the exact one
 #: run on the triangles the peers get (quad meshes).
 CURVE_STYLES = [("paper", ":.", "tab:gray"), ("exact", "-o", "tab:blue"), ("exact, triangulated", "--.", "tab:cyan")]
@@ -324,6 +333,7 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="fewer nu")
     p.add_argument("--no-freecad", action="store_true")
     p.add_argument("--json", metavar="FILE", help="save the measurements")
+    p.add_argument("--resume", action="store_true", help="keep the parts already in --json FILE")
     p.add_argument("--from-json", metavar="FILE", help="plot and tabulate a saved run instead of measuring")
     p.add_argument("--png", default=str(B.REPO / "benchmarks" / "frontier.png"))
     a = p.parse_args(argv)
@@ -333,8 +343,12 @@ def main(argv=None):
     else:
         with_fc = B.have_freecad() and not a.no_freecad
         parts = []
+        if a.resume and a.json and os.path.exists(a.json):
+            with open(a.json) as fh:
+                parts = json.load(fh)
+        done = {p["label"] for p in parts}
         for label, load in PARTS:
-            if a.only and a.only.lower() not in label.lower():
+            if (a.only and a.only.lower() not in label.lower()) or label in done:
                 continue
             parts.append(measure_part(label, load, QUICK_SWEEP if a.quick else SWEEP, with_fc))
             if a.json:  # after every part: a long run interrupted keeps what it measured
