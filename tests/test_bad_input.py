@@ -681,8 +681,8 @@ def test_bad_output_names(capsys, tmp_path, monkeypatch, outputs, word):
 @pytest.mark.parametrize(
     "opts, words",
     [
-        (["--nu", "1.0"], ["nu", "[0, 1)"]),
-        (["--nu", "-0.1"], ["nu"]),
+        (["--nu", "1.0"], ["nu", "(-1, 1)"]),
+        (["--nu", "-1.0"], ["nu"]),
         (["--theta", "0"], ["theta", "(0, 1]"]),
         (["--theta", "1.5"], ["theta"]),
         (["--max-iter", "-1"], ["max-iter", "-1"]),
