@@ -104,8 +104,15 @@ PARTS = [
 ]
 
 
+def _measure(metric, uv):
+    """``distortion`` on ``metric`` itself (``B.measure`` would triangulate a quad mesh)."""
+    from rreo_core.metrics import distortion
+
+    return distortion(metric, np.asarray(uv, dtype=float))
+
+
 def _point(mesh, uv, **extra):
-    met = B.measure(mesh, uv)
+    met = _measure(mesh, uv)
     return dict(d_area=float(met["d_area"]), angle=float(met["angle_error_deg"]), flipped=int(met["flipped"]),
                 area_ratio=float(met["area_ratio"]), **extra)
 
@@ -125,7 +132,7 @@ class Curve:
         if nu not in self.points:
             try:
                 res = B.run_rreo(self.mesh, nu=nu, area_strain=self.area_strain)
-                met = B.measure(self.metric, res["uv"])
+                met = _measure(self.metric, res["uv"])
                 self.points[nu] = dict(nu=nu, d_area=float(met["d_area"]), angle=float(met["angle_error_deg"]),
                                        flipped=int(met["flipped"]), converged=res["info"]["converged"],
                                        iterations=res["iterations"], time_s=res["time_s"])
@@ -288,7 +295,7 @@ def plot(parts, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    parts = [p for p in parts if any(p.get("curves", {}).values())]
+    parts = [p for p in parts if "error" not in p and any(p.get("curves", {}).values())]
     n = len(parts)
     cols = 5
     rows = max(1, math.ceil(n / cols))
