@@ -45,6 +45,7 @@ from rreo_core.options import FlattenOptions, freecad_fields
 
 from . import orient, store
 from .parameters import DEFAULT_OUTLINE_TOLERANCE_MM, ENUMS, OUTLINE_MODES, PARAMETERS, Parameter  # noqa: F401
+from .parameters import offered_choices
 
 #: Proxy type tag, stored in files.
 TYPE = "RREO::FlatBlank"
@@ -211,12 +212,14 @@ class FlatBlank:
             if p.name not in have:
                 obj.addProperty(p.type, p.name, p.group, p.tooltip)
                 if p.choices:
-                    setattr(obj, p.name, list(p.choices))
+                    setattr(obj, p.name, offered_choices(p.name, p.choices))
                 setattr(obj, p.name, p.default)
-            elif p.choices and list(obj.getEnumerationsOfProperty(p.name)) != list(p.choices):
-                # a file saved with other choices (InitialMap before "projection"): widen, keep the value
+            elif p.choices and list(obj.getEnumerationsOfProperty(p.name)) != offered_choices(
+                    p.name, p.choices, str(getattr(obj, p.name))):
+                # a file saved with other choices (InitialMap before "projection"), or where quads
+                # could be made: the labels of this FreeCAD, keep the value
                 value = str(getattr(obj, p.name))
-                setattr(obj, p.name, list(p.choices))
+                setattr(obj, p.name, offered_choices(p.name, p.choices, value))
                 setattr(obj, p.name, value if value in p.choices else p.default)
         if "Sketch" in have and obj.getTypeIdOfProperty("Sketch") != "App::PropertyLinkHidden":
             # older files linked the sketch as a dependency: the blank recomputed with its own output

@@ -1,7 +1,8 @@
 """The FlatBlank's editable properties: the flatten options of the contract, then FreeCAD's own.
 
 Its own module (no FreeCAD import) so that the feature and the task panel both read it without
-importing each other.
+importing each other; it also holds the one rule of which enumeration labels this FreeCAD offers
+(:func:`offered_choices`), for the property editor and the task panel alike.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from typing import NamedTuple
 
 from rreo_core.options import freecad_fields, spec_of
 from rreo_core.outline import DEFAULT_TOLERANCE_MM
+
+from .common import quads_unavailable
 
 #: Sketch and Shape geometry: fitted lines and arcs, or straight chords only.
 #: Geometry of Shape and Sketch: lines and arcs fitted within the tolerance, or chords only.
@@ -65,3 +68,29 @@ PARAMETERS = [_contract_parameter(f, prop) for f, prop in freecad_fields()] + [
 ]
 ENUMS = {p.name: list(p.choices) for p in PARAMETERS if p.choices}
 
+
+
+#: Enumeration labels that only some FreeCADs can use: ``{property: {label: why_not()}}``,
+#: ``why_not`` returning "" where the label can be used.
+CONDITIONAL_CHOICES = {"ElementType": {"Quads": quads_unavailable}}
+
+
+def not_offered(name):
+    """Why some labels of enumeration property ``name`` are not offered in this FreeCAD, or ""."""
+    return "\n".join(why for why in (f() for f in CONDITIONAL_CHOICES.get(name, {}).values()) if why)
+
+
+def offered_choices(name, choices, current=None):
+    """The labels enumeration property ``name`` offers in this FreeCAD, in the order of ``choices``.
+
+    A label of :data:`CONDITIONAL_CHOICES` is left out where it cannot be used (Quads without
+    OCP and gmsh in FreeCAD's Python), except the ``current`` value: a file saved where it could
+    be used keeps its setting, and its recompute says why it fails here.
+
+    Examples
+    --------
+    >>> offered_choices("SolverMode", ("fast", "paper"))
+    ['fast', 'paper']
+    """
+    cond = CONDITIONAL_CHOICES.get(name, {})
+    return [c for c in choices if c == current or c not in cond or not cond[c]()]

@@ -166,5 +166,64 @@ class TestExport(unittest.TestCase):
         self.assertTrue(lo[0] < xs["Lid"] < xs["Side"] < hi[0])
 
 
+
+class TestElementTypeEnumeration(unittest.TestCase):
+    """The property editor offers the element types the task panel offers (one rule, parameters.py)."""
+
+    def setUp(self):
+        self.doc = App.newDocument("rreo_enum")
+        self.cyl = self.doc.addObject("Part::Cylinder", "Cylinder")
+        self.cyl.Angle = 90.0
+        self.doc.recompute()
+        self.saved = common.QUAD_MODULES
+
+    def tearDown(self):
+        common.QUAD_MODULES = self.saved
+        common.quads_unavailable.cache_clear()
+        for d in list(App.listDocuments().values()):  # this test's documents, also a reopened one
+            if d.Name.startswith("rreo_enum"):
+                App.closeDocument(d.Name)
+
+    def quads_here(self, possible):
+        """Quads possible or not: OCP and gmsh rarely import in FreeCAD's Python, so the rule
+        is shown both ways through the modules it tries (``os`` always imports)."""
+        common.QUAD_MODULES = ("os",) if possible else ("rreo_no_such_module_xyz",)
+        common.quads_unavailable.cache_clear()
+
+    def blank(self):
+        return rw.flatten_faces(self.cyl, ["Face1"], recompute=False, with_sketch=False)
+
+    def test_as_this_freecad_can_make_them(self):
+        common.quads_unavailable.cache_clear()
+        labels = self.blank().getEnumerationsOfProperty("ElementType")
+        self.assertEqual(labels, ["Triangles"] if common.quads_unavailable() else ["Triangles", "Quads"])
+
+    def test_quads_leave_the_enumeration_where_they_cannot_be_made(self):
+        self.quads_here(False)
+        b = self.blank()
+        self.assertEqual(b.getEnumerationsOfProperty("ElementType"), ["Triangles"])
+        with self.assertRaises(Exception):
+            b.ElementType = "Quads"
+        self.quads_here(True)
+        self.assertEqual(self.blank().getEnumerationsOfProperty("ElementType"), ["Triangles", "Quads"])
+
+    def test_a_file_saved_with_quads_keeps_its_setting_where_they_cannot_be_made(self):
+        self.quads_here(True)
+        b = self.blank()
+        b.ElementType = "Quads"
+        name = b.Name
+        path = os.path.join(tempfile.mkdtemp(prefix="rreo_enum_"), "quads.FCStd")
+        self.doc.saveAs(path)
+        App.closeDocument(self.doc.Name)
+        self.quads_here(False)
+        doc = App.openDocument(path)
+        b = doc.getObject(name)
+        self.assertEqual(b.ElementType, "Quads")  # the setting is not silently changed
+        self.assertEqual(b.getEnumerationsOfProperty("ElementType"), ["Triangles", "Quads"])
+        b.ElementType = "Triangles"
+        b.Proxy.onDocumentRestored(b)  # as on the next opening: the labels of this FreeCAD
+        self.assertEqual(b.getEnumerationsOfProperty("ElementType"), ["Triangles"])
+
+
 if __name__ == "__main__":
     unittest.main()
