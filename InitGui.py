@@ -6,6 +6,11 @@ import FreeCADGui as Gui
 # the GUI tests (TestRreoGui.py beside this file) join the headless ones registered in Init.py
 FreeCAD.__unit_test__ += ["TestRreoGui"]
 
+# before the texts below are translated: the workbench's name is read once, at start-up
+from freecad_workbench.common import install_translations  # noqa: E402  (common imports no FreeCAD at module level)
+
+install_translations()
+
 
 class RreoWorkbench(Gui.Workbench):
     """rreo: develop sheet-metal blanks from selected faces."""

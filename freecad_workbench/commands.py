@@ -1,7 +1,8 @@
 """Toolbar, menu and context-menu commands of the workbench (GUI only; imported in ``Initialize()``).
 
 Command texts are marked with ``QT_TRANSLATE_NOOP`` in the command's own context (its name),
-where FreeCAD looks them up; messages go through :func:`common.translate`.
+where FreeCAD looks them up; messages go through :func:`common.translate`.  ``lupdate`` reads
+only plain calls: no translated text inside an f-string, no comma after a call's last argument.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ class FlattenCommand(_Command):
         "RREO_Flatten",
         "Develop the selected faces into a parametric flat blank with its Sketch.\n"
         "Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and "
-        "solver parameters in the task panel.",
+        "solver parameters in the task panel."
     )
 
     def IsActive(self):
@@ -82,7 +83,7 @@ class ExportDxfCommand(_Command):
     TIP = QT_TRANSLATE_NOOP(
         "RREO_ExportDXF",
         "Write the selected blank(s) to one DXF file: millimetres, closed polylines on CUT_OUTER / "
-        "CUT_INNER; several blanks side by side, each labelled on layer MARK. Needs ezdxf.",
+        "CUT_INNER; several blanks side by side, each labelled on layer MARK. Needs ezdxf."
     )
 
     def IsActive(self):
@@ -128,7 +129,7 @@ class MapSketchBackCommand(_Command):
     TIP = QT_TRANSLATE_NOOP(
         "RREO_MapSketchBack",
         "Map a sketch drawn on a flat blank back onto its 3D faces (trim lines designed in the flat).\n"
-        "Select one flat blank and one sketch.",
+        "Select one flat blank and one sketch."
     )
 
     @staticmethod

@@ -15,6 +15,9 @@ import sys
 
 ICON_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "icons")
 WORKBENCH_ICON = os.path.join(ICON_DIR, "rreo_workbench.svg")
+#: The add-on's Qt translations: ``rreo.ts`` (the source strings, ``tools/translations.sh``
+#: regenerates it) and ``rreo_<language>.ts`` / ``.qm`` (FreeCAD loads ``*_<language>.qm``).
+TRANSLATIONS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "translations")
 #: Modules the quad path (``rreo_core.cad``: BREP -> gmsh) needs in FreeCAD's Python.
 QUAD_MODULES = ("OCP", "gmsh")
 #: What ezdxf needs besides numpy (which FreeCAD ships and must keep).
@@ -41,6 +44,18 @@ def translate(context, text):
     import FreeCAD as App
 
     return App.Qt.translate(context, text)
+
+
+def install_translations():
+    """Load the add-on's translations into FreeCAD's, for the user's language (GUI only).
+
+    FreeCAD's own way: the folder joins its language paths and ``updateLocale`` installs the
+    ``*_<language>.qm`` files of every path for the language of its preferences.
+    """
+    import FreeCADGui as Gui
+
+    Gui.addLanguagePath(TRANSLATIONS_DIR)
+    Gui.updateLocale()
 
 
 def recompute_blank(blank):

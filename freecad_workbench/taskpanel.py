@@ -14,8 +14,8 @@ from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside Q
 
 from rreo_core.options import freecad_fields
 
-from .common import icon, quads_unavailable, recompute_blank, report_error, translate
-from .parameters import PARAMETERS
+from .common import QT_TRANSLATE_NOOP, icon, recompute_blank, report_error, translate
+from .parameters import PARAMETERS, not_offered
 
 #: The panel on screen, if any (macros and the GUI test accept it through this).
 ACTIVE = None
@@ -33,6 +33,29 @@ UNITS = {"length": "mm"}
 SCIENTIFIC_DECIMALS = 6
 #: Properties whose value 0 stands for "automatic" (the contract's None), said in their row label.
 AUTOMATIC = {prop.name for _, prop in freecad_fields() if prop.none_as == 0}
+#: Row label of each property, written out so that ``lupdate`` collects them for translation
+#: (tests/test_addon_package.py checks that every property has one).
+LABELS = {
+    "Theta": QT_TRANSLATE_NOOP("RREO", "Theta"),
+    "PoissonRatio": QT_TRANSLATE_NOOP("RREO", "Poisson ratio"),
+    "Tolerance": QT_TRANSLATE_NOOP("RREO", "Tolerance"),
+    "MaxIterations": QT_TRANSLATE_NOOP("RREO", "Max iterations"),
+    "InitialMap": QT_TRANSLATE_NOOP("RREO", "Initial map"),
+    "SolverMode": QT_TRANSLATE_NOOP("RREO", "Solver mode"),
+    "ElementType": QT_TRANSLATE_NOOP("RREO", "Element type"),
+    "ElementSize": QT_TRANSLATE_NOOP("RREO", "Element size"),
+    "Deflection": QT_TRANSLATE_NOOP("RREO", "Deflection"),
+    "Seams": QT_TRANSLATE_NOOP("RREO", "Seams"),
+    "MaxElements": QT_TRANSLATE_NOOP("RREO", "Max elements"),
+    "MaxStrain": QT_TRANSLATE_NOOP("RREO", "Max strain"),
+    "Kerf": QT_TRANSLATE_NOOP("RREO", "Kerf"),
+    "Force": QT_TRANSLATE_NOOP("RREO", "Force"),
+    "Thickness": QT_TRANSLATE_NOOP("RREO", "Thickness"),
+    "KFactor": QT_TRANSLATE_NOOP("RREO", "K factor"),
+    "Side": QT_TRANSLATE_NOOP("RREO", "Side"),
+    "OutlineMode": QT_TRANSLATE_NOOP("RREO", "Outline mode"),
+    "OutlineTolerance": QT_TRANSLATE_NOOP("RREO", "Outline tolerance"),
+}
 
 
 def _kind(p):
@@ -50,22 +73,22 @@ def _value(obj, name):
 
 
 def field_label(name):
-    """The row label of a property: "ElementSize" -> "Element size" (translated)."""
+    """The row label of a property: "ElementSize" -> "Element size" (translated).
+
+    A property without an entry in :data:`LABELS` gets its name in words, untranslated.
+    """
     words = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", " ", name).split()
-    label = translate("RREO", " ".join(words[:1] + [w.lower() for w in words[1:]]))
+    label = translate("RREO", LABELS[name]) if name in LABELS else " ".join(words[:1] + [w.lower() for w in words[1:]])
     return label + " " + translate("RREO", "(0 = auto)") if name in AUTOMATIC else label
 
 
 def offered_choices(obj, name):
     """``(labels, why_not)``: the enumeration labels the panel offers, and why some are left out.
 
-    Quads are offered only where they can be made (OCP and gmsh import in FreeCAD's Python).
+    The property's own enumeration, which the blank sets from :func:`parameters.offered_choices`
+    (quads only where they can be made), so the panel and the property editor offer the same.
     """
-    labels = list(obj.getEnumerationsOfProperty(name))
-    why = quads_unavailable() if name == "ElementType" else ""
-    if why:
-        labels = [c for c in labels if c != "Quads"]
-    return labels, why
+    return list(obj.getEnumerationsOfProperty(name)), not_offered(name)
 
 
 def make_field(obj, name, kind, lo, hi, dec):
@@ -219,8 +242,9 @@ class FlattenTaskPanel:
             recompute_blank(self.obj)
         except Exception as exc:  # the blank reported it in the report view already
             self.last_error = str(exc)
-            self.metrics.setText(f"<b>{translate('RREO', 'Error')}:</b> {exc}")
-            self.warnings.setText(f"<b>{translate('RREO', 'Error')}:</b> {exc}")
+            error = translate("RREO", "Error")
+            self.metrics.setText(f"<b>{error}:</b> {exc}")
+            self.warnings.setText(f"<b>{error}:</b> {exc}")
             return False
         self.show_metrics()
         return True
@@ -232,13 +256,15 @@ class FlattenTaskPanel:
             return
         bb = o.Shape.BoundBox
         self.warnings.setText("<br>".join(o.Warnings))
-        self.metrics.setText(
-            f"{o.Elements} elements, {o.Iterations} iterations ({o.StopReason})<br>"
-            f"blank {bb.XLength:.2f} x {bb.YLength:.2f} mm, area {o.Shape.Area:.2f} mm^2 "
-            f"(surface {o.Area3D.Value:.2f})<br>"
-            f"area distortion {o.AreaDistortion}, angle distortion {o.AngleDistortion}, "
-            f"max area strain {o.MaxAreaStrain}, flipped {o.FlippedElements}"
-        )
+        self.metrics.setText("<br>".join([
+            translate("RREO", "{elements} elements, {iterations} iterations ({reason})").format(
+                elements=o.Elements, iterations=o.Iterations, reason=o.StopReason),
+            translate("RREO", "blank {width:.2f} x {height:.2f} mm, area {area:.2f} mm^2 (surface {surface:.2f})").format(
+                width=bb.XLength, height=bb.YLength, area=o.Shape.Area, surface=o.Area3D.Value),
+            translate("RREO", "area distortion {area}, angle distortion {angle}, max area strain {strain}, "
+                              "flipped {flipped}").format(
+                area=o.AreaDistortion, angle=o.AngleDistortion, strain=o.MaxAreaStrain, flipped=o.FlippedElements),
+        ]))
 
     # ------------------------------------------------------------------ dialog buttons
     def accept(self):

@@ -1,14 +1,19 @@
-"""package.xml as FreeCAD's Addon Manager reads it, checked without FreeCAD.
+"""package.xml as FreeCAD's Addon Manager reads it, and the translations, checked without FreeCAD.
 
 The structure of https://wiki.freecad.org/Package_Metadata (required tags, the workbench's class,
 folder and icon), the licence matching pyproject.toml with its text in ``LICENSE``, a true
 ``pythonmin`` (the code parses with that grammar), and no Python dependency the Addon Manager
-would pip-install with a numpy of its own beside FreeCAD's.
+would pip-install with a numpy of its own beside FreeCAD's.  Translations: every string the code
+marks is in ``rreo.ts`` and nothing else is, each language translates all of them with the same
+placeholders, and each ``.qm`` holds its ``.ts`` (``tools/translations.sh`` regenerates them).
 """
 
 import ast
+import glob
 import os
 import re
+import shutil
+import subprocess
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -92,3 +97,107 @@ def test_no_dependency_that_pip_would_install_beside_freecad_s_numpy(package):
     # the Addon Manager also installs what these files list
     for name in ("requirements.txt", "metadata.txt"):
         assert not os.path.exists(os.path.join(REPO, name)), name
+
+
+# ---------------------------------------------------------------------------------- translations
+TRANSLATIONS = os.path.join(REPO, "freecad_workbench", "translations")
+#: The functions whose (context, text) arguments lupdate collects.
+MARKERS = {"translate", "QT_TRANSLATE_NOOP"}
+#: Header of a compiled Qt translation (.qm).
+QM_MAGIC = bytes.fromhex("3CB86418CAEF9C95CD211CBF60A1BDDD")
+#: Placeholders of str.format and the menu accelerator, which a translation must keep.
+PLACEHOLDER = re.compile(r"\{[^{}]*\}|&(?=\w)")
+
+
+def _gui_sources():
+    return [os.path.join(REPO, "InitGui.py")] + sorted(glob.glob(os.path.join(REPO, "freecad_workbench", "*.py")))
+
+
+def _marked_in_code():
+    """``{(context, text)}`` of every marker call with literal arguments, and the calls lupdate cannot read."""
+    found, unreadable = set(), []
+    for path in _gui_sources():  # each source file of the workbench
+        with open(path, encoding="utf-8") as fh:
+            tree = ast.parse(fh.read(), path)
+        in_fstring = {id(n) for j in ast.walk(tree) if isinstance(j, ast.JoinedStr) for n in ast.walk(j)}
+        for node in ast.walk(tree):  # every call of the file
+            if not isinstance(node, ast.Call):
+                continue
+            name = getattr(node.func, "id", None) or getattr(node.func, "attr", None)
+            if name not in MARKERS or len(node.args) != 2:
+                continue
+            ctx, text = node.args
+            if isinstance(ctx, ast.Constant) and isinstance(text, ast.Constant):
+                found.add((ctx.value, text.value))
+                if id(node) in in_fstring:  # lupdate does not look inside f-strings
+                    unreadable.append(f"{os.path.basename(path)}:{node.lineno} inside an f-string")
+    return found, unreadable
+
+
+def _ts_messages(path):
+    """``{(context, source): (translation, type)}`` of a .ts file."""
+    out = {}
+    for ctx in ET.parse(path).getroot().iter("context"):  # each context
+        name = ctx.find("name").text
+        for m in ctx.iter("message"):  # each message of the context
+            t = m.find("translation")
+            out[(name, m.find("source").text)] = (t.text or "", t.get("type", ""))
+    return out
+
+
+def _languages():
+    return sorted(glob.glob(os.path.join(TRANSLATIONS, "rreo_*.ts")))
+
+
+def test_rreo_ts_holds_exactly_the_strings_the_code_marks():
+    marked, unreadable = _marked_in_code()
+    assert not unreadable, unreadable
+    assert len(marked) > 30  # the commands, the panel's rows and messages, the workbench
+    in_ts = set(_ts_messages(os.path.join(TRANSLATIONS, "rreo.ts")))
+    assert marked - in_ts == set(), "not in rreo.ts: run bash tools/translations.sh"
+    assert in_ts - marked == set(), "rreo.ts has strings the code no longer marks: run bash tools/translations.sh"
+
+
+def test_every_task_panel_row_has_a_marked_label():
+    from freecad_workbench.parameters import PARAMETERS
+
+    with open(os.path.join(REPO, "freecad_workbench", "taskpanel.py"), encoding="utf-8") as fh:
+        tree = ast.parse(fh.read())
+    (labels,) = [n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                 and getattr(n.targets[0], "id", None) == "LABELS"]
+    keys = {k.value for k in labels.keys}
+    marked = {v.args[1].value for v in labels.values if getattr(v.func, "id", None) == "QT_TRANSLATE_NOOP"}
+    assert len(marked) == len(labels.values)  # every label goes through the marker
+    missing = [p.name for p in PARAMETERS if p.name not in keys]
+    assert not missing, f"add these properties to taskpanel.LABELS, then run bash tools/translations.sh: {missing}"
+
+
+def test_each_language_translates_every_string_keeping_placeholders():
+    source = _ts_messages(os.path.join(TRANSLATIONS, "rreo.ts"))
+    assert _languages(), "no translation ships"
+    for path in _languages():  # each language
+        got = _ts_messages(path)
+        assert set(got) == set(source), f"{path} is not merged with rreo.ts: run bash tools/translations.sh"
+        for (ctx, text), (tr, kind) in got.items():  # each message
+            assert tr and kind == "", (path, ctx, text, kind)  # translated, not unfinished or obsolete
+            assert sorted(PLACEHOLDER.findall(tr)) == sorted(PLACEHOLDER.findall(text)), (path, text, tr)
+            assert tr.count("\n") == text.count("\n"), (path, text)  # tooltips keep their lines
+
+
+def test_each_qm_holds_its_translations():
+    for path in _languages():  # each language
+        with open(path[:-3] + ".qm", "rb") as fh:
+            qm = fh.read()
+        assert qm[:16] == QM_MAGIC
+        for (ctx, text), (tr, _) in _ts_messages(path).items():  # .qm strings are UTF-16 big-endian
+            if tr != text:  # lrelease leaves out a translation equal to its source
+                assert tr.encode("utf-16-be") in qm, (path, text, tr)
+
+
+@pytest.mark.skipif(shutil.which("lrelease") is None, reason="lrelease not installed (apt-get install qttools5-dev-tools)")
+def test_each_qm_is_compiled_from_its_ts(tmp_path):
+    for path in _languages():  # each language
+        out = tmp_path / "x.qm"
+        subprocess.run(["lrelease", "-silent", path, "-qm", str(out)], check=True)
+        with open(path[:-3] + ".qm", "rb") as fh:
+            assert fh.read() == out.read_bytes(), f"{path}: run bash tools/translations.sh"

@@ -241,3 +241,40 @@ class TestMarksOnTheBlank(GuiCase):
         dot = tuple(round(c, 3) for c in mats[1].diffuseColor[0].getValue())
         self.assertEqual(dot, tuple(round(c, 3) for c in OTHER_MARK_COLOUR))
 
+
+
+class TestTranslations(GuiCase):
+    """The shipped German translation, loaded FreeCAD's way (``addLanguagePath`` in InitGui.py)."""
+
+    def setUp(self):
+        super().setUp()
+        lang, known = Gui.getLocale(), Gui.supportedLocales()  # {"German": "de", ...}
+        # the language to come back to ("C" without a locale, which FreeCAD shows in English)
+        self.language = lang if lang in known or lang in known.values() else "English"
+
+    def tearDown(self):
+        self.speak(self.language)
+        super().tearDown()
+
+    @staticmethod
+    def speak(language):
+        """Switch FreeCAD's language, as its preferences do, and let the widgets retranslate."""
+        Gui.setLocale(language)
+        QtGui.QApplication.processEvents()  # Qt posts the LanguageChange events
+
+    def test_german_translates_commands_panel_rows_and_messages_and_english_comes_back(self):
+        from freecad_workbench import commands, taskpanel
+
+        self.speak("German")  # finds rreo_de.qm in the folder InitGui.py added
+        self.assertEqual(App.Qt.translate("RREO_Flatten", commands.FlattenCommand.MENU), "Flächen abwickeln")
+        self.assertEqual(taskpanel.field_label("ElementSize"), "Elementgröße (0 = automatisch)")
+        self.assertEqual(taskpanel.field_label("KFactor"), "K-Faktor")
+        # FreeCAD's own action of the command shows it in German (translated in the command's context)
+        (action,) = [a for a in Gui.getMainWindow().findChildren(QtGui.QAction) if a.objectName() == "RREO_Flatten"]
+        self.assertEqual(action.text(), "Flächen abwickeln")
+        panel = self.open_panel()
+        self.assertEqual(panel.preview_button.text(), "Vorschau")
+        self.assertIn(" Elemente, ", panel.metrics.text())
+        self.speak(self.language)
+        self.assertEqual(taskpanel.field_label("ElementSize"), "Element size (0 = auto)")
+        self.assertEqual(action.text(), "Flatten faces")
