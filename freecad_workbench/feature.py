@@ -324,8 +324,11 @@ class FlatBlank:
             except Cancelled:
                 raise
             except RreoError as exc:
+                from . import places
+
+                exc = places.in_cad_terms(exc, obj.Source) or exc  # faces and edges, not mesh vertex ids
                 self._failure = (key, exc)
-                raise
+                raise exc from None
             finally:
                 progress.close()
         self._key, self._raw, self._shown = key, blank, None

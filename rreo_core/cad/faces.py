@@ -247,8 +247,8 @@ def places_on_shape(shape, points, faces=None, tolerance=PLACE_TOLERANCE_MM):
     return out
 
 
-def _names(prefix, numbers):
-    return ", ".join(f"{prefix}{k}" for k in numbers) or f"no {prefix.lower()}"
+#: How a command-line or CadQuery user develops fewer faces at once.
+FEWER_FACES_CLI = "--faces"
 
 
 def in_cad_terms(exc, shape, faces=None):
@@ -263,26 +263,53 @@ def in_cad_terms(exc, shape, faces=None):
     shape, faces
         The CAD part and the face numbers that were meshed.
     """
+
+    def names_at(point):
+        fs, es = places_on_shape(shape, [point], faces)[0]
+        return [f"Face{k}" for k in fs], [f"Edge{k}" for k in es]
+
+    return topology_in_cad_terms(exc, names_at)
+
+
+def topology_in_cad_terms(exc, names_at, fewer_faces=FEWER_FACES_CLI):
+    """The topology error ``exc`` said in faces, edges and a 3D position, for any CAD front end.
+
+    Parameters
+    ----------
+    exc : MeshError
+        With ``points`` (see :meth:`rreo_core.mesh.SurfaceMesh.check_topology`).
+    names_at : callable
+        ``names_at(point (3,) float) -> (face names, edge names)`` of the CAD part at a position
+        (``["Face11", "Face12"], ["Edge60"]``), e.g. from :func:`places_on_shape`.
+    fewer_faces : str
+        How the user develops fewer faces at once, said in parentheses (``"--faces"``).
+
+    Returns
+    -------
+    CadError or None
+        None when the error has no position or no selected face is there.
+    """
     from ..errors import CadError, NonManifoldError, OrientationError
 
     pts = getattr(exc, "points", None)
     if pts is None or len(pts) == 0:
         return None
-    fs, es = places_on_shape(shape, pts[:1], faces)[0]
+    fs, es = names_at(np.asarray(pts[0], dtype=float))
     if not fs:
         return None
+    faces, edges = ", ".join(fs), ", ".join(es)
     at = "at (" + ", ".join(f"{c:.4g}" for c in np.asarray(pts[0], dtype=float)) + ") mm"
-    where = f"{_names('Edge', es)} {at}" if es else at
+    where = f"{edges} {at}" if es else at
     others = f" ({len(pts) - 1} more such places)" if len(pts) > 1 else ""
     if isinstance(exc, NonManifoldError) and "non-manifold edge" in str(exc):
-        text = (f"{_names('Face', fs)} all meet at {where}{others}: a blank can only be made of faces "
-                "joined two at a time; flatten fewer faces at once (--faces), e.g. leave out the ribs or walls "
+        text = (f"{faces} all meet at {where}{others}: a blank can only be made of faces "
+                f"joined two at a time; flatten fewer faces at once ({fewer_faces}), e.g. leave out the ribs or walls "
                 "that stand on the others")
     elif isinstance(exc, NonManifoldError):
-        text = (f"{_names('Face', fs)} touch only at {where}{others}: flatten them separately (--faces)")
+        text = (f"{faces} touch only at {where}{others}: flatten them separately ({fewer_faces})")
     elif isinstance(exc, OrientationError):
-        text = (f"{_names('Face', fs)} meet at {where}{others} with opposite orientations (a fold back onto "
-                "itself): flatten them separately (--faces)")
+        text = (f"{faces} meet at {where}{others} with opposite orientations (a fold back onto "
+                f"itself): flatten them separately ({fewer_faces})")
     else:
-        text = f"{exc} ({_names('Face', fs)}, {where})"
+        text = f"{exc} ({faces}, {where})"
     return CadError(text)

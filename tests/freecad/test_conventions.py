@@ -225,5 +225,64 @@ class TestElementTypeEnumeration(unittest.TestCase):
         self.assertEqual(b.getEnumerationsOfProperty("ElementType"), ["Triangles"])
 
 
+
+def tee(doc):
+    """A plate with a rib standing on it: three planar faces sharing one edge (a Part::Feature)."""
+    V = App.Vector
+
+    def quad(pts):
+        return Part.Face(Part.makePolygon([V(*p) for p in pts + pts[:1]]))
+
+    plate = quad([(0, 0, 0), (20, 0, 0), (20, 20, 0), (0, 20, 0)])
+    shape = plate.fuse([quad([(0, 0, 0), (-20, 0, 0), (-20, 20, 0), (0, 20, 0)]),
+                        quad([(0, 0, 0), (0, 20, 0), (0, 20, 15), (0, 0, 15)])])  # shares the edge x = z = 0
+    obj = doc.addObject("Part::Feature", "Tee")
+    obj.Shape = shape
+    doc.recompute()
+    return obj
+
+
+class TestTopologyErrors(unittest.TestCase):
+    """Topology errors name faces, edges and a position, as the command line and CadQuery do."""
+
+    def setUp(self):
+        self.doc = App.newDocument("rreo_topology")
+
+    def tearDown(self):
+        App.closeDocument(self.doc.Name)
+
+    def test_three_faces_on_one_edge_are_named_with_the_edge_and_a_position(self):
+        part = tee(self.doc)
+        with self.assertRaises(CadError) as ctx:
+            rw.flatten_faces(part, ["Face1", "Face2", "Face3"], Deflection=DEFLECTION_MM, with_sketch=False)
+        msg = str(ctx.exception)
+        self.assertIn("Face1, Face2, Face3 all meet at Edge", msg)
+        self.assertIn("at (0, 10, 0) mm", msg)
+        self.assertIn("one FlatBlank per selection", msg)
+        self.assertNotIn("vertices", msg)
+        edge = part.Shape.getElement(msg.split(" all meet at ")[1].split()[0])
+        self.assertEqual(len(part.Shape.ancestorsOfType(edge, Part.Face)), 3)  # the edge the three share
+        blank = self.doc.getObject("FlatBlank")
+        self.assertIn("all meet at Edge", blank.Status)  # the property says the same
+        two = rw.flatten_faces(part, ["Face1", "Face3"], Deflection=DEFLECTION_MM, with_sketch=False)
+        self.assertAlmostEqual(two.Shape.Area, 400 + 300, places=6)  # two of them are a blank
+
+    def test_faces_of_several_objects_are_named_with_their_object(self):
+        from freecad_workbench.places import names_at
+
+        a, b = self.doc.addObject("Part::Box", "A"), self.doc.addObject("Part::Box", "B")
+        b.Placement.Base = App.Vector(10, 0, 0)  # B's Face1 (x = 0 of B) lies on A's Face2 (x = 10)
+        self.doc.recompute()
+        a.Label, b.Label = "Left", "Right"
+        point = (10.0, 10.0, 5.0)  # on the edge of A's Face2 and Face4, on the rim of B's Face1
+        faces, edges = names_at([(a, ("Face2", "Face4")), (b, ("Face1", "Face5"))], point)
+        self.assertEqual(faces, ["Left.Face2", "Left.Face4", "Right.Face1"])
+        self.assertEqual(len(edges), 2)
+        for name in edges:  # each named edge passes through the point
+            label, sub = name.split(".")
+            obj = {"Left": a, "Right": b}[label]
+            self.assertLess(obj.Shape.getElement(sub).distToShape(Part.Vertex(App.Vector(*point)))[0], 1e-9)
+
+
 if __name__ == "__main__":
     unittest.main()
