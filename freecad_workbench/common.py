@@ -75,11 +75,16 @@ def recompute_blank(blank):
     return blank
 
 
-def report_error(title, exc):
-    """Show an error in the report view and in a dialog (never only a console traceback)."""
+def report_error(title, exc, console=True):
+    """Show an error in the report view and in a dialog (never only a console traceback).
+
+    ``console=False`` for an error the report view has already (a blank reports its own
+    failures once, when it solves).
+    """
     import FreeCAD as App
 
-    App.Console.PrintError(f"{title}: {exc}\n")
+    if console:
+        App.Console.PrintError(f"{title}: {exc}\n")
     if App.GuiUp:
         import FreeCADGui as Gui
         from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui

@@ -12,6 +12,7 @@ import FreeCAD as App
 import FreeCADGui as Gui
 from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui
 
+from rreo_core.errors import RreoError
 from rreo_core.options import freecad_fields
 
 from .common import QT_TRANSLATE_NOOP, icon, recompute_blank, report_error, translate
@@ -164,8 +165,9 @@ class FlattenTaskPanel:
     def __init__(self, obj, new):
         self.obj = obj
         self.new = new
-        #: The message of the last failed preview.
+        #: The message of the last failed preview, and whether the blank put it in the report view.
         self.last_error = ""
+        self.error_reported = False
         self.form = QtGui.QWidget()
         self.form.setWindowTitle(translate("RREO", "Flatten faces") if new else translate("RREO", "Edit blank"))
         self.form.setWindowIcon(QtGui.QIcon(icon("RREO_Flatten")))
@@ -240,11 +242,12 @@ class FlattenTaskPanel:
         try:
             self.apply()
             recompute_blank(self.obj)
-        except Exception as exc:  # the blank reported it in the report view already
+        except Exception as exc:  # an engine error is in the report view already (the blank's own)
             self.last_error = str(exc)
+            self.error_reported = isinstance(exc, RreoError)
             error = translate("RREO", "Error")
-            self.metrics.setText(f"<b>{error}:</b> {exc}")
-            self.warnings.setText(f"<b>{error}:</b> {exc}")
+            self.warnings.setText(f"<b>{error}:</b> {exc}")  # the first row: seen without scrolling
+            self.metrics.setText(translate("RREO", "No blank: the error is shown at the top."))
             return False
         self.show_metrics()
         return True
@@ -270,7 +273,7 @@ class FlattenTaskPanel:
     def accept(self):
         global ACTIVE
         if not self.preview():
-            report_error(translate("RREO", "Flatten faces"), self.last_error)
+            report_error(translate("RREO", "Flatten faces"), self.last_error, console=not self.error_reported)
             return False
         self.obj.Document.commitTransaction()
         self._close()

@@ -278,3 +278,28 @@ class TestTranslations(GuiCase):
         self.speak(self.language)
         self.assertEqual(taskpanel.field_label("ElementSize"), "Element size (0 = auto)")
         self.assertEqual(action.text(), "Flatten faces")
+
+
+def report_view_text():
+    """What FreeCAD's report view shows (its dock's text widget)."""
+    (view,) = [w for w in Gui.getMainWindow().findChildren(QtGui.QTextEdit) if w.objectName() == "Report view"]
+    return view.toPlainText()
+
+
+class TestFailures(GuiCase):
+    def test_a_failed_flatten_is_said_once_in_the_report_view_and_at_the_top_of_the_panel(self):
+        from freecad_workbench import taskpanel
+        from test_conventions import tee
+
+        part = tee(self.doc)
+        before = report_view_text().count("all meet at Edge")
+        panel = taskpanel.FlattenTaskPanel.start_new([(part, ["Face1", "Face2", "Face3"])], _create)
+        seen = []
+        close_next_modal(seen)
+        self.assertFalse(panel.accept())  # OK on a failed blank: a message box, the panel stays
+        self.assertEqual([s["class"] for s in seen], ["QMessageBox"])
+        self.assertIn("all meet at Edge", seen[0]["text"])
+        self.assertIn("all meet at Edge", panel.warnings.text())  # the first row of the panel
+        self.assertNotIn("all meet at Edge", panel.metrics.text())  # not twice in the panel
+        QtGui.QApplication.processEvents()
+        self.assertEqual(report_view_text().count("all meet at Edge") - before, 1)
