@@ -21,6 +21,17 @@ OUTLINE_MODES = ["arcs", "lines"]
 DEFAULT_OUTLINE_TOLERANCE_MM = DEFAULT_TOLERANCE_MM
 #: Upper end of an editor field whose option has no upper bound.
 FIELD_MAX = 1e6
+#: Contract fields whose None (the property's 0) switches something off rather than choosing a
+#: value automatically: no relief cuts, no kerf condition, no thickness (the face itself).
+#: tests/test_addon_package.py keeps it equal to the fields whose doc says "default: no...".
+ZERO_IS_OFF = frozenset({"max_strain", "kerf", "thickness"})
+#: What a property's 0 stands for, in the words of its tooltip.
+ZERO_MEANS = {"auto": "automatic", "off": "none"}
+
+
+def zero_means(field_name):
+    """``"off"`` or ``"auto"``: what 0 means for the property of contract field ``field_name``."""
+    return "off" if field_name in ZERO_IS_OFF else "auto"
 
 
 class Parameter(NamedTuple):
@@ -53,7 +64,8 @@ def _contract_parameter(field, prop):
     if high is not None and spec.high_open:
         high -= step
     choices = tuple(prop.to_property(c) for c in spec.choices)
-    unit = f" ({spec.unit}{', 0 = automatic' if prop.none_as is not None else ''})" if spec.unit else ""
+    zero = f", 0 = {ZERO_MEANS[zero_means(field.name)]}" if prop.none_as is not None else ""
+    unit = f" ({spec.unit}{zero})" if spec.unit else ""
     return Parameter(prop.type, prop.name, prop.group, spec.doc + unit, prop.to_property(field.default), choices,
                      low, high, prop.decimals, field.name)
 

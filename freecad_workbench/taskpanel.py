@@ -16,7 +16,7 @@ from rreo_core.errors import RreoError
 from rreo_core.options import freecad_fields
 
 from .common import QT_TRANSLATE_NOOP, icon, recompute_blank, report_error, translate
-from .parameters import PARAMETERS, not_offered
+from .parameters import PARAMETERS, not_offered, zero_means
 
 #: The panel on screen, if any (macros and the GUI test accept it through this).
 ACTIVE = None
@@ -32,8 +32,8 @@ WIDGETS = {
 UNITS = {"length": "mm"}
 #: A number field with more decimals than this shows its value in scientific notation (1e-09).
 SCIENTIFIC_DECIMALS = 6
-#: Properties whose value 0 stands for "automatic" (the contract's None), said in their row label.
-AUTOMATIC = {prop.name for _, prop in freecad_fields() if prop.none_as == 0}
+#: Properties whose value 0 stands for the contract's None, and what it means (their row label says it).
+ZERO = {prop.name: zero_means(f.name) for f, prop in freecad_fields() if prop.none_as == 0}
 #: Row label of each property, written out so that ``lupdate`` collects them for translation
 #: (tests/test_addon_package.py checks that every property has one).
 LABELS = {
@@ -80,7 +80,9 @@ def field_label(name):
     """
     words = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", " ", name).split()
     label = translate("RREO", LABELS[name]) if name in LABELS else " ".join(words[:1] + [w.lower() for w in words[1:]])
-    return label + " " + translate("RREO", "(0 = auto)") if name in AUTOMATIC else label
+    if name not in ZERO:
+        return label
+    return label + " " + (translate("RREO", "(0 = off)") if ZERO[name] == "off" else translate("RREO", "(0 = auto)"))
 
 
 def offered_choices(obj, name):
@@ -174,6 +176,18 @@ class FlattenTaskPanel:
         lay = QtGui.QFormLayout(self.form)
         # the combo view is narrow: a label that leaves no room for its field puts it below
         lay.setRowWrapPolicy(QtGui.QFormLayout.WrapLongRows)
+        # the result first: warnings, metrics and Preview are seen without scrolling past the
+        # parameters (the combo view shows about a dozen rows)
+        self.warnings = QtGui.QLabel()
+        self.warnings.setWordWrap(True)
+        self.warnings.setStyleSheet("color: #a04000")
+        lay.addRow(self.warnings)
+        self.metrics = QtGui.QLabel()
+        self.metrics.setWordWrap(True)
+        lay.addRow(self.metrics)
+        self.preview_button = QtGui.QPushButton(translate("RREO", "Preview"))
+        self.preview_button.clicked.connect(self.preview)
+        lay.addRow(self.preview_button)
         self.widgets = {}
         self.kinds = {}
         for name, kind, lo, hi, dec in FIELDS:  # one iteration per parameter
@@ -181,16 +195,6 @@ class FlattenTaskPanel:
             lay.addRow(field_label(name), w)
             self.widgets[name] = w
             self.kinds[name] = kind
-        self.preview_button = QtGui.QPushButton(translate("RREO", "Preview"))
-        self.preview_button.clicked.connect(self.preview)
-        lay.addRow(self.preview_button)
-        self.metrics = QtGui.QLabel()
-        self.metrics.setWordWrap(True)
-        lay.addRow(self.metrics)
-        self.warnings = QtGui.QLabel()  # first row: seen without scrolling
-        self.warnings.setWordWrap(True)
-        self.warnings.setStyleSheet("color: #a04000")
-        lay.insertRow(0, self.warnings)
         self.show_metrics()
 
     def field(self, name):

@@ -201,3 +201,14 @@ def test_each_qm_is_compiled_from_its_ts(tmp_path):
         subprocess.run(["lrelease", "-silent", path, "-qm", str(out)], check=True)
         with open(path[:-3] + ".qm", "rb") as fh:
             assert fh.read() == out.read_bytes(), f"{path}: run bash tools/translations.sh"
+
+
+def test_what_zero_means_in_the_panel_follows_the_contract_s_defaults():
+    """ "(0 = auto)" where the contract chooses a value, "(0 = off)" where its default is none."""
+    from freecad_workbench.parameters import ZERO_IS_OFF
+    from rreo_core.options import freecad_fields, spec_of
+
+    zero = {f.name: spec_of(f).doc for f, prop in freecad_fields() if prop.none_as == 0}
+    assert ZERO_IS_OFF <= set(zero)
+    says_none = {name for name, doc in zero.items() if re.search(r"\(default: no(ne)?\b", doc)}
+    assert says_none == ZERO_IS_OFF, "parameters.ZERO_IS_OFF: the fields whose 0 switches something off"

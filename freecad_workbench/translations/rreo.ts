@@ -147,6 +147,10 @@
         <source>No blank: the error is shown at the top.</source>
         <translation type="unfinished"></translation>
     </message>
+    <message>
+        <source>(0 = off)</source>
+        <translation type="unfinished"></translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>

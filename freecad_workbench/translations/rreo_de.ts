@@ -147,6 +147,10 @@
         <source>No blank: the error is shown at the top.</source>
         <translation>Kein Zuschnitt: der Fehler steht oben.</translation>
     </message>
+    <message>
+        <source>(0 = off)</source>
+        <translation>(0 = aus)</translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>

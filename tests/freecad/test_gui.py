@@ -303,3 +303,20 @@ class TestFailures(GuiCase):
         self.assertNotIn("all meet at Edge", panel.metrics.text())  # not twice in the panel
         QtGui.QApplication.processEvents()
         self.assertEqual(report_view_text().count("all meet at Edge") - before, 1)
+
+
+class TestPanelLayout(GuiCase):
+    def test_the_result_rows_come_before_the_parameters(self):
+        panel = self.open_panel()
+        lay = panel.form.layout()
+        first_field = min(lay.getWidgetPosition(w)[0] for w in panel.widgets.values())
+        for w in (panel.warnings, panel.metrics, panel.preview_button):  # seen without scrolling
+            self.assertLess(lay.getWidgetPosition(w)[0], first_field)
+        self.assertIn(" elements, ", panel.metrics.text())
+
+    def test_zero_says_off_where_it_switches_something_off(self):
+        from freecad_workbench.taskpanel import field_label
+
+        self.assertEqual(field_label("Thickness"), "Thickness (0 = off)")
+        self.assertEqual(field_label("MaxStrain"), "Max strain (0 = off)")
+        self.assertEqual(field_label("Deflection"), "Deflection (0 = auto)")
