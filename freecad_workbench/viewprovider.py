@@ -40,8 +40,32 @@ def strain_colours(strain, limit):
 
 
 def strain_legend(limit):
-    """The colour scale in words (report view, ``StrainLegend``)."""
+    """The colour scale in words (report view, ``StrainLegend``, and under the blank in the 3D view)."""
     return f"area strain: blue {-100 * limit:.3g} % (shrunk) - white 0 - red +{100 * limit:.3g} % (stretched)"
+
+
+#: The legend's text lies this fraction of the blank's size below its lower left corner.
+LEGEND_GAP_FRACTION = 0.05
+#: Colour of the legend's text (RGB 0-1), readable on FreeCAD's light and dark backgrounds.
+LEGEND_COLOUR = (0.5, 0.0, 0.5)
+
+
+def legend_node(text, at):
+    """A coin separator with ``text`` as screen-aligned text at the 3D position ``at`` (the
+    strain map's legend: its scale is seen where the colours are, not only in the report view)."""
+    from pivy import coin
+
+    sep = coin.SoSeparator()
+    mat = coin.SoMaterial()
+    mat.diffuseColor.setValue(*LEGEND_COLOUR)
+    mat.emissiveColor.setValue(*LEGEND_COLOUR)  # unlit, the same from every side
+    move = coin.SoTranslation()
+    move.translation.setValue(*map(float, at))
+    label = coin.SoText2()
+    label.string.setValue(text)
+    for node in (mat, move, label):
+        sep.addChild(node)
+    return sep
 
 
 #: Colours of the marks drawn on the blank (RGB 0-1): bend lines blue, the lips of cuts orange,
@@ -184,6 +208,7 @@ class ViewProviderFlatBlank:
         x0, y0, x1, y1 = blank.outline.bounds()
         lift = STRAIN_LIFT_FRACTION * float(np.hypot(x1 - x0, y1 - y0))
         sep = coin.SoSeparator()
+        sep.addChild(legend_node(legend, (x0, y0 - LEGEND_GAP_FRACTION * max(y1 - y0, x1 - x0), lift)))
         for part, strain in zip(blank.parts, strains):  # one iteration per part of the blank
             m = part.mesh.triangulated()
             uv = part.uv

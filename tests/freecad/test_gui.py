@@ -320,3 +320,26 @@ class TestPanelLayout(GuiCase):
         self.assertEqual(field_label("Thickness"), "Thickness (0 = off)")
         self.assertEqual(field_label("MaxStrain"), "Max strain (0 = off)")
         self.assertEqual(field_label("Deflection"), "Deflection (0 = auto)")
+
+
+class TestStrainLegend(GuiCase):
+    def test_the_strain_map_shows_its_legend_in_the_3d_view(self):
+        import freecad_workbench as rw
+
+        b = rw.flatten_faces(self.cyl, ["Face1"], Deflection=DEFLECTION_MM, with_sketch=False)
+        b.ViewObject.StrainColors = True
+        vp = b.ViewObject.Proxy
+        self.assertEqual(vp.switch.whichChild.getValue(), 0)
+        texts = []
+
+        def walk(node):  # every SoText2 under the strain map's switch
+            if node.getTypeId().getName() == "Text2":
+                texts.append(node.string.getValues()[0])
+            for i in range(node.getNumChildren() if hasattr(node, "getNumChildren") else 0):
+                walk(node.getChild(i))
+
+        walk(vp.switch)
+        self.assertEqual(texts, [b.ViewObject.StrainLegend])
+        self.assertTrue(texts[0].startswith("area strain: blue -"))
+        b.ViewObject.StrainColors = False
+        self.assertEqual(vp.switch.whichChild.getValue(), -1)  # hidden with the map
