@@ -207,7 +207,8 @@ class FlatBlank:
         """Add missing properties (new objects and files from older versions)."""
         have = set(obj.PropertiesList)
         if "Source" not in have:
-            obj.addProperty("App::PropertyLinkSubList", "Source", "Blank", "Faces to develop")
+            # Global: the faces may lie inside a container (FreeCAD 1.0 imports a STEP into an App::Part)
+            obj.addProperty("App::PropertyLinkSubListGlobal", "Source", "Blank", "Faces to develop")
         for p in PARAMETERS:  # one iteration per property
             if p.name not in have:
                 obj.addProperty(p.type, p.name, p.group, p.tooltip)

@@ -343,3 +343,18 @@ class TestStrainLegend(GuiCase):
         self.assertTrue(texts[0].startswith("area strain: blue -"))
         b.ViewObject.StrainColors = False
         self.assertEqual(vp.switch.whichChild.getValue(), -1)  # hidden with the map
+
+
+class TestContainers(GuiCase):
+    def test_faces_inside_an_app_part_are_linked_without_a_scope_warning(self):
+        """FreeCAD 1.0 imports a STEP into an App::Part; the blank lies at the document's root."""
+        import freecad_workbench as rw
+
+        part = self.doc.addObject("App::Part", "Part")
+        part.addObject(self.cyl)
+        self.doc.recompute()
+        before = report_view_text().count("out of the allowed scope")
+        b = rw.flatten_faces(self.cyl, ["Face1"], Deflection=DEFLECTION_MM, with_sketch=False)
+        QtGui.QApplication.processEvents()
+        self.assertEqual(b.Status, "ok")
+        self.assertEqual(report_view_text().count("out of the allowed scope"), before)
