@@ -181,6 +181,7 @@ class FlattenTaskPanel:
         self.warnings = QtGui.QLabel()
         self.warnings.setWordWrap(True)
         self.warnings.setStyleSheet("color: #a04000")
+        self.warnings.hide()  # shown when there is a warning or an error
         lay.addRow(self.warnings)
         self.metrics = QtGui.QLabel()
         self.metrics.setWordWrap(True)
@@ -251,6 +252,7 @@ class FlattenTaskPanel:
             self.error_reported = isinstance(exc, RreoError)
             error = translate("RREO", "Error")
             self.warnings.setText(f"<b>{error}:</b> {exc}")  # the first row: seen without scrolling
+            self.warnings.setVisible(True)
             self.metrics.setText(translate("RREO", "No blank: the error is shown at the top."))
             return False
         self.show_metrics()
@@ -263,6 +265,7 @@ class FlattenTaskPanel:
             return
         bb = o.Shape.BoundBox
         self.warnings.setText("<br>".join(o.Warnings))
+        self.warnings.setVisible(bool(o.Warnings))  # no empty row above the metrics
         self.metrics.setText("<br>".join([
             translate("RREO", "{elements} elements, {iterations} iterations ({reason})").format(
                 elements=o.Elements, iterations=o.Iterations, reason=o.StopReason),

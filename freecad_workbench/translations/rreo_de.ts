@@ -113,7 +113,7 @@
     </message>
     <message>
         <source>(0 = auto)</source>
-        <translation>(0 = automatisch)</translation>
+        <translation>(0 = auto)</translation>
     </message>
     <message>
         <source>Edit blank</source>

@@ -267,7 +267,7 @@ class TestTranslations(GuiCase):
 
         self.speak("German")  # finds rreo_de.qm in the folder InitGui.py added
         self.assertEqual(App.Qt.translate("RREO_Flatten", commands.FlattenCommand.MENU), "Flächen abwickeln")
-        self.assertEqual(taskpanel.field_label("ElementSize"), "Elementgröße (0 = automatisch)")
+        self.assertEqual(taskpanel.field_label("ElementSize"), "Elementgröße (0 = auto)")
         self.assertEqual(taskpanel.field_label("KFactor"), "K-Faktor")
         # FreeCAD's own action of the command shows it in German (translated in the command's context)
         (action,) = [a for a in Gui.getMainWindow().findChildren(QtGui.QAction) if a.objectName() == "RREO_Flatten"]
