@@ -15,6 +15,9 @@ import sys
 
 ICON_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "icons")
 WORKBENCH_ICON = os.path.join(ICON_DIR, "rreo_workbench.svg")
+#: The add-on's Qt translations: ``rreo.ts`` (the source strings, ``tools/translations.sh``
+#: regenerates it) and ``rreo_<language>.ts`` / ``.qm`` (FreeCAD loads ``*_<language>.qm``).
+TRANSLATIONS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "translations")
 #: Modules the quad path (``rreo_core.cad``: BREP -> gmsh) needs in FreeCAD's Python.
 QUAD_MODULES = ("OCP", "gmsh")
 #: What ezdxf needs besides numpy (which FreeCAD ships and must keep).
@@ -43,6 +46,18 @@ def translate(context, text):
     return App.Qt.translate(context, text)
 
 
+def install_translations():
+    """Load the add-on's translations into FreeCAD's, for the user's language (GUI only).
+
+    FreeCAD's own way: the folder joins its language paths and ``updateLocale`` installs the
+    ``*_<language>.qm`` files of every path for the language of its preferences.
+    """
+    import FreeCADGui as Gui
+
+    Gui.addLanguagePath(TRANSLATIONS_DIR)
+    Gui.updateLocale()
+
+
 def recompute_blank(blank):
     """Recompute a blank and its document; raise the engine's error of that recompute.
 
@@ -60,11 +75,16 @@ def recompute_blank(blank):
     return blank
 
 
-def report_error(title, exc):
-    """Show an error in the report view and in a dialog (never only a console traceback)."""
+def report_error(title, exc, console=True):
+    """Show an error in the report view and in a dialog (never only a console traceback).
+
+    ``console=False`` for an error the report view has already (a blank reports its own
+    failures once, when it solves).
+    """
     import FreeCAD as App
 
-    App.Console.PrintError(f"{title}: {exc}\n")
+    if console:
+        App.Console.PrintError(f"{title}: {exc}\n")
     if App.GuiUp:
         import FreeCADGui as Gui
         from PySide import QtGui  # FreeCAD's shim: PySide2 or PySide6, widgets inside QtGui

@@ -45,6 +45,7 @@ from rreo_core.options import FlattenOptions, freecad_fields
 
 from . import orient, store
 from .parameters import DEFAULT_OUTLINE_TOLERANCE_MM, ENUMS, OUTLINE_MODES, PARAMETERS, Parameter  # noqa: F401
+from .parameters import offered_choices
 
 #: Proxy type tag, stored in files.
 TYPE = "RREO::FlatBlank"
@@ -236,17 +237,20 @@ class FlatBlank:
         """Add missing properties (new objects and files from older versions)."""
         have = set(obj.PropertiesList)
         if "Source" not in have:
-            obj.addProperty("App::PropertyLinkSubList", "Source", "Blank", "Faces to develop")
+            # Global: the faces may lie inside a container (FreeCAD 1.0 imports a STEP into an App::Part)
+            obj.addProperty("App::PropertyLinkSubListGlobal", "Source", "Blank", "Faces to develop")
         for p in PARAMETERS:  # one iteration per property
             if p.name not in have:
                 obj.addProperty(p.type, p.name, p.group, p.tooltip)
                 if p.choices:
-                    setattr(obj, p.name, list(p.choices))
+                    setattr(obj, p.name, offered_choices(p.name, p.choices))
                 setattr(obj, p.name, p.default)
-            elif p.choices and list(obj.getEnumerationsOfProperty(p.name)) != list(p.choices):
-                # a file saved with other choices (InitialMap before "projection"): widen, keep the value
+            elif p.choices and list(obj.getEnumerationsOfProperty(p.name)) != offered_choices(
+                    p.name, p.choices, str(getattr(obj, p.name))):
+                # a file saved with other choices (InitialMap before "projection"), or where quads
+                # could be made: the labels of this FreeCAD, keep the value
                 value = str(getattr(obj, p.name))
-                setattr(obj, p.name, list(p.choices))
+                setattr(obj, p.name, offered_choices(p.name, p.choices, value))
                 setattr(obj, p.name, value if value in p.choices else p.default)
         if "Sketch" in have and obj.getTypeIdOfProperty("Sketch") != "App::PropertyLinkHidden":
             # older files linked the sketch as a dependency: the blank recomputed with its own output
@@ -368,8 +372,11 @@ class FlatBlank:
             except Cancelled:
                 raise
             except RreoError as exc:
+                from . import places
+
+                exc = places.in_cad_terms(exc, obj.Source) or exc  # faces and edges, not mesh vertex ids
                 self._failure = (key, exc)
-                raise
+                raise exc from None
             finally:
                 progress.close()
         self._key, self._raw, self._shown = key, blank, None

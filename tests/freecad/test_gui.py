@@ -241,3 +241,120 @@ class TestMarksOnTheBlank(GuiCase):
         dot = tuple(round(c, 3) for c in mats[1].diffuseColor[0].getValue())
         self.assertEqual(dot, tuple(round(c, 3) for c in OTHER_MARK_COLOUR))
 
+
+
+class TestTranslations(GuiCase):
+    """The shipped German translation, loaded FreeCAD's way (``addLanguagePath`` in InitGui.py)."""
+
+    def setUp(self):
+        super().setUp()
+        lang, known = Gui.getLocale(), Gui.supportedLocales()  # {"German": "de", ...}
+        # the language to come back to ("C" without a locale, which FreeCAD shows in English)
+        self.language = lang if lang in known or lang in known.values() else "English"
+
+    def tearDown(self):
+        self.speak(self.language)
+        super().tearDown()
+
+    @staticmethod
+    def speak(language):
+        """Switch FreeCAD's language, as its preferences do, and let the widgets retranslate."""
+        Gui.setLocale(language)
+        QtGui.QApplication.processEvents()  # Qt posts the LanguageChange events
+
+    def test_german_translates_commands_panel_rows_and_messages_and_english_comes_back(self):
+        from freecad_workbench import commands, taskpanel
+
+        self.speak("German")  # finds rreo_de.qm in the folder InitGui.py added
+        self.assertEqual(App.Qt.translate("RREO_Flatten", commands.FlattenCommand.MENU), "Flächen abwickeln")
+        self.assertEqual(taskpanel.field_label("ElementSize"), "Elementgröße (0 = auto)")
+        self.assertEqual(taskpanel.field_label("KFactor"), "K-Faktor")
+        # FreeCAD's own action of the command shows it in German (translated in the command's context)
+        (action,) = [a for a in Gui.getMainWindow().findChildren(QtGui.QAction) if a.objectName() == "RREO_Flatten"]
+        self.assertEqual(action.text(), "Flächen abwickeln")
+        panel = self.open_panel()
+        self.assertEqual(panel.preview_button.text(), "Vorschau")
+        self.assertIn(" Elemente, ", panel.metrics.text())
+        self.speak(self.language)
+        self.assertEqual(taskpanel.field_label("ElementSize"), "Element size (0 = auto)")
+        self.assertEqual(action.text(), "Flatten faces")
+
+
+def report_view_text():
+    """What FreeCAD's report view shows (its dock's text widget)."""
+    (view,) = [w for w in Gui.getMainWindow().findChildren(QtGui.QTextEdit) if w.objectName() == "Report view"]
+    return view.toPlainText()
+
+
+class TestFailures(GuiCase):
+    def test_a_failed_flatten_is_said_once_in_the_report_view_and_at_the_top_of_the_panel(self):
+        from freecad_workbench import taskpanel
+        from test_conventions import tee
+
+        part = tee(self.doc)
+        before = report_view_text().count("all meet at Edge")
+        panel = taskpanel.FlattenTaskPanel.start_new([(part, ["Face1", "Face2", "Face3"])], _create)
+        seen = []
+        close_next_modal(seen)
+        self.assertFalse(panel.accept())  # OK on a failed blank: a message box, the panel stays
+        self.assertEqual([s["class"] for s in seen], ["QMessageBox"])
+        self.assertIn("all meet at Edge", seen[0]["text"])
+        self.assertIn("all meet at Edge", panel.warnings.text())  # the first row of the panel
+        self.assertNotIn("all meet at Edge", panel.metrics.text())  # not twice in the panel
+        QtGui.QApplication.processEvents()
+        self.assertEqual(report_view_text().count("all meet at Edge") - before, 1)
+
+
+class TestPanelLayout(GuiCase):
+    def test_the_result_rows_come_before_the_parameters(self):
+        panel = self.open_panel()
+        lay = panel.form.layout()
+        first_field = min(lay.getWidgetPosition(w)[0] for w in panel.widgets.values())
+        for w in (panel.warnings, panel.metrics, panel.preview_button):  # seen without scrolling
+            self.assertLess(lay.getWidgetPosition(w)[0], first_field)
+        self.assertIn(" elements, ", panel.metrics.text())
+
+    def test_zero_says_off_where_it_switches_something_off(self):
+        from freecad_workbench.taskpanel import field_label
+
+        self.assertEqual(field_label("Thickness"), "Thickness (0 = off)")
+        self.assertEqual(field_label("MaxStrain"), "Max strain (0 = off)")
+        self.assertEqual(field_label("Deflection"), "Deflection (0 = auto)")
+
+
+class TestStrainLegend(GuiCase):
+    def test_the_strain_map_shows_its_legend_in_the_3d_view(self):
+        import freecad_workbench as rw
+
+        b = rw.flatten_faces(self.cyl, ["Face1"], Deflection=DEFLECTION_MM, with_sketch=False)
+        b.ViewObject.StrainColors = True
+        vp = b.ViewObject.Proxy
+        self.assertEqual(vp.switch.whichChild.getValue(), 0)
+        texts = []
+
+        def walk(node):  # every SoText2 under the strain map's switch
+            if node.getTypeId().getName() == "Text2":
+                texts.append(node.string.getValues()[0])
+            for i in range(node.getNumChildren() if hasattr(node, "getNumChildren") else 0):
+                walk(node.getChild(i))
+
+        walk(vp.switch)
+        self.assertEqual(texts, [b.ViewObject.StrainLegend])
+        self.assertTrue(texts[0].startswith("area strain: blue -"))
+        b.ViewObject.StrainColors = False
+        self.assertEqual(vp.switch.whichChild.getValue(), -1)  # hidden with the map
+
+
+class TestContainers(GuiCase):
+    def test_faces_inside_an_app_part_are_linked_without_a_scope_warning(self):
+        """FreeCAD 1.0 imports a STEP into an App::Part; the blank lies at the document's root."""
+        import freecad_workbench as rw
+
+        part = self.doc.addObject("App::Part", "Part")
+        part.addObject(self.cyl)
+        self.doc.recompute()
+        before = report_view_text().count("out of the allowed scope")
+        b = rw.flatten_faces(self.cyl, ["Face1"], Deflection=DEFLECTION_MM, with_sketch=False)
+        QtGui.QApplication.processEvents()
+        self.assertEqual(b.Status, "ok")
+        self.assertEqual(report_view_text().count("out of the allowed scope"), before)
