@@ -43,6 +43,7 @@ LABELS = {
     "MaxIterations": QT_TRANSLATE_NOOP("RREO", "Max iterations"),
     "InitialMap": QT_TRANSLATE_NOOP("RREO", "Initial map"),
     "SolverMode": QT_TRANSLATE_NOOP("RREO", "Solver mode"),
+    "AreaStrain": QT_TRANSLATE_NOOP("RREO", "Area strain"),
     "ElementType": QT_TRANSLATE_NOOP("RREO", "Element type"),
     "ElementSize": QT_TRANSLATE_NOOP("RREO", "Element size"),
     "Deflection": QT_TRANSLATE_NOOP("RREO", "Deflection"),

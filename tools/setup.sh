@@ -27,10 +27,11 @@ if ! "$PY" -c "import venv, ensurepip" 2>/dev/null; then
 fi
 if [ "$what" = "test" ]; then
     # FreeCAD (its own Python with Debian's numpy 1.24 and ezdxf), a virtual screen, two DXF consumers,
-    # libGL for OCP/CadQuery, PDF rasteriser for the LibreCAD check; SuiteSparse for CHOLMOD, whose
+    # libGL for OCP/CadQuery, PDF rasteriser for the LibreCAD check, Qt's translation tools (the .qm
+    # check, tools/translations.sh); SuiteSparse for CHOLMOD, whose
     # supernodal factorisation runs in BLAS: OpenBLAS (threaded), not Debian's reference BLAS
     apt_install freecad python3-ezdxf xvfb xauth librecad poppler-utils libgl1 libglu1-mesa libxcursor1 libxinerama1 libxft2 \
-        libsuitesparse-dev libopenblas0-pthread build-essential
+        libsuitesparse-dev libopenblas0-pthread build-essential qttools5-dev-tools pyside2-tools
 fi
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check --upgrade pip >&2

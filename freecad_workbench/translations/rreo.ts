@@ -151,6 +151,10 @@
         <source>(0 = off)</source>
         <translation type="unfinished"></translation>
     </message>
+    <message>
+        <source>Area strain</source>
+        <translation type="unfinished"></translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>

@@ -151,6 +151,10 @@
         <source>(0 = off)</source>
         <translation>(0 = aus)</translation>
     </message>
+    <message>
+        <source>Area strain</source>
+        <translation>Flächendehnung</translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>
