@@ -133,6 +133,7 @@ def flatten(
     init: str = DEFAULTS.init,
     mode: str = DEFAULTS.mode,
     progress=None,
+    start=None,
 ) -> FlatResult:
     """Flatten a surface mesh by RR/EO.
 
@@ -162,6 +163,10 @@ def flatten(
     progress : callable, optional
         ``progress(iteration, step) -> bool``, called after every iteration; returning
         True stops the run (``stop_reason == "cancelled"``).
+    start : (n, 2) float, optional
+        Flat positions to start from instead of ``init`` (a warm start: the blank of a nearly
+        equal mesh, e.g. before one more relief cut); ignored unless the mesh is one patch and
+        every position is finite.
 
     Returns
     -------
@@ -189,7 +194,7 @@ def flatten(
     mesh.check_topology()
     parts = mesh.split_components()
     if len(parts) == 1:
-        res = _flatten_used(mesh, opts, progress)
+        res = _flatten_used(mesh, opts, progress, start)
     else:
         res = _flatten_patches(mesh, parts, opts, progress)
     res.time_s = time.perf_counter() - t0
@@ -239,13 +244,13 @@ def _flatten_patches(mesh, parts, opts, progress):
     )
 
 
-def _flatten_used(mesh, opts, progress):
+def _flatten_used(mesh, opts, progress, start=None):
     """Flatten a connected mesh, ignoring (NaN) vertices no element uses."""
     used = mesh.used_vertices
     if used.all():
-        return _flatten_connected(mesh, opts, progress)
+        return _flatten_connected(mesh, opts, progress, start)
     sub, ids = mesh.submesh()
-    r = _flatten_connected(sub, opts, progress)
+    r = _flatten_connected(sub, opts, progress, None if start is None else np.asarray(start)[ids])
     uv = np.full((mesh.n_vertices, 2), np.nan)
     uv[ids] = r.uv
     r.uv = uv
@@ -541,14 +546,14 @@ def _remove_rigid(q, P):
     return q
 
 
-def _flatten_connected(mesh: SurfaceMesh, opts, progress) -> FlatResult:
+def _flatten_connected(mesh: SurfaceMesh, opts, progress, start=None) -> FlatResult:
     S = _Solver(mesh, opts["nu"])
     if S.n_threads == 1:
-        return _run(mesh, opts, progress, S)
+        return _run(mesh, opts, progress, S, start)
     with concurrent.futures.ThreadPoolExecutor(S.n_threads, thread_name_prefix="rreo-local") as pool:
         S.pool = pool
         try:
-            return _run(mesh, opts, progress, S)
+            return _run(mesh, opts, progress, S, start)
         finally:
             S.pool = None
 
@@ -613,7 +618,7 @@ def _signed_flat_area(mesh: SurfaceMesh, P) -> float:
     return float(sum(fem.signed_area(Px[el.T], Py[el.T]).sum() for el in (mesh.triangles, mesh.quads)))
 
 
-def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
+def _run(mesh: SurfaceMesh, opts, progress, S, start=None) -> FlatResult:
     """Algorithm 1 on a connected mesh: start, then register, forces, solve, update, stop."""
     theta, tol, max_iter = opts["theta"], opts["tol"], opts["max_iter"]
     warnings = []
@@ -625,7 +630,10 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     h_rel = float(np.mean(metrics.edge_lengths(mesh.vertices, mesh.edge_table[0]))) / size
     t = time.perf_counter()
     loops = mesh.boundary_loops()
-    P, used_init = _initial_map(mesh, opts["init"], loops, S, warnings)
+    if start is not None and np.shape(start) == (mesh.n_vertices, 2) and np.isfinite(start).all():
+        P, used_init = np.array(start, dtype=float), "start"
+    else:
+        P, used_init = _initial_map(mesh, opts["init"], loops, S, warnings)
     S.timings["initial"] = time.perf_counter() - t
     policy = Policy(opts["mode"], opts["nu"], h_rel, P)
     rule = _StopRule(tol, h_rel)
