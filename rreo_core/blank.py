@@ -240,6 +240,8 @@ def _cut_info(opened, placed, opts) -> dict:
         out["strain_limit_reached"] = bool(out["max_area_strain_after_cuts"] <= opts.max_strain)
         out["relief_flattens"] = int(sum(r.flattens for r in rel))
         out["relief_time_s"] = float(sum(r.time_s for r in rel))
+        out["relief_stop_reason"] = ",".join(dict.fromkeys(r.stop_reason for r in rel))
+        out["relief_cut_times_s"] = [float(t) for r in rel for t in r.cut_times]
     return out
 
 
@@ -370,8 +372,9 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
     for op, src in patches:  # one per part
         if opts.max_strain is not None:
             trial = dict(flatten_options, tol=max(flatten_options["tol"], cutting.TRIAL_TOL))
-            op = op.relieved(cutting.relieve(op.mesh, lambda m: _develop_once(m, trial, progress),
-                                             opts.max_strain, kerf=opts.kerf))
+            op = op.relieved(cutting.relieve(op.mesh, lambda m, uv: _develop_once(m, dict(trial, start=uv), progress),
+                                             opts.max_strain, kerf=opts.kerf, max_cuts=opts.max_cuts,
+                                             max_seconds=opts.max_cut_seconds))
         opened.append(op)
         sub = op.mesh
         r = _attempt(sub, flatten_options, progress)

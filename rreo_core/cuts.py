@@ -40,6 +40,8 @@ from scipy.sparse.csgraph import connected_components, dijkstra, minimum_spannin
 
 from .errors import InputError
 from .mesh import SurfaceMesh
+from .metrics import ROBUST_MIN_AREA_FRACTION
+from .options import SEAM_BREP_PATTERN
 
 #: Weight of the Gaussian curvature in the cost of a seam edge (dimensionless): an edge where
 #: the curvature is that of a sphere of the surface's area costs half its length.
@@ -75,6 +77,10 @@ FAILED_PENALTY = 10.0
 #: Relief cuts: weight of the element strain (relative to the limit) in the cost of a path edge,
 #: so that a cut runs through the strained region rather than beside it.
 STRAIN_WEIGHT = 1.0
+#: Relief cuts: a greedy round whose best cut lowers the strain excess (:func:`strain_excess`)
+#: by less than this fraction of it ends the cuts: where the maximum sits in a few elements no
+#: cut relieves, every further cut would buy a sliver of excess for a whole round of flattens.
+MIN_ROUND_GAIN = 0.05
 
 
 # ------------------------------------------------------------------------------ geometry
@@ -483,19 +489,52 @@ def element_area_strain(mesh: SurfaceMesh, uv) -> np.ndarray:
 
 
 def blank_strain(result) -> float:
-    """The figure a strain limit applies to: the solver's max |area strain| of the part."""
+    """The figure a strain limit applies to: the robust max |area strain| of the part.
+
+    ``metrics["max_area_strain"]`` of :func:`rreo_core.metrics.distortion`, over the elements
+    that carry area (:func:`rreo_core.metrics.robust_max_abs`): a needle at a hole's corner or a
+    sliver at a B-spline pole neither calls for a cut nor keeps the cuts going.
+    """
     return float(result.metrics["max_area_strain"])
 
 
+def _element_areas(mesh: SurfaceMesh) -> np.ndarray:
+    """(m,) float: 3D element areas, triangles then quads (the order of :func:`element_area_strain`)."""
+    return np.concatenate([a for a in mesh.element_areas()]) if mesh.n_elements else np.zeros(0)
+
+
+def carrying(areas) -> np.ndarray:
+    """(m,) bool: the elements that carry area, those the robust maximum counts
+    (:data:`rreo_core.metrics.ROBUST_MIN_AREA_FRACTION` of the median area or more)."""
+    a = np.asarray(areas, dtype=float)
+    return a >= ROBUST_MIN_AREA_FRACTION * float(np.median(a)) if a.size else np.zeros(0, dtype=bool)
+
+
 def strain_excess(mesh: SurfaceMesh, uv, limit) -> float:
-    """The area-weighted mean of ``max(|area strain| - limit, 0)``: what relief cuts lower.
+    """The area-weighted mean of ``max(|area strain| - limit, 0)`` over the elements that carry
+    area (:func:`carrying`): what relief cuts lower.
 
     A cut relieves the strain around it, not the maximum elsewhere on the part, so trials are
     compared by how much of the strain above the limit they remove.
     """
-    a3 = np.concatenate([a for a in mesh.element_areas() if len(a)]) if mesh.n_elements else np.zeros(0)
-    over = np.maximum(np.abs(element_area_strain(mesh, uv)) - limit, 0.0)
+    a3 = _element_areas(mesh)
+    over = np.where(carrying(a3), np.maximum(np.abs(element_area_strain(mesh, uv)) - limit, 0.0), 0.0)
     return float(np.sum(a3 * over) / max(float(a3.sum()), np.finfo(float).tiny))
+
+
+def excess_curvature(mesh: SurfaceMesh, uv, limit) -> float:
+    """The signed angle defect (rad) at the vertices of the elements above ``limit``.
+
+    Positive where the strain comes from a dome (the material is short at the boundary: a
+    dart from the boundary opens and relieves it), negative where it comes from a saddle (the
+    material is in excess: a cut's lips would have to overlap, no dart helps).
+    """
+    over = carrying(_element_areas(mesh)) & (np.abs(element_area_strain(mesh, uv)) > limit)
+    hot = np.zeros(mesh.n_vertices, dtype=bool)
+    for _, el, first in mesh.element_blocks():
+        hot[el[over[first:first + len(el)]].ravel()] = True
+    hot &= ~boundary_mask(mesh)
+    return float(np.sum(2.0 * np.pi - angle_sums(mesh)[hot]))
 
 
 def _badness(mesh, result, cert, limit) -> float:
@@ -526,7 +565,7 @@ def _field(mesh: SurfaceMesh, uv) -> _Field:
     (the largest strain of the elements at their ends), so that cheap paths run through the
     strained region; paths from the deepest vertex leave no interior vertex for a boundary one."""
     n = mesh.n_vertices
-    strain = np.abs(element_area_strain(mesh, uv))
+    strain = np.where(carrying(_element_areas(mesh)), np.abs(element_area_strain(mesh, uv)), 0.0)
     vs = np.zeros(n)
     for (_, el, first) in mesh.element_blocks():
         np.maximum.at(vs, el.ravel(), np.repeat(strain[first:first + len(el)], el.shape[1]))
@@ -626,6 +665,28 @@ def _prefix(vertices, path, fraction):
     return path[: max(k, 1) + 1]
 
 
+def own_paths(paths):
+    """The paths without the edges an earlier one has: disjoint edge sets.
+
+    Darts found together run along one shortest-path tree from the boundary, so two of them
+    may share their first edges; cut once, those edges belong to the first dart, and the
+    later one branches off it where they part (it keeps that vertex as its start).  A path
+    whose shared edges are not a prefix gives one path per run of its own edges.
+
+    >>> [p.tolist() for p in own_paths([np.array([0, 1, 2, 3]), np.array([0, 1, 4])])]
+    [[0, 1, 2, 3], [1, 4]]
+    """
+    out, seen = [], set()
+    for p in paths:  # one per path
+        p = np.asarray(p, dtype=np.int64)
+        keys = [tuple(e) for e in np.sort(polyline_edges(p), axis=1).tolist()]
+        mine = np.array([k not in seen for k in keys], dtype=bool)
+        edge_runs = np.split(np.arange(len(keys)), np.flatnonzero(np.diff(mine.astype(np.int8))) + 1)
+        out += [p[r[0]:r[-1] + 2] for r in edge_runs if len(r) and mine[r[0]]]
+        seen.update(keys)
+    return out
+
+
 def lips(mesh: SurfaceMesh, source, path):
     """The two lips of a cut in a cut mesh.
 
@@ -654,23 +715,29 @@ def lips(mesh: SurfaceMesh, source, path):
 
 
 def lip_pieces(mesh: SurfaceMesh, source, path):
-    """The lips of a cut as unbroken runs of boundary edges (as :func:`lips`).
+    """The lips of a cut as pairs of unbroken runs of boundary edges (as :func:`lips`).
+
+    Where another cut branches off at a vertex of the path, the outline leaves this cut's lip
+    on that side to run along the branch and back, so that side is two runs there.  The cut
+    is split at every such vertex into spans, and each span gives its two lips, side by side
+    (``[side 1 of span 1, side 2 of span 1, side 1 of span 2, ...]``, from the start to the
+    tip): every piece is an unbroken run of the outline, and the two of a pair are the lines
+    the welder rejoins.  The lips of the last span meet at the tip.
 
     Returns
     -------
     list of (k_i,) int
-        Two runs (side by side, from the start to the tip) for a cut nothing branches off;
-        a side on which another cut branches off is broken there into more runs.  Empty if
-        an edge of the path is not a boundary edge on both sides.
+        Two runs for a cut nothing branches off, two more per branch vertex.  Empty if an
+        edge of the path is not a boundary edge on both sides.
     """
     he = _lip_halfedges(mesh, source, path)
     if he is None:
         return []
+    sides = (he[0], he[1][:, ::-1])  # per side: (copy of p_i, copy of p_i+1) of each edge
+    brk = np.flatnonzero(np.any([s[:-1, 1] != s[1:, 0] for s in sides], axis=0)) + 1
     out = []
-    for side in (he[0], he[1][:, ::-1]):  # per side: (copy of p_i, copy of p_i+1) of each edge
-        brk = np.flatnonzero(side[:-1, 1] != side[1:, 0]) + 1
-        for run in np.split(side, brk):  # one per unbroken run (one unless a cut branches off)
-            out.append(np.concatenate([run[:1, 0], run[:, 1]]))
+    for span in zip(*(np.split(s, brk) for s in sides)):  # one per span between branch vertices
+        out += [np.concatenate([run[:1, 0], run[:, 1]]) for run in span]
     return out
 
 
@@ -700,6 +767,19 @@ def lip_gap(uv, lip_ids) -> float:
     return float(np.linalg.norm(a - b, axis=1).min())
 
 
+#: Why :func:`relieve` stopped (``Relief.stop_reason``), and what :func:`describe` says of it.
+STOP_REASONS = {
+    "reached": "the limit holds",
+    "little_gain": "the best further cut lowered the strain above the limit by less than "
+                   f"{100 * MIN_ROUND_GAIN:g} %",
+    "no_gain": "no further cut from the boundary lowers the strain",
+    "max_cuts": "the cut count reached max_cuts",
+    "time": "the time budget max_cut_seconds ran out",
+    "saddle": "the strain sits where the surface is saddle-shaped (negative Gaussian curvature): a cut from "
+              "the boundary opens where material is short, but here it is in excess, so no relief cut helps",
+}
+
+
 @dataclasses.dataclass(eq=False)
 class Relief:
     """Outcome of :func:`relieve`.
@@ -713,12 +793,17 @@ class Relief:
     cuts : list of Cut
         In vertex ids of the input mesh.
     strain_before, strain_after : float
-        The blank's max |area strain| without and with the cuts.
+        The blank's robust max |area strain| (:func:`blank_strain`) without and with the cuts.
     reached : bool
         ``strain_after <= limit``.
     flattens : int
         Flattens spent (trials included).
     time_s : float
+    stop_reason : str
+        A key of :data:`STOP_REASONS`.
+    cut_times : list of float
+        Seconds spent finding each cut (its round of trials; a set of darts found at once
+        shares its stage's time equally).
     """
 
     mesh: SurfaceMesh
@@ -729,55 +814,72 @@ class Relief:
     reached: bool
     flattens: int
     time_s: float
+    stop_reason: str = "reached"
+    cut_times: list = dataclasses.field(default_factory=list)
 
 
-def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None):
-    """Relief cuts until the blank's max |area strain| is at most ``limit`` (greedy).
+def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None, max_seconds=None):
+    """Relief cuts until the blank's robust max |area strain| is at most ``limit`` (greedy).
 
-    Each round tries the :func:`relief_candidates` at the lengths :data:`TRIAL_FRACTIONS`,
-    flattens each trial, and keeps the one that lowers the :func:`strain_excess` most per mm
-    of cut (a blank failing its certificate counts :data:`FAILED_PENALTY` more), among those
-    whose lips stay, with a ``kerf``, at least a kerf apart away from the tip.  It stops when
-    the limit holds (max |area strain|, certificate passed), when no trial lowers the excess,
-    or after ``max_cuts``.
+    First a set of evenly spaced darts (:func:`dart_paths`), the shortest set by trial that
+    meets the limit or else the one that lowers the :func:`strain_excess` most.  Then rounds
+    of single cuts: each round tries the :func:`relief_candidates` at the lengths
+    :data:`TRIAL_FRACTIONS`, flattens each trial from the current blank (a warm start: the cut
+    changes the blank near it only), and keeps the one that lowers the excess most per mm of
+    cut (a blank failing its certificate counts :data:`FAILED_PENALTY` more), among those whose
+    lips stay, with a ``kerf``, at least a kerf apart away from the tip.  It stops when the
+    limit holds (robust max |area strain|, certificate passed), when the best cut of a round
+    lowers the excess by less than :data:`MIN_ROUND_GAIN` of it, when no trial lowers it, after
+    ``max_cuts``, or when ``max_seconds`` have passed (checked before each trial).  A limit
+    that fails where the strained region is saddle-shaped (:func:`excess_curvature` < 0) is
+    reported as such (``stop_reason="saddle"``).
 
     Parameters
     ----------
     mesh : SurfaceMesh
         A connected patch with a boundary.
     develop_part : callable
-        ``develop_part(mesh) -> (FlatResult, Outline, Certificate)``.
+        ``develop_part(mesh, start) -> (FlatResult, Outline, Certificate)``, ``start`` flat
+        positions to begin from or None.
     limit : float
         The largest |area strain| allowed (fraction).
     kerf : float, optional
         Width of the cutting beam (mm).
     max_cuts : int, optional
         At most this many cuts (default :data:`MAX_RELIEF_CUTS`).
+    max_seconds : float, optional
+        Time budget of the trials (default: none).
 
     Returns
     -------
     Relief
     """
     t0 = time.perf_counter()
-    max_cuts = MAX_RELIEF_CUTS if max_cuts is None else max_cuts
+    max_cuts = MAX_RELIEF_CUTS if max_cuts is None else int(max_cuts)
+    deadline = np.inf if max_seconds is None else t0 + float(max_seconds)
     source = np.arange(mesh.n_vertices)
-    r, _, cert = develop_part(mesh)
+    r, _, cert = develop_part(mesh, None)
     flattens = 1
     before = blank_strain(r)
     bad = _badness(mesh, r, cert, limit)
     done = _holds(r, cert, limit)
-    cuts = []
+    cuts, cut_times = [], []
+    stop = "reached" if done else None
     if not done:  # first a set of evenly spaced darts, their number and length by trial
+        t_stage = time.perf_counter()
         trials = sorted(((k, f) for k in DART_COUNTS for f in DART_FRACTIONS), key=lambda kf: kf[0] * kf[1])
         best = None
         for k, f in trials:
+            if time.perf_counter() > deadline:
+                stop = "time"
+                break
             subs = dart_paths(mesh, r.uv, k, f)[: max_cuts]
             if not subs:
                 break
             m2, s2 = split_along(mesh, np.concatenate([polyline_edges(p) for p in subs]))
             if m2.components[0] != 1:
                 continue
-            r2, _, c2 = develop_part(m2)
+            r2, _, c2 = develop_part(m2, r.uv[s2])
             flattens += 1
             b2 = _badness(m2, r2, c2, limit)
             if b2 < bad and (best is None or b2 < best[4]):
@@ -786,15 +888,24 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None)
                 break
         if best is not None:
             subs, mesh, s2, r, bad, done = best
+            subs = own_paths(subs)
             cuts += [Cut("relief", source[p]) for p in subs]
+            cut_times += [(time.perf_counter() - t_stage) / len(subs)] * len(subs)
             source = source[s2]
-    while not done and len(cuts) < max_cuts:  # one per cut
+    while not done and stop is None:  # one per cut
+        if len(cuts) >= max_cuts:
+            stop = "max_cuts"
+            break
+        t_round = time.perf_counter()
         best = None
         for path, fractions in relief_candidates(mesh, r.uv):
             for f in fractions:
+                if time.perf_counter() > deadline:
+                    stop = "time"
+                    break
                 sub = _prefix(mesh.vertices, path, f)
                 m2, s2 = split_along(mesh, polyline_edges(sub))
-                r2, _, c2 = develop_part(m2)
+                r2, _, c2 = develop_part(m2, r.uv[s2])
                 flattens += 1
                 b2 = _badness(m2, r2, c2, limit)
                 gap = lip_gap(r2.uv, lips(m2, s2, sub))
@@ -804,12 +915,21 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None)
                 if b2 < bad and (best is None or gain > best[0]):
                     best = (gain, sub, m2, s2, r2, b2, _holds(r2, c2, limit))
         if best is None:
+            stop = stop or "no_gain"
+            break
+        if not best[6] and bad - best[5] < MIN_ROUND_GAIN * bad:
+            stop = stop or "little_gain"
             break
         _, sub, mesh, s2, r, bad, done = best
         cuts.append(Cut("relief", source[sub]))
+        cut_times.append(time.perf_counter() - t_round)
         source = source[s2]
+    if done:
+        stop = "reached"
+    elif stop in ("no_gain", "little_gain") and excess_curvature(mesh, r.uv, limit) < 0:
+        stop = "saddle"
     after = blank_strain(r)
-    return Relief(mesh, source, cuts, before, after, done, flattens, time.perf_counter() - t0)
+    return Relief(mesh, source, cuts, before, after, done, flattens, time.perf_counter() - t0, stop, cut_times)
 
 
 def cut_records(base: SurfaceMesh, mesh: SurfaceMesh, source, cuts, uv, part=0):
@@ -828,8 +948,9 @@ def cut_records(base: SurfaceMesh, mesh: SurfaceMesh, source, cuts, uv, part=0):
     -------
     list of dict
         ``kind``, ``part``, ``length`` (mm, on the surface), ``polyline_3d`` (k, 3),
-        ``lips_2d``: the two lips (k, 2), start to tip (:func:`lip_pieces`: more pieces where
-        another cut branches off), ``lip_gap`` (:func:`lip_gap`, None where branched).
+        ``lips_2d``: the two lips (k, 2), start to tip (:func:`lip_pieces`: two more, a pair
+        per span, where another cut branches off), ``lip_gap`` (:func:`lip_gap`, None where
+        branched), ``branches`` (the number of spans less one).
     """
     out = []
     for c in cuts:  # one per cut
@@ -843,6 +964,7 @@ def cut_records(base: SurfaceMesh, mesh: SurfaceMesh, source, cuts, uv, part=0):
                 "polyline_3d": base.vertices[c.path].tolist(),
                 "lips_2d": [np.asarray(uv)[q].tolist() for q in pieces],
                 "lip_gap": lip_gap(uv, ids),
+                "branches": max(len(pieces) // 2 - 1, 0),
             }
         )
     return out
@@ -854,9 +976,19 @@ NO_MESH_SEAMS = ("none", "weld")
 
 
 def seam_rule(seams):
-    """What ``seams`` asks of a mesh: None (open nothing), ``"auto"``, or (c, 2) int user edges."""
+    """What ``seams`` asks of a mesh: None (open nothing), ``"auto"``, or (c, 2) int user edges.
+
+    Raises
+    ------
+    InputError
+        ``seams`` names B-rep edges (``Edge12``): a mesh has none (the CAD path cuts them
+        while meshing, :mod:`rreo_core.cad.edgeseams`, and develops with ``"none"``).
+    """
     if seams in NO_MESH_SEAMS:
         return None
+    if isinstance(seams, str) and re.fullmatch(SEAM_BREP_PATTERN, seams):
+        raise InputError(f"seams {seams.strip()!r} names B-rep edges, which only CAD input (STEP, IGES, BREP) has: "
+                         "give a mesh its seams as vertex-id pairs 'a-b,c-d'")
     if seams in ("auto", "cut"):
         return "auto"
     return parse_seam_edges(seams)
@@ -939,7 +1071,8 @@ def describe(opened: list, limit=None) -> list:
             out.append(f"{n} relief cut(s), {total:.1f} mm in all, keep the max area strain at {100 * after:.2f} % "
                        f"(limit {100 * limit:.2f} %, {100 * before:.2f} % without them)")
         else:
-            out.append(f"the strain limit {100 * limit:.2f} % cannot be met by relief cuts: {n} cut(s), "
-                       f"{total:.1f} mm in all, reach {100 * after:.2f} % ({100 * before:.2f} % without them); "
-                       "cut the surface into patches")
+            why = "; ".join(dict.fromkeys(STOP_REASONS[r.stop_reason] for r in rel if not r.reached))
+            out.append(f"cannot reach the strain limit {100 * limit:.2f} %: reached {100 * after:.2f} % with {n} "
+                       f"relief cut(s), {total:.1f} mm in all ({100 * before:.2f} % without them), since {why}; "
+                       "cut the surface into patches or allow more strain")
     return out

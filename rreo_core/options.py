@@ -35,6 +35,8 @@ from .errors import InputError
 
 #: The seams option's form of a list of mesh edges: vertex-id pairs ``a-b`` separated by commas or blanks.
 SEAM_EDGES_PATTERN = r"\s*\d+\s*-\s*\d+(\s*[,; ]\s*\d+\s*-\s*\d+)*\s*"
+#: The seams option's form of a list of B-rep edges (CAD input): FreeCAD's names ``EdgeN`` (1-based).
+SEAM_BREP_PATTERN = r"\s*Edge\d+(\s*[,; ]\s*Edge\d+)*\s*"
 #: The seams choices the CAD mesher knows (:data:`rreo_core.cad.seams.SEAM_MODES`).
 SEAM_CHOICES_CAD = ("auto", "cut", "weld")
 
@@ -243,8 +245,11 @@ class FlattenOptions:
     seams: str = option("auto", "seams: auto cuts those of developable CAD faces, then opens any surface that is "
                         "still no disk (a tube, a closed or higher-genus surface) along the cheapest cut graph; cut "
                         "opens every CAD seam, then the same; weld keeps the CAD seams and opens nothing; none opens "
-                        "nothing; or the mesh edges to cut as vertex-id pairs 'a-b,c-d'", group="mesh", kind="choice",
-                        choices=("auto", "cut", "weld", "none"), pattern=(SEAM_EDGES_PATTERN, "mesh edges 'a-b,c-d'"),
+                        "nothing; or the mesh edges to cut as vertex-id pairs 'a-b,c-d', or the B-rep edges of CAD "
+                        "input to cut as 'Edge12,Edge13' (then only those)", group="mesh", kind="choice",
+                        choices=("auto", "cut", "weld", "none"),
+                        pattern=(f"(?:{SEAM_EDGES_PATTERN})|(?:{SEAM_BREP_PATTERN})",
+                                 "mesh edges 'a-b,c-d' or B-rep edges 'Edge12,Edge13'"),
                         freecad=_fc("Seams", "App::PropertyEnumeration", "Mesh"))
     max_elements: int = option(200_000, "element cap of the default CAD tessellation: a coarser chord deflection "
                                "is chosen above it (an explicit --linear-deflection is not capped)", group="mesh",
@@ -282,6 +287,13 @@ class FlattenOptions:
                                    "apart away from its tip (default: no such condition)", group="output", kind="real",
                                    low=0.0, low_open=True, optional=True, unit="mm",
                                    freecad=_fc("Kerf", "App::PropertyLength", "Outline", decimals=3, none_as=0.0))
+    max_cuts: int = option(40, "at most this many relief cuts under max_strain (seams not counted)", group="output",
+                           kind="count", low=1, freecad=_fc("MaxCuts", "App::PropertyInteger", "Solver"))
+    max_cut_seconds: Optional[float] = option(None, "time budget of the relief cuts' trials: after it the cuts "
+                                              "found so far are kept (default: none)", group="output",
+                                              kind="real", low=0.0, low_open=True, optional=True, unit="s",
+                                              freecad=_fc("MaxCutSeconds", "App::PropertyFloat", "Solver",
+                                                          decimals=1, none_as=0.0))
     force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
                          group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
     # sheet: rreo_core.thickness (meshes) and rreo_core.cad.thickness (CAD faces)
@@ -351,6 +363,8 @@ class FlattenOptions:
     def mesh_kwargs(self) -> dict:
         """The keyword arguments of :func:`rreo_core.cad.mesh_faces`."""
         kw = self.group("mesh")
+        if re.fullmatch(SEAM_BREP_PATTERN, kw["seams"]):  # the user's B-rep edges, and no other seam
+            kw["cut_edges"] = [int(k) for k in re.findall(r"\d+", kw["seams"])]
         if kw["seams"] not in SEAM_CHOICES_CAD:  # none, or mesh edges: no CAD seam is cut
             kw["seams"] = "weld"
         return kw

@@ -180,41 +180,61 @@ def test_seams_option_contract():
 
 
 # ---------------------------------------------------------------------------------- relief cuts
-def _flat(mesh):
+def _flat(mesh, start=None):
     from rreo_core.blank import _develop_once  # the trial flatten develop uses
 
-    return _develop_once(mesh, FlattenOptions().solver_kwargs(), None)
+    return _develop_once(mesh, dict(FlattenOptions().solver_kwargs(), start=start), None)
 
 
 def _check_relieved(blank, limit, lip_lengths=True):
     m = blank.metrics
     assert blank.ok and m["max_area_strain"] <= limit
     assert m["max_area_strain_before_cuts"] > limit
-    assert m["strain_limit_reached"] is True
+    assert m["strain_limit_reached"] is True and m["relief_stop_reason"] == "reached"
     assert m["flipped"] == 0 and m["self_intersections"] == 0
     part = blank.parts[0]
     assert flipped_elements(part.mesh, part.uv).sum() == 0
-    (outer,) = [lp for lp in blank.outline.loops if lp.is_outer]
     relief = [c for c in m["cuts"] if c["kind"] == "relief"]
-    assert relief
-    on_outline = {tuple(np.round(p, 6)) for p in outer.points}
-    for c in relief:
+    assert relief and len(m["relief_cut_times_s"]) == len(relief)
+    _check_lips(blank, m["cuts"], limit if lip_lengths else None)
+    return relief
+
+
+def _check_lips(blank, records, limit=None):
+    """Every cut's lips are pairs of unbroken runs of the outer loop, side by side, as long as
+    their span of the cut on the surface (within the strain ``limit``), the last pair meeting
+    at the tip; no edge belongs to two cuts."""
+    (outer,) = [lp for lp in blank.outline.loops if lp.is_outer]
+    at = {tuple(np.round(p, 6)): i for i, p in enumerate(outer.points)}
+    n = len(outer.points)
+    seen = set()
+    for c in records:
         poly = np.array(c["polyline_3d"])
         assert abs(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum() - c["length"]) < 1e-9
+        own = {tuple(sorted(map(tuple, np.round(e, 9)))) for e in zip(poly[:-1], poly[1:])}
+        assert not own & seen  # a dart that shares a prefix with another one starts where they part
+        seen |= own
         pieces = [np.array(lip) for lip in c["lips_2d"]]
-        assert all(tuple(np.round(p, 6)) in on_outline for p in np.vstack(pieces))
-        assert sum(len(q) - 1 for q in pieces) == 2 * (len(poly) - 1)  # every edge once on each side
-        if len(pieces) != 2:
-            assert not lip_lengths  # a dart branches off this one
-            continue
-        a, b = pieces
-        assert len(a) == len(b) == len(poly)
-        assert np.allclose(a[-1], b[-1])  # the lips meet at the tip
-        # each lip is the cut's length on the surface, up to the strain allowed (darts that
-        # branch off another one, as from the short slit of a sphere, interrupt its lips)
-        for lip in (a, b) if lip_lengths else ():
-            assert abs(np.linalg.norm(np.diff(lip, axis=0), axis=1).sum() / c["length"] - 1) < 2 * limit + 0.02
-    return relief
+        assert len(pieces) % 2 == 0 and c["branches"] == len(pieces) // 2 - 1
+        for q in pieces:  # an unbroken run of the outline: consecutive points of the outer loop
+            idx = np.array([at[tuple(np.round(p, 6))] for p in q])
+            step = np.mod(np.diff(idx), n)
+            assert np.all(step == 1) or np.all(step == n - 1)
+        pairs = list(zip(pieces[0::2], pieces[1::2]))
+        assert sum(len(a) - 1 for a, _ in pairs) == len(poly) - 1  # each side covers the cut once
+        start = 0
+        for k, (a, b) in enumerate(pairs):
+            assert len(a) == len(b)
+            span = poly[start:start + len(a)]
+            start += len(a) - 1
+            if k + 1 < len(pairs):  # the side the branch leaves goes on at the same point
+                nxt = pairs[k + 1]
+                assert np.allclose(a[-1], nxt[0][0]) or np.allclose(b[-1], nxt[1][0])
+            if limit is not None:
+                L3 = np.linalg.norm(np.diff(span, axis=0), axis=1).sum()
+                for lip in (a, b):
+                    assert abs(np.linalg.norm(np.diff(lip, axis=0), axis=1).sum() / L3 - 1) < 2 * limit + 0.02
+        assert np.allclose(pairs[-1][0][-1], pairs[-1][1][-1]) or c["kind"] == "seam"  # the lips meet at the tip
 
 
 def test_hemisphere_at_three_percent():
@@ -229,17 +249,24 @@ def test_closed_sphere_at_five_percent():
     blank = develop(sphere(500), max_strain=0.05)
     _check_relieved(blank, 0.05, lip_lengths=False)
     assert [c["kind"] for c in blank.info["cuts"]][0] == "seam"
+    # darts radiate from the short slit and from each other: branched cuts, lips in pairs
+    assert any(c["branches"] for c in blank.info["cuts"])
+
+
+def test_own_paths_give_each_edge_to_one_cut():
+    paths = cuts.own_paths([np.array([0, 1, 2, 3]), np.array([0, 1, 2, 5, 6]), np.array([7, 1, 0]), [0, 1]])
+    assert [p.tolist() for p in paths] == [[0, 1, 2, 3], [2, 5, 6], [7, 1]]
 
 
 def test_unreachable_limit_is_reported_with_what_was_reached(monkeypatch):
     cap = spherical_cap(R=100, deg=70, n=6)
     rel = cuts.relieve(cap, _flat, 1e-6, max_cuts=2)
     assert not rel.reached and rel.strain_after < rel.strain_before and len(rel.cuts) <= 2
-    monkeypatch.setattr(cuts, "MAX_RELIEF_CUTS", 2)  # enough cuts free every element
-    blank = develop(cap, max_strain=1e-6)  # a blank is still made, and said
+    blank = develop(cap, max_strain=1e-6, max_cuts=2)  # a blank is still made, and said
     assert blank.ok and blank.info["strain_limit_reached"] is False
     assert blank.info["max_area_strain_after_cuts"] == blank.metrics["max_area_strain"] > 1e-6
-    assert any("cannot be met" in w for w in blank.warnings)
+    assert blank.info["relief_stop_reason"] in ("max_cuts", "little_gain", "no_gain")
+    assert any("cannot reach the strain limit 0.00 %: reached" in w for w in blank.warnings)
 
 
 def test_a_cap_within_the_limit_gets_no_cut():
