@@ -308,10 +308,113 @@ def test_cylinder_and_its_end_disk_weld_on_the_circle_and_cut_at_the_seam():
     assert blank.metrics["n_parts"] == 1 and blank.metrics["tessellation"]["groups"] == [sorted([1] + disk)]
 
 
-def test_closed_selections_are_refused_before_the_seams_are_cut():
+def test_closed_selections_are_refused_only_with_the_seams_welded():
     solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    for seams in ("weld",):  # also what --seams none asks of the CAD mesher
+        with pytest.raises(ClosedSurfaceError, match="choose the faces"):
+            mesh_faces(solid.wrapped, None, seams=seams)
     with pytest.raises(ClosedSurfaceError, match="choose the faces"):
-        mesh_faces(solid.wrapped, None)  # the whole solid would be open only through the cut seam
+        flatten_faces(solid, None, seams="none")
+    (m,), info = mesh_faces(solid.wrapped, None)  # auto: passed on, develop opens it
+    assert info["groups"] == [[1, 2, 3]]
+
+
+@pytest.mark.parametrize("make, genus", [(lambda: cq.Solid.makeSphere(50), 0), (lambda: cq.Solid.makeTorus(60, 20), 1)])
+def test_closed_cad_selections_are_cut_open_like_closed_meshes(make, genus):
+    from rreo_core import cuts
+    from rreo_core.blank import develop
+
+    shape = make()
+    coarse = dict(linear_deflection=2.0, angular_deflection=0.6)
+    (m,), _ = mesh_faces(shape.wrapped, None, **coarse)
+    assert len(m.boundary_loops()) == 0 and cuts.euler_genus(m)[0] == genus  # welded: closed
+    # a few iterations: the blank of a whole sphere or torus fails its certificate anyway
+    blank = flatten_faces(shape, None, **coarse, max_iter=10, force=True, marks="none")
+    (part,) = blank.parts
+    assert cuts.is_disk(part.mesh) and part.mesh.n_elements == m.n_elements
+    seams = [c for c in blank.info["cuts"] if c["kind"] == "seam"]
+    assert len(seams) == 1 + 2 * genus  # a slit, then the two loops of a torus
+    # the same rule as for meshes: the welded CAD mesh developed as a mesh gives the same blank
+    ref = develop(m, force=True, repair=False, max_iter=10)
+    assert np.allclose(np.sort(ref.parts[0].result.area_strain), np.sort(part.result.area_strain))
+
+
+def _line_edges(shape):
+    """The numbers (FreeCAD's EdgeN) of the straight edges of a shape and their start points."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GeomAbs import GeomAbs_Line
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp
+    from OCP.TopoDS import TopoDS
+    from OCP.TopTools import TopTools_IndexedMapOfShape
+
+    emap = TopTools_IndexedMapOfShape()
+    TopExp.MapShapes_s(shape.wrapped, TopAbs_EDGE, emap)
+    out = {}
+    for i in range(1, emap.Extent() + 1):  # one per edge
+        c = BRepAdaptor_Curve(TopoDS.Edge_s(emap.FindKey(i)))
+        if c.GetType() == GeomAbs_Line:
+            out[i] = np.array(c.Value(c.FirstParameter()).Coord())
+    return out
+
+
+def _half_cylinders_shell():
+    """A full cylinder wall R_CYL x H_CYL of two half faces sewn along two straight edges."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Sewing
+
+    half = cq.Solid.makeCylinder(R_CYL, H_CYL, angleDegrees=180).faces("%CYLINDER")
+    sew = BRepBuilderAPI_Sewing(1e-6)
+    sew.Add(half.wrapped)
+    sew.Add(half.rotate((0, 0, 0), (0, 0, 1), 180).wrapped)
+    sew.Perform()
+    return cq.Shape.cast(sew.SewedShape())
+
+
+def test_user_seam_on_a_brep_edge_unrolls_a_cylinder_into_its_exact_rectangle():
+    shell = _half_cylinders_shell()
+    lines = _line_edges(shell)
+    assert len(lines) == 2
+    (welded,), _ = mesh_faces(shell.wrapped, None)
+    assert len(welded.boundary_loops()) == 2  # a tube, and auto cuts no CAD seam of it
+    for k, start in lines.items():  # either straight edge: the exact rectangle, cut there
+        blank = flatten_faces(shell, None, seams=f"Edge{k}", marks="none")
+        tess = blank.metrics["tessellation"]
+        assert tess["seam_brep_edges_cut"] == [k] and tess["seam_faces_cut"] == []
+        assert blank.metrics["n_parts"] == 1 and not blank.info.get("cuts")  # nothing else was cut
+        (part,) = blank.parts
+        bnd = part.mesh.vertices[np.unique(part.mesh.boundary_halfedges())]
+        # the chord polygon of the tessellation around, the height along
+        ring = np.sort(np.arctan2(bnd[np.abs(bnd[:, 2]) < 1e-9, 1], bnd[np.abs(bnd[:, 2]) < 1e-9, 0]))
+        chord = np.sum(2 * R_CYL * np.sin(np.diff(np.concatenate([ring, ring[:1] + 2 * np.pi])) / 2))
+        width, length = min_area_rectangle(blank.outline.outer[0].points)
+        assert width == pytest.approx(H_CYL, rel=5e-4) and length == pytest.approx(chord, rel=5e-4)
+        # cut along the named edge: each of its nodes (and no other) got a second copy
+        on = np.linalg.norm(welded.vertices[:, :2] - start[:2], axis=1) < 1e-9
+        assert part.mesh.n_vertices == welded.n_vertices + on.sum() and on.sum() >= 2
+    both = flatten_faces(shell, None, seams=",".join(f"Edge{k}" for k in lines), marks="none")
+    assert both.metrics["n_parts"] == 2  # two half shells
+    assert both.outline.area == pytest.approx(flatten_faces(shell, None, marks="none").outline.area, rel=1e-9)
+
+
+def test_user_brep_seams_are_checked():
+    from rreo_core.errors import CadError, InputError
+    from rreo_core.blank import develop
+    from rreo_core.cli import main
+
+    shell = _half_cylinders_shell()
+    with pytest.raises(CadError, match="Edge99 is not an edge of the shape"):
+        flatten_faces(shell, None, seams="Edge99")
+    solid = cq.Solid.makeCylinder(R_CYL, H_CYL)
+    (seam,) = _line_edges(solid)
+    wall = flatten_faces(solid, [1], seams=f"Edge{seam}", marks="none")  # the wall's own seam, named
+    assert wall.metrics["tessellation"]["seam_faces_cut"] == [] and wall.ok
+    with pytest.raises(CadError, match="not an edge of the selected faces"):
+        flatten_faces(solid, [2], seams=f"Edge{seam}")  # the seam line of the wall is not on an end disk
+    cap = SurfaceMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    with pytest.raises(InputError, match="B-rep edges"):
+        develop(cap, seams="Edge1")
+    with pytest.raises(InputError, match="seams"):
+        flatten_faces(shell, None, seams="Edge1,3-4")
 
 
 @pytest.mark.skipif(

@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import logging
 import os
+import re
 import time
 
 import numpy as np
@@ -29,7 +30,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..blank import develop
-from ..errors import CadError, ClosedSurfaceError
+from ..errors import CadError, ClosedSurfaceError, QualityError
+from ..options import SEAM_BREP_PATTERN
 from ..mesh import SurfaceMesh
 from ..repair import remove_degenerate
 from ..memory import check_memory, mesh_bytes, solve_bytes
@@ -125,6 +127,7 @@ def mesh_faces(
     max_elements=DEFAULT_MAX_ELEMENTS,
     worker=False,
     on_wait=None,
+    cut_edges=(),
 ):
     """Tessellate selected faces into one conforming SurfaceMesh per connected group.
 
@@ -173,6 +176,10 @@ def mesh_faces(
     on_wait : callable, optional
         ``on_wait(elapsed_s) -> bool`` while a worker meshes (progress); True cancels
         (:class:`rreo_core.errors.Cancelled`).
+    cut_edges : iterable of int
+        B-rep edges of ``shape`` (1-based, FreeCAD's ``EdgeN``) to cut as seams
+        (:mod:`rreo_core.cad.edgeseams`; the option ``seams="Edge12,Edge13"``), whatever
+        ``seams`` says of the faces' own seams.
 
     Returns
     -------
@@ -196,7 +203,10 @@ def mesh_faces(
     CadError
         Face number out of range, unknown element type, faces that could not be meshed.
     ClosedSurfaceError
-        A group of selected faces is closed (e.g. a whole solid): choose the faces.
+        A group of selected faces is closed (e.g. a whole solid) and ``seams="weld"`` with no
+        ``cut_edges``: choose the faces.  Under ``"auto"`` and ``"cut"`` a closed group is
+        passed on, and :func:`rreo_core.blank.develop` opens it along seams as it opens a
+        closed mesh (the same rule for meshes and CAD).
     """
     t0 = time.perf_counter()
     if element not in ("tri", "quad"):
@@ -257,6 +267,13 @@ def mesh_faces(
         triangles = np.where(flip[tri_face][:, None], triangles[:, ::-1], triangles)
         quads = np.where(flip[quad_face][:, None], quads[:, ::-1], quads)
     info["flipped_faces"] = [numbers[i] for i in np.flatnonzero(flip)]
+    cut_edges = [int(k) for k in cut_edges]
+    user_seams = np.zeros((0, 2), dtype=np.int64)
+    if cut_edges:  # on the exact nodes, before a thickness moves them
+        from .edgeseams import brep_edge_chains
+
+        user_seams = np.concatenate(brep_edge_chains(shape, cut_edges, vertices, triangles, quads,
+                                                     info["linear_deflection"], diag))
     if thickness is not None:  # on the welded nodes, before the seams are cut: one normal per node
         from .thickness import neutral_cad_vertices
 
@@ -269,6 +286,8 @@ def mesh_faces(
     else:
         cut_face = seam_cut_faces(fcs)
     seam_edges = edges_of_faces(seam_edges, [triangles, quads], [tri_face, quad_face], cut_face)
+    seam_edges = np.concatenate([seam_edges.reshape(-1, 2), user_seams]) if len(user_seams) else seam_edges
+    info["seam_brep_edges_cut"] = cut_edges
     info["seam_faces_cut"] = [numbers[i] for i in np.flatnonzero(cut_face)]
     ntri = np.bincount(tri_face, minlength=nf)
     nquad = np.bincount(quad_face, minlength=nf)
@@ -287,11 +306,11 @@ def mesh_faces(
         remap[ids] = np.arange(len(ids))
         m = SurfaceMesh(vertices[ids], remap[t], remap[q])
         members = [numbers[i] for i in np.flatnonzero(in_g)]
-        if len(m.boundary_halfedges()) == 0:
+        if seams == "weld" and not len(cut_edges) and len(m.boundary_halfedges()) == 0:
             raise ClosedSurfaceError(
                 f"faces {_ranges(members)} form a closed surface (no boundary), it cannot be "
-                "flattened: choose the faces to develop (e.g. --faces 1,3; list them with "
-                "`rreo faces FILE`)"
+                "flattened with its seams welded: choose the faces to develop (e.g. --faces 1,3; list them "
+                "with `rreo faces FILE`), or let the seams be cut (--seams auto)"
             )
         m, n_cut = _cut_seams(m, remap[seam_edges])
         m, n_bad = _remove_degenerate(m)
@@ -466,4 +485,17 @@ def develop_cad_meshes(meshes, *, repair=False, **options):
     -------
     rreo_core.blank.Blank
     """
-    return develop(meshes, repair=bool(repair), **options)
+    opts = options.get("options")
+    seams = options.get("seams", getattr(opts, "seams", None))
+    if not (isinstance(seams, str) and re.fullmatch(SEAM_BREP_PATTERN, seams)):
+        return develop(meshes, repair=bool(repair), **options)
+    # the user's B-rep edges were cut while meshing (mesh_faces' cut_edges): nothing else is
+    options["seams"] = "none"
+    try:
+        blank = develop(meshes, repair=bool(repair), **options)
+    except QualityError as exc:
+        if exc.blank is not None:
+            exc.blank.options["seams"] = seams
+        raise
+    blank.options["seams"] = seams
+    return blank
