@@ -61,6 +61,9 @@ TRIAL_FRACTIONS = (0.4, 0.7, 1.0)
 #: length (towards the point farthest from the boundary) tried for each.
 DART_COUNTS = (2, 3, 4, 6, 8, 10, 12, 16, 20, 24)
 DART_FRACTIONS = (0.5, 0.7, 0.85)
+#: Relief cuts: the dart stage gives up after this many sets in a row that do not improve on the
+#: best so far (or on no darts): where darts do not help, more and deeper ones do not either.
+DART_PATIENCE = 6
 #: Relief cuts: half-width of the ring of dart tips, as a fraction of the part's depth.
 DART_RING = 0.03
 #: Relief cuts: a cut reaches at least this fraction of the part's depth (the largest distance
@@ -868,10 +871,12 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
     if not done:  # first a set of evenly spaced darts, their number and length by trial
         t_stage = time.perf_counter()
         trials = sorted(((k, f) for k in DART_COUNTS for f in DART_FRACTIONS), key=lambda kf: kf[0] * kf[1])
-        best = None
+        best, idle = None, 0
         for k, f in trials:
             if time.perf_counter() > deadline:
                 stop = "time"
+                break
+            if idle >= DART_PATIENCE:
                 break
             subs = dart_paths(mesh, r.uv, k, f)[: max_cuts]
             if not subs:
@@ -882,8 +887,9 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
             r2, _, c2 = develop_part(m2, r.uv[s2])
             flattens += 1
             b2 = _badness(m2, r2, c2, limit)
+            idle += 1
             if b2 < bad and (best is None or b2 < best[4]):
-                best = (subs, m2, s2, r2, b2, _holds(r2, c2, limit))
+                best, idle = (subs, m2, s2, r2, b2, _holds(r2, c2, limit)), 0
             if best is not None and best[5]:
                 break
         if best is not None:

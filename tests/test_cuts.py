@@ -26,7 +26,7 @@ from rreo_core.formats.dxf import LAYER_MARK, LAYER_OUTER, write_blank_dxf
 from rreo_core.mesh import SurfaceMesh
 from rreo_core.metrics import flipped_elements
 from rreo_core.options import FlattenOptions
-from surfaces import plate_with_hole, spherical_cap
+from surfaces import plate_with_hole, saddle, spherical_cap
 
 
 def tube(R=500.0, H=1000.0, n=96, m=10, kind="quad"):
@@ -267,6 +267,31 @@ def test_unreachable_limit_is_reported_with_what_was_reached(monkeypatch):
     assert blank.info["max_area_strain_after_cuts"] == blank.metrics["max_area_strain"] > 1e-6
     assert blank.info["relief_stop_reason"] in ("max_cuts", "little_gain", "no_gain")
     assert any("cannot reach the strain limit 0.00 %: reached" in w for w in blank.warnings)
+
+
+def test_a_saddle_is_not_helped_by_darts_and_says_so():
+    # negative curvature: the material is in excess at the boundary, a cut's lips would
+    # overlap, so no relief cut lowers the strain; the blank without cuts is still made
+    m = saddle(n=16, k=0.008)
+    blank = develop(m, max_strain=0.01)
+    info = blank.info
+    assert blank.ok and info["strain_limit_reached"] is False and info["relief_stop_reason"] == "saddle"
+    assert info["max_area_strain_after_cuts"] == blank.metrics["max_area_strain"] > 0.01
+    (w,) = [w for w in blank.warnings if "strain limit" in w]
+    assert w.startswith("cannot reach the strain limit 1.00 %: reached ") and "saddle-shaped" in w
+    r, _, _ = _flat(m)
+    assert cuts.excess_curvature(m, r.uv, 0.01) < 0
+    cap = spherical_cap(R=100, deg=60, n=8)
+    r, _, _ = _flat(cap)
+    assert cuts.excess_curvature(cap, r.uv, 0.01) > 0
+
+
+def test_relief_cuts_stop_at_max_cuts_and_at_the_time_budget():
+    cap = spherical_cap(R=100, deg=90, n=10)
+    rel = cuts.relieve(cap, _flat, 0.001, max_cuts=1)
+    assert len(rel.cuts) <= 1 and rel.stop_reason in ("max_cuts", "little_gain", "no_gain")
+    rel = cuts.relieve(cap, _flat, 0.001, max_seconds=1e-9)  # only the first flatten
+    assert rel.cuts == [] and rel.stop_reason == "time" and rel.flattens == 1 and not rel.reached
 
 
 def test_a_cap_within_the_limit_gets_no_cut():
