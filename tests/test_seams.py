@@ -396,7 +396,15 @@ def test_user_seam_on_a_brep_edge_unrolls_a_cylinder_into_its_exact_rectangle():
     assert both.outline.area == pytest.approx(flatten_faces(shell, None, marks="none").outline.area, rel=1e-9)
 
 
-def test_user_brep_seams_are_checked():
+def blank_outer_points(dxf_path):
+    """The points of the one closed polyline on layer CUT_OUTER of a DXF."""
+    import ezdxf
+
+    (e,) = [e for e in ezdxf.readfile(dxf_path).modelspace().query("LWPOLYLINE") if e.dxf.layer == "CUT_OUTER"]
+    return np.array(e.get_points("xy"))
+
+
+def test_user_brep_seams_are_checked(tmp_path):
     from rreo_core.errors import CadError, InputError
     from rreo_core.blank import develop
     from rreo_core.cli import main
@@ -413,6 +421,18 @@ def test_user_brep_seams_are_checked():
     cap = SurfaceMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
     with pytest.raises(InputError, match="B-rep edges"):
         develop(cap, seams="Edge1")
+    obj = tmp_path / "tri.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert main(["flatten", str(obj), "-o", str(tmp_path / "t.dxf"), "--seams", "Edge1", "--quiet"]) == 2
+    brep = tmp_path / "wall.brep"
+    shell.exportBrep(str(brep))
+    (k, *_), js = list(_line_edges(shell)), tmp_path / "wall.json"
+    assert main(["flatten", str(brep), "-o", str(tmp_path / "w.dxf"), "--seams", f"Edge{k}", "--json", str(js),
+                 "--quiet"]) == 0
+    m = json.loads(js.read_text())
+    assert m["options"]["seams"] == f"Edge{k}" and m["input"]["seam_brep_edges_cut"] == [k]
+    width, length = min_area_rectangle(blank_outer_points(tmp_path / "w.dxf"))
+    assert width == pytest.approx(H_CYL, rel=5e-4) and length == pytest.approx(2 * np.pi * R_CYL, rel=2e-3)
     with pytest.raises(InputError, match="seams"):
         flatten_faces(shell, None, seams="Edge1,3-4")
 
