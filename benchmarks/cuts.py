@@ -6,7 +6,7 @@ the flattens spent and the time per cut.  Also the sphere and hemisphere against
 gore pattern.  Writes a Markdown table to stdout and ``benchmarks/cuts.png`` (``cuts_large.png``
 with ``--large``: blanks with their cuts, and limit versus cut length).
 
-    PYTHONPATH=. python benchmarks/cuts.py [--quick | --large]
+    PYTHONPATH=. python benchmarks/cuts.py [--quick | --large] [--limits 0.1,0.05] [--budget S] [--only NAME]
 """
 
 from __future__ import annotations
@@ -36,8 +36,9 @@ def parts(quick=False, large=False):
     if not quick:
         out += [
             ("Machina flange face 1 (CAD)", machina_face1),
-            ("race-car nose face 0 (CAD)", lambda: _cad_face("ansys-example-data__race_car_nose.stp", 0)),
+            ("race-car nose face 1 (CAD)", lambda: _cad_face("ansys-example-data__race_car_nose.stp", 1)),
             ("lion face mask", lambda: read_real("libigl__lion.off")),
+            ("Stanford bunny (5 openings)", lambda: read_real("common3d__stanford-bunny.obj")),
         ]
     return out
 
@@ -51,12 +52,16 @@ def _cad_face(name, face):
 
 
 def run(mesh, limit, **kw):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     b = develop(mesh, max_strain=limit, force=True, **kw)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     m = b.metrics
     rel = [c for c in m.get("cuts", []) if c["kind"] == "relief"]
+    times = m.get("relief_cut_times_s") or []
     return b, {
+        "cpu_s": cpu,
+        "stop": m.get("relief_stop_reason"),
+        "cut_s": float(np.mean(times)) if times else None,
         "limit": limit,
         "before": m.get("max_area_strain_before_cuts"),
         "after": m["max_area_strain"],
@@ -79,7 +84,7 @@ def gores(R=100.0):
     limit, and the cuts are the n meridians of length pi R (one of them the seam).
     """
     rows = []
-    for limit in LIMITS:
+    for limit in LIMITS:  # one per limit
         n = int(np.ceil(np.pi / np.sqrt(2.0 * limit)))
         rows.append((limit, n, n * np.pi * R))  # n meridian cuts of length pi R (pole to pole, one seam among them)
     return rows
@@ -88,20 +93,26 @@ def gores(R=100.0):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="the small meshes only")
-    ap.add_argument("--large", action="store_true", help="the large parts only (CAD faces, lion), no spheres")
+    ap.add_argument("--large", action="store_true", help="the large parts only (CAD faces, lion, bunny), no spheres")
+    ap.add_argument("--limits", default=",".join(f"{x:g}" for x in LIMITS), help="strain limits, fractions (comma list)")
+    ap.add_argument("--budget", type=float, default=None, help="max_cut_seconds of every run (default: none)")
+    ap.add_argument("--only", default="", help="only the parts whose name contains this")
     args = ap.parse_args()
+    limits = [float(x) for x in args.limits.split(",")]
+    budget = {} if args.budget is None else {"max_cut_seconds": args.budget}
     rows, shown = [], []
-    for name, load in parts(args.quick, args.large):  # one per part
+    for name, load in [p for p in parts(args.quick, args.large) if args.only.lower() in p[0].lower()]:  # one per part
         try:
             mesh = load()
         except Exception as exc:  # a missing optional dependency or file: say so, go on
             log(f"{name}: skipped ({type(exc).__name__}: {exc})")
             continue
-        for limit in LIMITS:  # one per limit
+        for limit in limits:  # one per limit
             log(f"{name} at {100 * limit:g} % ...")
-            b, r = run(mesh, limit)
+            b, r = run(mesh, limit, **budget)
             rows.append((name, mesh.n_elements, r))
-            if limit == 0.03 and len(shown) < 3:
+            log(f"  {r}")
+            if limit == min(limits) and len(shown) < 3:
                 shown.append((name, b))
     import sys
 
@@ -109,23 +120,24 @@ def main():
     from surfaces import spherical_cap
     from test_cuts import sphere
 
-    spheres = () if args.large else (("hemisphere R100", spherical_cap(R=100, deg=90, n=20), 0.03),
+    spheres = () if args.large or args.only else (("hemisphere R100", spherical_cap(R=100, deg=90, n=20), 0.03),
                                      ("closed sphere R100", sphere(1500), 0.05))
     for name, mesh, limit in spheres:  # the gore comparison
         log(f"{name} at {100 * limit:g} % ...")
         b, r = run(mesh, limit)
         rows.append((name, mesh.n_elements, r))
         shown.append((name, b))
-    print(md_table(["part", "elements", "limit", "max strain before", "after", "met", "relief cuts", "cut length mm",
-                    "outer perimeter mm", "flattens", "time s", "s per cut"],
+    print(md_table(["part", "elements", "limit", "max strain before", "after", "met", "stop", "relief cuts",
+                    "cut length mm", "outer perimeter mm", "flattens", "CPU s", "wall s", "s per cut (search)"],
                    [[n, e, f"{100 * r['limit']:g} %", f"{100 * r['before']:.2f} %" if r["before"] is not None else "-",
-                     f"{100 * r['after']:.2f} %", "yes" if r["reached"] else "no", r["n_cuts"], f"{r['length']:.0f}",
-                     f"{r['perimeter']:.0f}", r["flattens"], f"{r['time_s']:.1f}", f"{r['per_cut_s']:.2f}"]
+                     f"{100 * r['after']:.2f} %", "yes" if r["reached"] else "no", r["stop"] or "-", r["n_cuts"],
+                     f"{r['length']:.0f}", f"{r['perimeter']:.0f}", r["flattens"], f"{r['cpu_s']:.1f}",
+                     f"{r['time_s']:.1f}", f"{r['cut_s']:.2f}" if r["cut_s"] is not None else "-"]
                     for n, e, r in rows]))
     print()
     print(md_table(["limit", "classic gores (n)", "classic cut length mm (R 100)"],
                    [[f"{100 * lim:g} %", n, f"{L:.0f}"] for lim, n, L in gores()]))
-    _picture(shown, rows, "cuts_large.png" if args.large else "cuts.png")
+    _picture(shown, rows, "cuts_large.png" if args.large or args.only else "cuts.png")
 
 
 def _picture(shown, rows, filename):
@@ -151,13 +163,14 @@ def _picture(shown, rows, filename):
         ax.axis("off")
     ax = axes[-1]
     names = list(dict.fromkeys(n for n, _, _ in rows))
-    for n in names:
-        pts = [(r["limit"], r["length"] / max(r["perimeter"], 1e-9)) for nn, _, r in rows if nn == n and r["reached"]]
-        if len(pts) > 1:
-            x, y = np.array(pts).T
-            ax.plot(100 * x, y, "o-", label=n, lw=1)
+    for n in names:  # one line per part: filled where the limit was met, hollow where not
+        pts = [(r["limit"], r["length"] / max(r["perimeter"], 1e-9), r["reached"]) for nn, _, r in rows if nn == n]
+        x, y, met = (np.array(v) for v in zip(*pts))
+        line, = ax.plot(100 * x, y, "-", label=n, lw=1)
+        ax.plot(100 * x[met], y[met], "o", color=line.get_color())
+        ax.plot(100 * x[~met], y[~met], "o", mfc="none", color=line.get_color())
     ax.set_xlabel("strain limit %")
-    ax.set_ylabel("cut length / outer perimeter")
+    ax.set_ylabel("cut length / outer perimeter (hollow: limit not met)")
     ax.legend(fontsize=6)
     fig.tight_layout()
     out = REPO / "benchmarks" / filename
