@@ -159,7 +159,7 @@ def test_spherical_cap_area_and_no_flips():
 
 def test_full_sphere_is_closed_once_welded_and_refused_before_its_seam_is_cut():
     with pytest.raises(ClosedSurfaceError, match="choose the faces"):
-        mesh_faces(cq.Solid.makeSphere(30).wrapped, None, linear_deflection=0.05)
+        mesh_faces(cq.Solid.makeSphere(30).wrapped, None, linear_deflection=0.05, seams="weld")
 
 
 # ---------------------------------------------------------------------------------- quads (gmsh)
@@ -244,7 +244,7 @@ def test_step_round_trip_and_file_errors(tmp_path):
     with pytest.raises(CadError, match=f"face 99 does not exist: the part has {n} faces"):
         load_meshes(step, [99])
     with pytest.raises(ClosedSurfaceError, match="choose the faces"):
-        load_meshes(step)  # a closed solid without a face selection
+        load_meshes(step, seams="weld")  # a closed solid without a face selection, its seams welded
     data = step.read_bytes()
     cut = tmp_path / "cut.step"
     cut.write_bytes(data[: len(data) // 2])

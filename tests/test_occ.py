@@ -108,7 +108,7 @@ def test_welded_seam_leaves_a_tube_and_a_whole_solid_is_refused():
     (m,), _ = mesh_faces(cyl.wrapped, [side], seams="weld")
     assert len(m.boundary_loops()) == 2 and len(_coincident(m.vertices)) == 0
     with pytest.raises(ClosedSurfaceError, match="closed surface"):
-        mesh_faces(_box().wrapped, None)
+        mesh_faces(_box().wrapped, None, seams="weld")
 
 
 def test_bad_face_numbers_and_options_are_cad_errors():
