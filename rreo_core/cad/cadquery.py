@@ -255,7 +255,8 @@ def flatten_faces(shape, faces=None, *, marks="auto", options: FlattenOptions | 
         Fields of :class:`rreo_core.FlattenOptions` (not the units, which CAD shapes carry,
         nor the DXF ones, which are arguments of ``to_dxf``): the tessellation's ``element``
         ("tri" | "quad"), ``size`` (mm), ``linear_deflection`` (mm), ``angular_deflection``
-        (rad), ``seams`` ("auto" | "cut" | "weld") of :func:`rreo_core.cad.mesh_faces`, and
+        (rad), ``seams`` ("auto" | "cut" | "weld" of :func:`rreo_core.cad.mesh_faces`, "none", or
+        the B-rep edges to cut, "Edge12,Edge13", and only those), and
         the solver's ``theta``, ``nu``, ``tol``, ``max_iter``, ``init``, ``mode``, plus
         ``repair`` and ``force`` of :func:`rreo_core.blank.develop`, and the sheet's
         ``thickness`` (mm or "auto": measured on the faces' solid), ``k_factor`` and
@@ -278,7 +279,8 @@ def flatten_faces(shape, faces=None, *, marks="auto", options: FlattenOptions | 
     CadError
         Bad shape or selection, faces that could not be meshed.
     ClosedSurfaceError
-        The selected faces are closed (e.g. a whole solid): choose faces.
+        The selected faces are closed (e.g. a whole solid) and ``seams`` is "weld" or "none":
+        choose faces (under "auto" and "cut" they are opened along seams).
     QualityError
         The blank fails its quality certificate.
     """
