@@ -26,9 +26,10 @@ FIELD_MAX = 1e6
 #: (README, "Responsive by default"); files keep the value they were saved with.
 INTERACTIVE_DEFAULTS = {"max_elements": PREVIEW_ELEMENTS}
 #: Contract fields whose None (the property's 0) switches something off rather than choosing a
-#: value automatically: no relief cuts, no kerf condition, no thickness (the face itself).
+#: value automatically: no relief cuts, no kerf condition, no thickness (the face itself), no time
+#: budget for the cuts.
 #: tests/test_addon_package.py keeps it equal to the fields whose doc says "default: no...".
-ZERO_IS_OFF = frozenset({"max_strain", "kerf", "thickness"})
+ZERO_IS_OFF = frozenset({"max_strain", "kerf", "thickness", "max_cut_seconds"})
 #: What a property's 0 stands for, in the words of its tooltip.
 ZERO_MEANS = {"auto": "automatic", "off": "none"}
 

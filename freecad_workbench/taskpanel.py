@@ -50,6 +50,8 @@ LABELS = {
     "Seams": QT_TRANSLATE_NOOP("RREO", "Seams"),
     "MaxElements": QT_TRANSLATE_NOOP("RREO", "Max elements"),
     "MaxStrain": QT_TRANSLATE_NOOP("RREO", "Max strain"),
+    "MaxCuts": QT_TRANSLATE_NOOP("RREO", "Max cuts"),
+    "MaxCutSeconds": QT_TRANSLATE_NOOP("RREO", "Cut time limit"),
     "Kerf": QT_TRANSLATE_NOOP("RREO", "Kerf"),
     "Force": QT_TRANSLATE_NOOP("RREO", "Force"),
     "Thickness": QT_TRANSLATE_NOOP("RREO", "Thickness"),

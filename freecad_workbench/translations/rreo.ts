@@ -155,6 +155,14 @@
         <source>Area strain</source>
         <translation type="unfinished"></translation>
     </message>
+    <message>
+        <source>Max cuts</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <source>Cut time limit</source>
+        <translation type="unfinished"></translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>

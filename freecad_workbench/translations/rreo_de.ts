@@ -155,6 +155,14 @@
         <source>Area strain</source>
         <translation>Flächendehnung</translation>
     </message>
+    <message>
+        <source>Max cuts</source>
+        <translation>Max. Schnitte</translation>
+    </message>
+    <message>
+        <source>Cut time limit</source>
+        <translation>Zeitlimit der Schnitte</translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>
