@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import keyword
 import math
 from typing import Optional
 
@@ -92,7 +93,8 @@ def test_element_labels_of_saved_documents_map_to_the_contract():
 
 
 # ----------------------------------------------------------------------------- one line in one file
-IDENT = st.from_regex(r"[a-z][a-z_]{0,10}[a-z]", fullmatch=True).filter(lambda s: "__" not in s)
+IDENT = st.from_regex(r"[a-z][a-z_]{0,10}[a-z]", fullmatch=True).filter(
+    lambda s: "__" not in s and not keyword.iskeyword(s))  # "as", "if" cannot be field names
 
 
 @settings(max_examples=25, deadline=None)
