@@ -669,13 +669,35 @@ def sketch_digest(sketch) -> str:
     return hashlib.sha256(json.dumps(rows).encode()).hexdigest()
 
 
+def _assembly_of(obj):
+    """The outermost container (``App::Part``, e.g. a STEP assembly as FreeCAD 1.0 imports it)
+    holding ``obj``, or ``obj`` itself: a blank goes beside the whole assembly, not among its
+    other parts."""
+    root = obj
+    parent = obj.getParentGeoFeatureGroup()
+    while parent is not None:  # one iteration per nesting level
+        root, parent = parent, parent.getParentGeoFeatureGroup()
+    return root
+
+
+def _global_box(obj):
+    """Bounding box of ``obj``'s shape in document coordinates (its containers' placements applied)."""
+    import Part
+
+    try:
+        shape = Part.getShape(obj)
+    except Exception:  # not a shape holder
+        shape = getattr(obj, "Shape", None)
+    return None if shape is None or shape.isNull() else shape.BoundBox
+
+
 def beside(doc, source):
-    """Placement of a new blank: right of its part and of the blanks already in ``doc``."""
+    """Placement of a new blank: right of its part's assembly and of the blanks already in ``doc``."""
     box = App.BoundBox()
     for obj, _ in source:  # one iteration per source object
-        shape = getattr(obj, "Shape", None)
-        if shape is not None and not shape.isNull():
-            box.add(shape.BoundBox)
+        part = _global_box(_assembly_of(obj)) or _global_box(obj)
+        if part is not None:
+            box.add(part)
     if not box.isValid():
         return App.Placement()
     x = box.XMax

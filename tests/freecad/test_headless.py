@@ -459,6 +459,19 @@ class TestPlacementAndResults(WorkbenchCase):
         self.assertAlmostEqual(first.ZMin, part.ZMin, places=9)
         self.assertAlmostEqual(first.ZLength, 0.0, places=9)
 
+    def test_a_blank_of_a_part_inside_an_assembly_lies_beside_the_whole_assembly(self):
+        asm = self.doc.addObject("App::Part", "Assembly")
+        asm.Placement.Base = App.Vector(500.0, 0.0, 0.0)  # the shapes' own coordinates are not the document's
+        c = self.cylinder(10.0, 20.0, 120.0)
+        other = self.doc.addObject("Part::Box", "OtherPart")
+        other.Length = other.Width = other.Height = 50.0
+        other.Placement.Base = App.Vector(100.0, 0.0, 0.0)
+        asm.addObject(c)
+        asm.addObject(other)
+        self.doc.recompute()
+        b = rw.flatten_faces(c, ["Face1"], Deflection=0.01)
+        self.assertGreater(b.Shape.BoundBox.XMin, 500.0 + 150.0)  # right of the box, in document coordinates
+
     def test_orientation_follows_the_part_not_the_proportions(self):
         r, h, angle = 20.0, 40.0, 150.0  # arc 52 mm > height 40: the principal axis is the arc
         c = self.cylinder(r, h, angle)
