@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import fem, initial, layout, local, metrics
-from .numerics import linalg, ordering
+from .numerics import krylov, linalg, ordering
 from .mesh import SurfaceMesh
 from .options import DEFAULTS, FlattenOptions
 from .policy import Policy
@@ -61,6 +61,30 @@ STALL_WINDOW = 40
 #: and depend on the input's vertex numbering (benchmarks/RESULTS.md: from about 1e4
 #: elements on the reordering pays for itself).
 ND_MIN_VERTICES = 2_000
+#: On the SuperLU backend (the plain install: no CHOLMOD), from this many vertices on, the
+#: step ``K q = F`` is solved by conjugate gradients preconditioned by the factor of K's
+#: scalar part ``(K_xx + K_yy) / 2`` (:mod:`rreo_core.numerics.krylov`), whose SuperLU
+#: factorisation costs about a seventh of K's, each CG iteration about half a direct solve.
+#: Measured (benchmarks/RESULTS.md, issue 17): 17 % less CPU time at 2.5e5 triangles
+#: (125k vertices), even at 1e5, slower at 1e4 and at nu 0.9.  CHOLMOD factorises K fast
+#: enough that the direct solve stays.
+PCG_MIN_VERTICES = 100_000
+#: ... and only below this Poisson's ratio: the preconditioner's condition number grows as
+#: 2 / (1 - nu) (20 at nu 0.9), and so do the CG iterations.
+PCG_MAX_NU = 0.5
+#: The conjugate gradients stop at this relative residual (preconditioner norm): the step
+#: is then within about this fraction of the exact one, far below what a kept factor of
+#: an earlier K already differs by; convergence is still judged on the step at the current
+#: positions, so the fixed point is the same (at 1e-2 the blanks of a 1e5-triangle cap stay
+#: within 1.1e-9 of the part size of the direct solve's, one iteration more; at 1e-1 the
+#: iterations grow by a third and the refactor rule fires).
+PCG_RTOL = 1e-2
+#: ... and give up after this many iterations: K is then factorised and solved directly
+#: for as long as that stiffness is kept (high nu, badly shaped elements).
+PCG_MAX_ITER = 40
+#: The deflation space keeps this many earlier solutions of the same K (successive RR/EO
+#: steps are close to their span once the iteration contracts).
+PCG_RECYCLE = 3
 #: The local step runs in one thread per core (at most MAX_THREADS, RREO_THREADS in the
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
@@ -273,6 +297,8 @@ class _Solver:
         self.n_guarded = 0
         self.n_threads = _n_threads() if mesh.n_elements >= 2 * THREAD_MIN_ELEMENTS else 1
         self.pool = None  # a thread pool while a large run lasts (_flatten_connected)
+        self.pcg = linalg.backend_name() == "superlu" and self.n >= PCG_MIN_VERTICES and nu < PCG_MAX_NU
+        self.pcg_stats = dict(iterations=0, solves=0, fallbacks=0)
 
     def forces(self, P, with_stiffness=False, stiffness_on="current"):
         """Registration + element forces with the current stiffness (eq. 1-7).
@@ -426,14 +452,88 @@ class _Solver:
         self.timings["assembly"] += t1 - t
         # K is ours (freshly assembled): rotate node b's frame and pin in place, no copies
         inv = self.inv
+        S = krylov.scalar_part(K) if self.pcg and inv is not None else None
         K = linalg.pin(pins.transform_matrix(K, inplace=True, node_map=inv),
                        pins.node_dofs(inv), inplace=True)
-        f = linalg.factorize_spd(K, ordering="amd" if inv is None else "natural")
+        if S is not None:
+            f = _PCGStep(K, linalg.pin(S, [int(inv[pins.a])], inplace=True), pins, inv, P, self.pcg_stats)
+        else:
+            f = linalg.factorize_spd(K, ordering="amd" if inv is None else "natural")
         self.timings["factorization"] += time.perf_counter() - t1
         if inv is None:
             return f
         perm = self.perm
         return lambda b: np.asarray(f(b.reshape(-1, 2)[perm].ravel())).reshape(-1, 2)[inv].ravel()
+
+
+class _PCGStep:
+    """``solve(rhs)`` of the pinned stiffness by conjugate gradients (:func:`krylov.pcg`).
+
+    The preconditioner is ``I_2 (x) S`` (S the scalar part of K), held by the same three
+    pins as K: node a by S's own pinned row, node b's across direction ``t`` by a Lagrange
+    correction with the one precomputed column ``S^-1 e_b``; between the pinned system's
+    (along, across) frame at node b and x, y it turns by R.  It is then the inverse of the
+    preconditioner restricted to the free DOFs (symmetric positive definite, as CG needs)
+    and rotates with the part as the pins do.  The deflation space holds the rotation
+    about node a (a zero-energy mode of K that only the pin at b holds, far from zero
+    energy for S) and the last PCG_RECYCLE solutions of the same K (the next RR/EO step
+    is close to their span).  A solve that does not converge in PCG_MAX_ITER iterations
+    factorises K, which then serves the rest of this stiffness's solves directly.
+
+    All in the node order of K (``node_map``: vertex -> position); ``P`` the flat positions
+    in vertex order.
+    """
+
+    def __init__(self, K, S, pins, node_map, P, stats):
+        self.K = K
+        self.S = linalg.factorize_spd(S, ordering="natural")
+        self.a = int(node_map[pins.a])
+        self.b = int(node_map[pins.b])
+        self.R = pins.R
+        self.t = pins.R[:, 1]  # the across direction at b, in x, y
+        eb = np.zeros(S.shape[0])
+        eb[self.b] = 1.0
+        self.wb = np.asarray(self.S(eb)).ravel()  # S^-1 e_b
+        self.pinned = pins.node_dofs(node_map)
+        self.stats = stats
+        Q = np.empty_like(P)
+        Q[node_map] = P  # positions in the node order of K
+        rot = np.stack([Q[self.a, 1] - Q[:, 1], Q[:, 0] - Q[self.a, 0]], axis=1)
+        rot[self.b] = self.R.T @ rot[self.b]
+        rot = rot.ravel()
+        rot[self.pinned] = 0.0
+        self.W, self.AW = [rot], [K.dot(rot)]
+        self.direct = None
+
+    def precond(self, r):
+        v = r.copy()
+        v[self.pinned] = 0.0
+        v = v.reshape(-1, 2)
+        v[self.b] = self.R @ v[self.b]
+        w = np.asarray(self.S(v)).reshape(-1, 2)
+        # the pin of b across: w - mu (t (x) S^-1 e_b), mu making t . w_b zero
+        mu = float(self.t @ w[self.b]) / self.wb[self.b]
+        w -= mu * self.wb[:, None] * self.t[None, :]
+        w[self.b] = self.R.T @ w[self.b]
+        w = w.ravel()
+        w[self.pinned] = 0.0
+        return w
+
+    def __call__(self, b):
+        if self.direct is not None:
+            return self.direct(b)
+        x, its, ok = krylov.pcg(self.K.dot, self.precond, b, PCG_RTOL, PCG_MAX_ITER, W=self.W, AW=self.AW)
+        self.stats["iterations"] += its
+        self.stats["solves"] += 1
+        if not ok:  # too slow here: the direct factorisation serves this K from now on
+            log.info("conjugate gradients did not converge in %d iterations: factorising K", its)
+            self.stats["fallbacks"] += 1
+            self.direct = linalg.factorize_spd(self.K, ordering="natural")
+            return self.direct(b)
+        self.W.append(x)
+        self.AW.append(self.K.dot(x))
+        del self.W[1:-PCG_RECYCLE], self.AW[1:-PCG_RECYCLE]
+        return x
 
 
 def _degenerate_guard(X, Y, rest_area):
@@ -674,6 +774,8 @@ def _run(mesh: SurfaceMesh, opts, progress, S) -> FlatResult:
     options = dict(opts, init=used_init)
     if policy.retreats:
         options["fast_retreats"] = policy.retreats
+    if S.pcg_stats["solves"]:
+        options["pcg"] = dict(S.pcg_stats)
     return FlatResult(
         uv=P,
         iterations=it,

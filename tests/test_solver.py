@@ -398,3 +398,55 @@ def test_convergence_is_judged_on_the_undamped_step():
         assert r.converged
         err, _ = procrustes_error(r.uv, a.uv)
         assert err < 1e-6 * 140
+
+
+def _force_pcg(monkeypatch, **constants):
+    """The plain install's step: SuperLU backend, conjugate gradients on every mesh size."""
+    from rreo_core import solver
+    from rreo_core.numerics import linalg
+
+    monkeypatch.setenv(linalg.BACKEND_ENV, "superlu")
+    monkeypatch.setattr(solver, "ND_MIN_VERTICES", 0)
+    monkeypatch.setattr(solver, "PCG_MIN_VERTICES", 0)
+    monkeypatch.setattr(solver, "PCG_MAX_NU", 1.0)
+    for name, value in constants.items():
+        monkeypatch.setattr(solver, name, value)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_conjugate_gradient_steps_keep_the_exact_development(monkeypatch, kind):
+    _force_pcg(monkeypatch)
+    mesh, exact = cylinder_patch(kind)
+    r = flatten(mesh)
+    assert r.converged and r.options["pcg"]["solves"] == r.iterations
+    assert r.options["pcg"]["fallbacks"] == 0
+    err, _ = procrustes_error(r.uv, exact)
+    size = np.linalg.norm(exact.max(axis=0) - exact.min(axis=0))
+    assert err / size <= 1e-6, err / size
+
+
+@pytest.mark.parametrize("nu", [0.3, 0.9])
+def test_conjugate_gradient_steps_reach_the_direct_solves_blank(monkeypatch, nu):
+    """The same fixed point within the stopping tolerance, the same factorisations (of S
+    instead of K), and the solves' fallback to a direct factorisation gives it too."""
+    from rreo_core import solver
+
+    mesh = spherical_cap(n=40)
+    assert mesh.n_vertices >= solver.ND_MIN_VERTICES
+    monkeypatch.setenv("RREO_SOLVER", "superlu")
+    monkeypatch.setattr(solver, "PCG_MIN_VERTICES", 10**12)
+    ref = flatten(mesh, nu=nu)
+    assert "pcg" not in ref.options
+    _force_pcg(monkeypatch)
+    r = flatten(mesh, nu=nu)
+    assert r.converged and r.options["pcg"]["iterations"] > r.iterations
+    assert abs(r.factorizations - ref.factorizations) <= 1 and abs(r.iterations - ref.iterations) <= 2
+    err, _ = procrustes_error(r.uv, ref.uv)
+    assert err < 1e-7 * 140
+    assert abs(r.metrics["d_area"] - ref.metrics["d_area"]) < 1e-6 * ref.metrics["d_area"]
+    assert r.metrics["flipped"] == 0
+    _force_pcg(monkeypatch, PCG_MAX_ITER=1)
+    f = flatten(mesh, nu=nu)
+    assert f.converged and f.options["pcg"]["fallbacks"] >= 1
+    err, _ = procrustes_error(f.uv, ref.uv)
+    assert err < 1e-7 * 140
