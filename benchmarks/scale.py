@@ -5,8 +5,11 @@
     python benchmarks/scale.py --quick                       # 1e4 only, one round
 
 Every (mesh, method) run is a fresh subprocess, interleaved by rounds (one round = every
-method once on that mesh), so a busy machine slows both sides of a ratio alike; the
-ratios are per round, reported as the median and the min-max spread over the rounds.
+method once on that mesh; every other round in the reverse order, ABBA), so a busy machine
+slows both sides of a ratio alike; the ratios are per round, reported as the median and
+the min-max spread over the rounds.  ``--compare-steps`` adds every install twice more, with
+the step solved by a factorisation of K where the install would use conjugate gradients
+(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``).
 
 Methods:
 
@@ -210,13 +213,24 @@ def converged_arap(mesh):
     return uv, it
 
 
-def _rreo_with_floor(mesh):
-    """One flatten, timed, then the floor: one factorisation of its first K and as many solves."""
+def _rreo_with_floor(mesh, step=None):
+    """One flatten, timed, then the floor: one factorisation of its first K and as many solves.
+
+    ``step``: ``"direct"`` solves the step by a factorisation of K also where the install
+    would use conjugate gradients (``solver.PCG_MIN_VERTICES``), ``"cg"`` uses conjugate
+    gradients on every mesh in nested-dissection order (SuperLU only); None: the install's
+    own choice."""
     from rreo_core import flatten, solver
     from rreo_core.numerics import linalg
 
+    if step == "direct":
+        solver.PCG_MIN_VERTICES = 10 ** 12
+    elif step == "cg":
+        solver.PCG_MIN_VERTICES = 0
     first = {}
     real, real_factor = linalg.factorize_spd, solver._Solver.factor
+    pcg_step = getattr(solver, "_PCGStep", None)
+    real_pcg_init = pcg_step.__init__ if pcg_step else None
 
     def keep_first(A, ordering="amd"):
         f = real(A, ordering)
@@ -231,13 +245,22 @@ def _rreo_with_floor(mesh):
         finally:
             first["in_factor"] = False
 
+    def pcg_init(self, K, *a, **kw):  # the floor is K's factorisation, not that of its scalar part
+        first.setdefault("A", K)
+        first.setdefault("ordering", "natural")
+        return real_pcg_init(self, K, *a, **kw)
+
     linalg.factorize_spd, solver._Solver.factor = keep_first, factor
+    if pcg_step:
+        pcg_step.__init__ = pcg_init
     try:
         t = time.perf_counter()
         r = flatten(mesh)
         dt = time.perf_counter() - t
     finally:
         linalg.factorize_spd, solver._Solver.factor = real, real_factor
+        if pcg_step:
+            pcg_step.__init__ = real_pcg_init
     floor = floor_cpu = None
     if "A" in first:
         b = np.random.default_rng(0).normal(size=first["A"].shape[0])
@@ -248,6 +271,7 @@ def _rreo_with_floor(mesh):
         floor, floor_cpu = time.perf_counter() - t, time.process_time() - c
     info = dict(iterations=int(r.iterations), factorizations=int(r.factorizations), converged=bool(r.converged),
                 stop_reason=r.stop_reason, init=r.options.get("init"), backend=linalg.backend_name(), floor_s=floor,
+                cg_iterations=(r.options.get("pcg") or {}).get("iterations", 0),
                 floor_cpu_s=floor_cpu,
                 timings={k: float(v) for k, v in r.timings.items()})
     return r.uv, dt, info
@@ -258,7 +282,7 @@ def child(spec: dict) -> dict:
     mesh = load_mesh(spec["mesh"])
     c = time.process_time()
     if spec["method"] == "rreo":
-        uv, dt, info = _rreo_with_floor(mesh)
+        uv, dt, info = _rreo_with_floor(mesh, step=spec.get("step"))
         cpu = time.process_time() - c - (info["floor_cpu_s"] or 0.0)
     else:
         t = time.perf_counter()
@@ -318,7 +342,8 @@ def report(rows: list, installs: list, args) -> str:
             cpu_ratios = [a["cpu_s"] / r["cpu_s"] for a, r in zip(row["runs"]["arap"], runs)
                           if "error" not in a and "error" not in r]
             floor = [r["time_s"] / r["info"]["floor_s"] for r in ok if r["info"].get("floor_s")]
-            it = f"{info['iterations']} ({info['factorizations']} fact.)" + ("" if info["converged"] else f" {info['stop_reason']}")
+            cg = f", {info['cg_iterations']} CG" if info.get("cg_iterations") else ""
+            it = f"{info['iterations']} ({info['factorizations']} fact.{cg})" + ("" if info["converged"] else f" {info['stop_reason']}")
             d_ratio = f"{ok[0]['d_area'] / arap[0]['d_area']:.3f}" if arap and arap[0]["d_area"] > 0 else "-"
             flips = f"{ok[0]['flipped']} / {arap[0]['flipped'] if arap else '-'}"
             table.append([row["mesh"], row["elements"], f"{name} ({info['backend']})", it, str(a_it),
@@ -376,6 +401,9 @@ def main(argv=None):
     p.add_argument("--no-renumbered", dest="renumbered", action="store_false", help="skip the renumbered copies")
     p.add_argument("--install", action="append", default=[], metavar="NAME=PYTHON",
                    help="an install to run rreo under (repeatable); default: full=this interpreter")
+    p.add_argument("--compare-steps", action="store_true",
+                   help="also run every install with the step solved by a factorisation of K (NAME/direct) "
+                        "and by conjugate gradients on every size (NAME/cg)")
     p.add_argument("--quick", action="store_true", help="--sizes 1e4 --repeat 1 --real '' --no-renumbered")
     p.add_argument("--json-out", metavar="FILE", help="also write the raw results as JSON")
     p.add_argument("--md-out", metavar="FILE", help="also write the table after every mesh")
@@ -386,28 +414,37 @@ def main(argv=None):
     if a.quick:
         a.sizes, a.repeat, a.real, a.renumbered = "1e4", 1, "", False
     installs = [tuple(s.split("=", 1)) for s in a.install] or [("full", sys.executable)]
+    variants = [(name, py, None) for name, py in installs]
+    if a.compare_steps:
+        variants += [(f"{name}/{step}", py, step) for name, py in installs for step in ("direct", "cg")]
     t0 = time.perf_counter()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         meshes = build_meshes(a, tmp)
         for label, el, path in meshes:
-            row = dict(mesh=label, elements=el, runs={name: [] for name, _ in installs} | {"arap": []})
+            row = dict(mesh=label, elements=el, runs={name: [] for name, _, _ in variants} | {"arap": []})
             for rnd in range(a.repeat):
-                for name, py in installs:
-                    r = run_child(py, dict(mesh=path, method="rreo", isolated=py != sys.executable))
+                # ABBA: every other round runs the methods in the reverse order, so a load that
+                # rises or falls during a round does not favour one side
+                order = [("rreo", v) for v in variants] + [("arap", None)]
+                for method, v in (order if rnd % 2 == 0 else order[::-1]):
+                    if method == "arap":
+                        r = run_child(sys.executable, dict(mesh=path, method="arap"))
+                        row["runs"]["arap"].append(r)
+                        B.log(f"{label} round {rnd + 1} ARAP: {r.get('error') or B.fmt_time(r['time_s'])}")
+                        continue
+                    name, py, step = v
+                    r = run_child(py, dict(mesh=path, method="rreo", isolated=py != sys.executable, step=step))
                     row["runs"][name].append(r)
                     B.log(f"{label} round {rnd + 1} rreo {name}: {r.get('error') or B.fmt_time(r['time_s'])}")
-                r = run_child(sys.executable, dict(mesh=path, method="arap"))
-                row["runs"]["arap"].append(r)
-                B.log(f"{label} round {rnd + 1} ARAP: {r.get('error') or B.fmt_time(r['time_s'])}")
             rows.append(row)
             if a.md_out:  # the table so far: a long run shows its rows as they come
                 with open(a.md_out, "w") as fh:
-                    fh.write(report(rows, [n for n, _ in installs], a) + "\n")
+                    fh.write(report(rows, [n for n, _, _ in variants], a) + "\n")
     if a.json_out:
         with open(a.json_out, "w") as fh:
             json.dump(rows, fh, indent=1)
-    print(report(rows, [n for n, _ in installs], a))
+    print(report(rows, [n for n, _, _ in variants], a))
     B.log(f"scale.py took {time.perf_counter() - t0:.0f} s")
     return 0
 
