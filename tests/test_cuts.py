@@ -343,3 +343,52 @@ def test_cli_tube_opens_by_default_and_is_refused_with_seams_none(tmp_path, caps
     assert not os.path.exists(tmp_path / "u.dxf")
     assert main(["flatten", str(obj), "-o", str(tmp_path / "v.dxf"), "--max-strain", "-1", "--quiet"]) == 2
     assert main(["flatten", str(obj), "-o", str(tmp_path / "v.dxf"), "--seams", "0-5", "--quiet"]) == 2
+
+
+#: A whole CAD sphere (R 50 mm) tessellated coarsely enough for a test: OCC's mesh of it is a
+#: UV sphere (needle fans at the poles), which the CAD path meshes again evenly since it is closed.
+CAD_SPHERE_MESH = dict(linear_deflection=1.5, angular_deflection=0.25)
+
+
+def test_whole_cad_sphere_at_five_percent_meets_the_limit(tmp_path):
+    cq = pytest.importorskip("cadquery")
+    from rreo_core.cad.cadquery import flatten_faces
+    from rreo_core.cad.meshing import mesh_faces
+
+    ball = cq.Workplane().sphere(50)
+    (m,), info = mesh_faces(ball.val().wrapped, None, **CAD_SPHERE_MESH)
+    assert info["closed_remeshed"] and info["source"] == "gmsh"
+    a = m.element_areas()[0]
+    assert a.min() > 0.1 * np.median(a)  # no needles left for a dart tip to sit among
+    blank = flatten_faces(ball, None, max_strain=0.05, marks="none", **CAD_SPHERE_MESH)
+    relief = _check_relieved(blank, 0.05, lip_lengths=False)
+    assert [c["kind"] for c in blank.info["cuts"]][0] == "seam"
+    assert blank.certificate.ok
+    assert abs(blank.parts[0].mesh.area() - 4 * np.pi * 50 ** 2) < 0.01 * 4 * np.pi * 50 ** 2
+    assert all(len(c["polyline_3d"]) >= 2 and c["length"] > 0 for c in relief)
+
+
+def test_whole_cad_sphere_from_a_step_file_through_the_cli(tmp_path):
+    cq = pytest.importorskip("cadquery")
+    step = tmp_path / "ball.step"
+    cq.exporters.export(cq.Workplane().sphere(50), str(step))
+    js = tmp_path / "ball.json"
+    args = ["flatten", str(step), "-o", str(tmp_path / "ball.dxf"), "--json", str(js), "--quiet",
+            "--linear-deflection", "1.5", "--angular-deflection", "0.25"]
+    assert main(args + ["--max-strain", "0.05"]) == 0
+    rec = json.loads(js.read_text())
+    assert rec["strain_limit_reached"] is True and rec["relief_stop_reason"] == "reached"
+    assert rec["max_area_strain_after_cuts"] <= 0.05 < rec["max_area_strain_before_cuts"]
+    kinds = [c["kind"] for c in rec["cuts"]]
+    assert kinds[0] == "seam" and kinds.count("relief") >= 4
+    assert all(len(c["lips_2d"]) >= 2 and len(c["lips_2d"]) % 2 == 0 for c in rec["cuts"])
+
+
+def test_closed_cad_sphere_without_a_strain_limit_is_refused_at_once_in_one_line():
+    cq = pytest.importorskip("cadquery")
+    from rreo_core.cad.cadquery import flatten_faces
+
+    with pytest.raises(ClosedSurfaceError) as exc:
+        flatten_faces(cq.Workplane().sphere(50), None, marks="none", **CAD_SPHERE_MESH)
+    text = str(exc.value)
+    assert "\n" not in text and "MaxStrain" in text and "--max-strain" in text and len(text) < 200

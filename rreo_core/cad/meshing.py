@@ -258,6 +258,13 @@ def mesh_faces(
         quads = np.zeros((0, 4), dtype=np.int64)
         quad_face = np.zeros(0, dtype=np.int64)
         info["source"] = "occ-brepmesh"
+        even = _even_size_if_closed(vertices, triangles, seams, cut_edges)
+        if even is not None:
+            vertices, triangles, quads, tri_face, quad_face, edge_faces, seam_edges, ginfo = gmsh_mesh(
+                fcs, size=even, diagonal=diag, recombine=False)
+            info.update(ginfo)
+            info["source"] = "gmsh"
+            info["closed_remeshed"] = True
     nf = len(fcs)
     # orientation consistency between faces (on the triangles + triangulated quads)
     qt = quads[:, [0, 1, 2, 0, 2, 3]].reshape(-1, 3)
@@ -329,6 +336,24 @@ def mesh_faces(
     info["n_quads"] = int(sum(len(m.quads) for m in meshes))
     info["time_s"] = time.perf_counter() - t0
     return meshes, info
+
+
+def _even_size_if_closed(vertices, triangles, seams, cut_edges):
+    """The element size (mm) to mesh a closed selection again at, evenly; None to keep OCC's mesh.
+
+    OCC meshes a sphere along its parameters: fans of needles at the poles and rows that
+    narrow towards them.  A closed selection is opened by a slit and relief cuts, and a dart
+    tip in such a row concentrates the strain in the few small elements around it, so the
+    loop stops short of the limit where an even mesh of alike triangles meets it.  The size
+    keeps the element count: an equilateral triangle of the mean area.
+    """
+    if seams not in ("auto", "cut") or len(cut_edges) or len(triangles) == 0:
+        return None
+    m = SurfaceMesh(vertices, triangles)
+    if len(m.boundary_halfedges()) or not m.used_vertices.all():
+        return None
+    mean = m.area() / len(triangles)
+    return float(np.sqrt(4.0 * mean / np.sqrt(3.0)))
 
 
 def _occ_deflection(tessellate, faces, lin, ang, given, max_elements, diagonal):
@@ -463,6 +488,24 @@ def load_meshes(path, faces=None, **mesh_options):
     return meshes, info
 
 
+def _refuse_closed_without_relief(meshes, max_strain, force):
+    """Raise ClosedSurfaceError for a closed genus-0 selection that is to be developed without relief cuts.
+
+    Its angle defects add up to 4 pi (Gauss-Bonnet) and a slit leaves all of it to be
+    stretched into the blank: the solve would take minutes to fail its certificate.  Only
+    relief cuts (a strain limit) make a blank of it; ``force`` develops it anyway.
+    """
+    if max_strain is not None or force:
+        return
+    from ..cuts import euler_genus
+
+    for m in [meshes] if isinstance(meshes, SurfaceMesh) else meshes:  # one per group of faces
+        if len(m.boundary_halfedges()) == 0 and m.components[0] == 1 and euler_genus(m)[0] == 0:
+            raise ClosedSurfaceError(
+                "a closed surface (a whole sphere or solid) cannot be developed without relief cuts: give a "
+                "strain limit (MaxStrain in FreeCAD, --max-strain on the command line), e.g. 0.05")
+
+
 def develop_cad_meshes(meshes, *, repair=False, **options):
     """Develop meshes of a CAD tessellation: :func:`rreo_core.blank.develop` without repair.
 
@@ -487,6 +530,8 @@ def develop_cad_meshes(meshes, *, repair=False, **options):
     """
     opts = options.get("options")
     seams = options.get("seams", getattr(opts, "seams", None))
+    _refuse_closed_without_relief(meshes, options.get("max_strain", getattr(opts, "max_strain", None)),
+                                  options.get("force", getattr(opts, "force", False)))
     if not (isinstance(seams, str) and re.fullmatch(SEAM_BREP_PATTERN, seams)):
         return develop(meshes, repair=bool(repair), **options)
     # the user's B-rep edges were cut while meshing (mesh_faces' cut_edges): nothing else is
