@@ -629,3 +629,27 @@ class TestResponsiveDefault(WorkbenchCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class TestClosedSphere(WorkbenchCase):
+    """A whole Part::Sphere face is closed: without MaxStrain no blank can be made of it (issue 22)."""
+
+    def test_without_max_strain_it_is_refused_at_once_in_one_line_naming_max_strain(self):
+        import time
+
+        from rreo_core.errors import ClosedSurfaceError
+
+        s = self.doc.addObject("Part::Sphere", "Ball")
+        s.Radius = 50.0
+        self.doc.recompute()
+        t0 = time.process_time()
+        with self.assertRaises(ClosedSurfaceError) as exc:
+            rw.flatten_faces(s, ["Face1"], Deflection=0.5)
+        spent = time.process_time() - t0
+        text = str(exc.exception)
+        self.assertNotIn("\n", text)
+        self.assertIn("MaxStrain", text)
+        b = [o for o in self.doc.Objects if o.Name.startswith("FlatBlank")][0]
+        self.assertTrue(b.Status.startswith("error: "), b.Status)
+        self.assertIn("MaxStrain", b.Status)
+        print(f"closed sphere refused in {spent:.1f} CPU s")
