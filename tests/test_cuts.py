@@ -352,6 +352,7 @@ CAD_SPHERE_MESH = dict(linear_deflection=1.5, angular_deflection=0.25)
 
 def test_whole_cad_sphere_at_five_percent_meets_the_limit(tmp_path):
     cq = pytest.importorskip("cadquery")
+    pytest.importorskip("gmsh")  # the even mesh of a closed selection
     from rreo_core.cad.cadquery import flatten_faces
     from rreo_core.cad.meshing import mesh_faces
 
@@ -370,6 +371,7 @@ def test_whole_cad_sphere_at_five_percent_meets_the_limit(tmp_path):
 
 def test_whole_cad_sphere_from_a_step_file_through_the_cli(tmp_path):
     cq = pytest.importorskip("cadquery")
+    pytest.importorskip("gmsh")
     step = tmp_path / "ball.step"
     cq.exporters.export(cq.Workplane().sphere(50), str(step))
     js = tmp_path / "ball.json"

@@ -345,9 +345,12 @@ def _even_size_if_closed(vertices, triangles, seams, cut_edges):
     narrow towards them.  A closed selection is opened by a slit and relief cuts, and a dart
     tip in such a row concentrates the strain in the few small elements around it, so the
     loop stops short of the limit where an even mesh of alike triangles meets it.  The size
-    keeps the element count: an equilateral triangle of the mean area.
+    keeps the element count: an equilateral triangle of the mean area.  Without gmsh (an
+    optional dependency) OCC's mesh is kept.
     """
-    if seams not in ("auto", "cut") or len(cut_edges) or len(triangles) == 0:
+    import importlib.util
+
+    if seams not in ("auto", "cut") or len(cut_edges) or len(triangles) == 0 or importlib.util.find_spec("gmsh") is None:
         return None
     m = SurfaceMesh(vertices, triangles)
     if len(m.boundary_halfedges()) or not m.used_vertices.all():
