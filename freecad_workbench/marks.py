@@ -38,7 +38,9 @@ def ensure_properties(obj):
     """Add the ``Marks`` link list and the ``AutoMarks`` switch (new objects and older files)."""
     have = set(obj.PropertiesList)
     if "Marks" not in have:
-        obj.addProperty("App::PropertyLinkSubList", "Marks", "Marks",
+        # global, like Source: the part's edges may sit inside an App::Part (FreeCAD 1.0's STEP
+        # import), which a plain link list from a top-level blank reports as out of scope
+        obj.addProperty("App::PropertyLinkSubListGlobal", "Marks", "Marks",
                         "Edges, vertices or sketches of the part carried onto the blank as marks")
     if "AutoMarks" not in have:
         obj.addProperty("App::PropertyBool", "AutoMarks", "Marks",

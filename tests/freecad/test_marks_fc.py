@@ -95,6 +95,20 @@ class MarksCase(unittest.TestCase):
         self.assertIs(self.doc.getObject(feat.Name), feat)
         self.assertAlmostEqual(feat.Shape.Length, 70.0, delta=0.05)
 
+    def test_a_mark_from_inside_an_assembly_container(self):
+        part, names = self.box_with_fillet_and_hole()
+        blank = feature.create([(part, names)], doc=self.doc)
+        asm = self.doc.addObject("App::Part", "Assembly")  # how FreeCAD 1.0 imports a STEP assembly
+        line = self.doc.addObject("Part::Feature", "Line")
+        line.Shape = Part.makeLine(App.Vector(5, 50, 40), App.Vector(5, 10, 40))
+        asm.addObject(line)
+        blank.Marks = [(line, ("Edge1",))]
+        blank.AutoMarks = False
+        self.doc.recompute()
+        self.assertEqual(blank.Status, "ok")
+        (m,) = blank.Proxy.blank(blank).marks
+        self.assertAlmostEqual(m.length, 40.0, delta=EXACT_MM)
+
     def test_dxf_export_writes_the_marks(self):
         import ezdxf
 
