@@ -82,21 +82,27 @@ def bent_strip(kind="quad", width=20.0, n_along=60, n_across=4):
     return as_kind(V, grid_quads(n_along, n_across)[:, ::-1], kind), exact
 
 
-def spherical_cap(R=100.0, deg=40.0, n=30, seed=0):
-    """Triangulated spherical cap (polar point rings + Delaunay in the parameter disk)."""
+def ring_disk(n):
+    """The unit disk as ``n`` rings of points (6k on ring k, turned 0.37 k) and their Delaunay
+    triangles, counter-clockwise in the disk: ``(p (N, 2), tri (M, 3))``."""
     pts = [np.zeros((1, 2))]
-    for k in range(1, n + 1):
+    for k in range(1, n + 1):  # one iteration per ring
         m = 6 * k
         a = np.linspace(0, 2 * np.pi, m, endpoint=False) + 0.37 * k
         pts.append(k / n * np.stack([np.cos(a), np.sin(a)], axis=1))
     p = np.vstack(pts)
     tri = Delaunay(p).simplices
+    e = p[tri]
+    sa = (e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1]) - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1])
+    return p, np.where((sa < 0)[:, None], tri[:, ::-1], tri)
+
+
+def spherical_cap(R=100.0, deg=40.0, n=30, seed=0):
+    """Triangulated spherical cap (polar point rings + Delaunay in the parameter disk)."""
+    p, tri = ring_disk(n)
     th = np.radians(deg) * np.linalg.norm(p, axis=1)
     ph = np.arctan2(p[:, 1], p[:, 0])
     V = np.stack([R * np.sin(th) * np.cos(ph), R * np.sin(th) * np.sin(ph), R * np.cos(th)], axis=1)
-    e = p[tri]
-    sa = (e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1]) - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1])
-    tri = np.where((sa < 0)[:, None], tri[:, ::-1], tri)
     return SurfaceMesh(V, tri)
 
 
@@ -137,21 +143,12 @@ def plate_with_hole(r_hole=12.0, half=40.0, n_around=96, n_rings=10):
 def four_lobed_disk(radius=100.0, n=40, lobe=0.35, height=12.0):
     """Free-form disk: boundary r = radius (1 + lobe cos 4a), lifted by a smooth bump of both curvature signs.
 
-    Rings of points in the parameter disk (as :func:`spherical_cap`) scaled by the lobed radius,
-    Delaunay triangles, z = height (sin(x/40) cos(y/55) + 0.5 exp(-(x^2 + y^2) / 50^2)) (mm).
+    The parameter disk of :func:`ring_disk` scaled by the lobed radius (a radial scaling keeps its
+    triangles' orientation), z = height (sin(x/40) cos(y/55) + 0.5 exp(-(x^2 + y^2) / 50^2)) (mm).
     """
-    pts = [np.zeros((1, 2))]
-    for k in range(1, n + 1):
-        m = 6 * k
-        a = np.linspace(0, 2 * np.pi, m, endpoint=False) + 0.37 * k
-        pts.append(k / n * np.stack([np.cos(a), np.sin(a)], axis=1))
-    p = np.vstack(pts)
-    tri = Delaunay(p).simplices
+    p, tri = ring_disk(n)
     a = np.arctan2(p[:, 1], p[:, 0])
     xy = p * (radius * (1.0 + lobe * np.cos(4 * a)))[:, None]
     x, y = xy[:, 0], xy[:, 1]
     z = height * (np.sin(x / 40.0) * np.cos(y / 55.0) + 0.5 * np.exp(-(x * x + y * y) / 50.0 ** 2))
-    e = p[tri]
-    sa = (e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1]) - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1])
-    tri = np.where((sa < 0)[:, None], tri[:, ::-1], tri)
     return SurfaceMesh(np.stack([x, y, z], axis=1), tri)
