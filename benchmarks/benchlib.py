@@ -208,6 +208,16 @@ def md_table(header, rows) -> str:
     return "\n".join(lines)
 
 
+def save_figure(fig, path, dpi):
+    """Write ``fig`` to ``path`` whole or not at all (a temporary beside it, then a rename), and close it."""
+    import matplotlib.pyplot as plt
+
+    tmp = f"{path}.tmp.png"
+    fig.savefig(tmp, dpi=dpi)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
 def versions() -> dict:
     import numpy
     import scipy

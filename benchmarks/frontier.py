@@ -328,10 +328,7 @@ def plot(parts, path):
     fig.supylabel("D_area (eq. 13)", fontsize=9)
     fig.suptitle("This solver's frontier over nu, the peers as points (lower-left is better)", fontsize=10)
     fig.tight_layout()
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    os.replace(tmp, path)
+    B.save_figure(fig, path, dpi=90)
 
 
 def main(argv=None):

@@ -111,10 +111,7 @@ def plot(parts, path):
         ax.axis("off")
     fig.suptitle("Poisson's ratio trades angle for area: lower-left is better, the curve is the choice", fontsize=11)
     fig.tight_layout()
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    B.save_figure(fig, path, dpi=110)
 
 
 def table(parts) -> str:
