@@ -258,6 +258,34 @@ def _certify(mesh, uv, ol, result):
     return certify(mesh, uv, ol, result)
 
 
+
+#: The advice for a closed surface: relief cuts are what makes a blank of it.
+_RELIEF_ADVICE = "give a strain limit (MaxStrain in FreeCAD, --max-strain on the command line), e.g. 0.05"
+_CLOSED_STILL_CURVED = ("the surface is closed (genus {genus}): cut open along seams it is still far from "
+                        "developable; " + _RELIEF_ADVICE + ", or select fewer faces")
+
+
+def _refuse_closed_without_relief(mesh: SurfaceMesh, where: str = "") -> None:
+    """Raise ClosedSurfaceError for a closed genus-0 patch that is to be developed without relief cuts.
+
+    Its angle defects add up to 4 pi (Gauss-Bonnet) and a seam leaves all of it to be
+    stretched into the blank: the solve would take minutes to fail its certificate.  Only
+    relief cuts (a strain limit) make a blank of it; ``force`` develops it anyway.  A closed
+    surface of higher genus may have little curvature in all (a torus: none), so it is tried.
+    """
+    from . import cuts as cutting
+    from .errors import ClosedSurfaceError
+
+    if len(mesh.boundary_halfedges()) == 0 and cutting.euler_genus(mesh)[0] == 0:
+        raise ClosedSurfaceError(f"{where + ': ' if where else ''}a closed surface (a whole sphere or solid) "
+                                 "cannot be developed without relief cuts: " + _RELIEF_ADVICE)
+
+
+def _was_closed(opened) -> bool:
+    """The patch had no boundary before its seams were cut."""
+    return len(opened.base.boundary_halfedges()) == 0
+
+
 def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sources=None, neutral=None,
             outward: bool = False, **kwargs) -> Blank:
     """Develop one or more surface meshes into a certified flat blank.
@@ -308,6 +336,9 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
     units_scale = opts.scale
     repair = opts.repair is not False
     force = opts.force
+    # the CLI passes force=True to keep a failing blank for its --json and --report: whether the
+    # user forced the development is the force of the options they gave
+    user_force = options.force if options is not None else force
     from . import cuts as cutting
 
     rule = cutting.seam_rule(opts.seams)
@@ -361,7 +392,10 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         if len(comps) > 1:
             warnings.append(f"{src + ': ' if src else ''}{len(comps)} separate patches are flattened as separate parts")
         for k, (sub, vids) in enumerate(comps):
-            patches.append((cutting.open_patch(sub, rule, vids), src if len(comps) == 1 else f"{src} patch {k + 1}".strip()))
+            name = src if len(comps) == 1 else f"{src} patch {k + 1}".strip()
+            if opts.max_strain is None and not user_force:
+                _refuse_closed_without_relief(sub, name)
+            patches.append((cutting.open_patch(sub, rule, vids), name))
     warnings += cutting.describe([op for op, _ in patches])
     from .memory import check_memory_of_parts
 
@@ -394,6 +428,9 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
                     r.warnings.append("recovered: " + ", ".join(f"{k}={v}" for k, v in alt.items() if flatten_options.get(k) != v))
                 if cert.ok:
                     break
+        if not cert.ok and opts.max_strain is None and _was_closed(op):
+            # the headline says what is wrong: the other failures follow from the missing relief cuts
+            cert.failures.insert(0, _CLOSED_STILL_CURVED.format(genus=cutting.euler_genus(op.base)[0]))
         warnings += [f"{src}: {w}" if src else w for w in r.warnings]
         parts.append((sub, r, ol, src))
         certs.append(cert)

@@ -134,6 +134,36 @@ def test_closed_surface_with_seams_none_is_refused_and_opens_with_auto():
     assert np.array_equal(opened.vertices, s.vertices[src])
 
 
+def test_closed_sphere_mesh_without_a_strain_limit_is_refused_before_any_solve(tmp_path, capsys, monkeypatch):
+    # the same rule as a closed CAD selection: one line, exit 2, and no solve started
+    import rreo_core.blank as blank_module
+
+    def no_solve(*a, **k):
+        raise AssertionError("a solve was started for a closed sphere without a strain limit")
+
+    monkeypatch.setattr(blank_module, "_develop_once", no_solve)
+    monkeypatch.setattr(blank_module, "_attempt", no_solve)
+    with pytest.raises(ClosedSurfaceError, match="--max-strain"):
+        develop(sphere(200))
+    s = sphere(200)
+    path = tmp_path / "ball.obj"
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in s.vertices)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in s.triangles))
+    assert main(["flatten", str(path), "-o", str(tmp_path / "ball.dxf")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "ball.obj" in err and "--max-strain" in err
+    assert not (tmp_path / "ball.dxf").exists()
+
+
+def test_closed_torus_without_a_strain_limit_says_closed_in_the_headline():
+    # genus 1: its curvature sums to zero, so it is tried; a fat torus still fails, and the
+    # headline names the cause, not "strongly non-developable"
+    with pytest.raises(QualityError) as exc:
+        develop(torus(r=45.0))
+    first = exc.value.certificate.failures[0]
+    assert first.startswith("the surface is closed (genus 1)") and "--max-strain" in first
+
+
 def test_torus_opens_into_a_disk_along_two_loops():
     t = torus()
     assert cuts.euler_genus(t) == (1, 0)

@@ -491,24 +491,6 @@ def load_meshes(path, faces=None, **mesh_options):
     return meshes, info
 
 
-def _refuse_closed_without_relief(meshes, max_strain, force):
-    """Raise ClosedSurfaceError for a closed genus-0 selection that is to be developed without relief cuts.
-
-    Its angle defects add up to 4 pi (Gauss-Bonnet) and a slit leaves all of it to be
-    stretched into the blank: the solve would take minutes to fail its certificate.  Only
-    relief cuts (a strain limit) make a blank of it; ``force`` develops it anyway.
-    """
-    if max_strain is not None or force:
-        return
-    from ..cuts import euler_genus
-
-    for m in [meshes] if isinstance(meshes, SurfaceMesh) else meshes:  # one per group of faces
-        if len(m.boundary_halfedges()) == 0 and m.components[0] == 1 and euler_genus(m)[0] == 0:
-            raise ClosedSurfaceError(
-                "a closed surface (a whole sphere or solid) cannot be developed without relief cuts: give a "
-                "strain limit (MaxStrain in FreeCAD, --max-strain on the command line), e.g. 0.05")
-
-
 def develop_cad_meshes(meshes, *, repair=False, **options):
     """Develop meshes of a CAD tessellation: :func:`rreo_core.blank.develop` without repair.
 
@@ -533,8 +515,6 @@ def develop_cad_meshes(meshes, *, repair=False, **options):
     """
     opts = options.get("options")
     seams = options.get("seams", getattr(opts, "seams", None))
-    _refuse_closed_without_relief(meshes, options.get("max_strain", getattr(opts, "max_strain", None)),
-                                  options.get("force", getattr(opts, "force", False)))
     if not (isinstance(seams, str) and re.fullmatch(SEAM_BREP_PATTERN, seams)):
         return develop(meshes, repair=bool(repair), **options)
     # the user's B-rep edges were cut while meshing (mesh_faces' cut_edges): nothing else is
