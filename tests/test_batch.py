@@ -230,7 +230,7 @@ def test_a_part_whose_process_is_killed_costs_that_part_only(tmp_path):
 def test_ctrl_c_keeps_finished_parts_and_writes_the_summary(tmp_path):
     d = tmp_path / "in"
     d.mkdir()
-    small, big = saddle("tri", n=10), saddle("tri", n=70)
+    small, big = saddle("tri", n=10), saddle("tri", n=120)  # big enough to be mid-solve on a quick machine
     write_obj(d / "a_small.obj", small.vertices, small.triangles)
     for k in range(3):
         write_obj(d / f"b_big{k}.obj", big.vertices, big.triangles)

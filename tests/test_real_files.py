@@ -159,6 +159,8 @@ FLATMESH_CASES = [
     # OpenCASCADE's tessellation of the same cap +7 %: the gap depends on the triangulation
     pytest.param("cap_delaunay", lambda: spherical_cap(n=40), id="cap_delaunay", marks=pytest.mark.xfail(
         strict=True, reason="known: D_area 15 % above flatmesh on this Delaunay cap (7 % on OCC's mesh of it)")),
+    # the exact area strain (issue 24) is the setting that closes that gap: 0.71x flatmesh's D_area
+    pytest.param("cap_delaunay_exact", lambda: spherical_cap(n=40), id="cap_delaunay_exact_strain"),
     pytest.param("saddle", lambda: saddle("tri", n=40), id="saddle"),
     pytest.param("eighth_sphere", lambda: load("flatten_surface__sphere_sur_8.STL"), id="eighth_sphere"),
     pytest.param("compas_mesh", lambda: load("compas__mesh.obj"), id="compas_mesh"),
@@ -175,7 +177,7 @@ def test_nu_09_matches_freecad_flatmesh(name, make):
             pytest.fail("freecadcmd is required in CI (apt-get install freecad)")
         pytest.skip("freecadcmd is not installed: FreeCAD's flatmesh comparison skipped")
     mesh = make()
-    r = flatten(mesh, nu=0.9)
+    r = flatten(mesh, nu=0.9, area_strain="exact" if name.endswith("_exact") else "linear")
     uv, _ = peers.freecad_flatmesh(mesh)
     theirs = distortion(mesh, uv)
     ours = r.metrics
