@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from .errors import InputError, QualityError
+from .metrics import STRAIN_FIGURE
 from .layout import side_by_side
 from .mesh import SurfaceMesh
 from .options import FlattenOptions
@@ -142,6 +143,8 @@ class Blank:
             "edge_rms": float(np.sqrt(np.average([m["edge_rms"] ** 2 for m in ps], weights=nel))),
             "max_area_strain": float(max(m["max_area_strain"] for m in ps)),
             "max_area_strain_raw": float(max(m["max_area_strain_raw"] for m in ps)),
+            "strain_radius": max((m["strain_radius"] for m in ps if "strain_radius" in m), default=0.0),
+            "max_area_strain_figure": STRAIN_FIGURE,
             "flipped": int(sum(m["flipped"] for m in ps)),
             "self_intersections": int(sum(m.get("self_intersections", 0) for m in ps)),
             "iterations": int(max(p.result.iterations for p in self.parts)),
@@ -218,9 +221,9 @@ def view_transform(mesh: SurfaceMesh, uv: np.ndarray) -> np.ndarray:
     return np.hstack([R, t[:, None]])
 
 
-def _develop_once(mesh, options, progress):
+def _develop_once(mesh, options, progress, radius=None):
     """(result, outline, certificate) of one flatten, without recovery (a relief-cut trial)."""
-    r = _attempt(mesh, options, progress)
+    r = _attempt(mesh, options, progress, radius)
     ol = outline(mesh, r.uv, allow_folded=True)
     return r, ol, _certify(mesh, r.uv, ol, r)
 
@@ -245,11 +248,16 @@ def _cut_info(opened, placed, opts) -> dict:
     return out
 
 
-def _attempt(mesh, options, progress):
+def _attempt(mesh, options, progress, radius=None):
+    """One flatten; with ``radius`` its ``max_area_strain`` is the disc figure of that radius."""
     from .memory import memory_guard
+    from .metrics import restate_strain
 
     with memory_guard(mesh.n_elements):  # a solver's failed allocation is exit 2, not an internal error
-        return flatten(mesh, progress=progress, **options)
+        r = flatten(mesh, progress=progress, **options)
+    if radius is not None:
+        restate_strain(mesh, r, radius)
+    return r
 
 
 def _certify(mesh, uv, ol, result):
@@ -369,15 +377,17 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
     parts = []
     certs = []
     opened = []
+    radius = _strain_radius(opts, [op.base for op, _ in patches], sheets)
     for op, src in patches:  # one per part
         if opts.max_strain is not None:
             trial = dict(flatten_options, tol=max(flatten_options["tol"], cutting.TRIAL_TOL))
-            op = op.relieved(cutting.relieve(op.mesh, lambda m, uv: _develop_once(m, dict(trial, start=uv), progress),
+            op = op.relieved(cutting.relieve(op.mesh, lambda m, uv: _develop_once(m, dict(trial, start=uv), progress,
+                                                                                radius),
                                              opts.max_strain, kerf=opts.kerf, max_cuts=opts.max_cuts,
-                                             max_seconds=opts.max_cut_seconds))
+                                             max_seconds=opts.max_cut_seconds, radius=radius))
         opened.append(op)
         sub = op.mesh
-        r = _attempt(sub, flatten_options, progress)
+        r = _attempt(sub, flatten_options, progress, radius)
         if r.stop_reason == "cancelled":
             from .errors import Cancelled
 
@@ -386,7 +396,7 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
         cert = _certify(sub, r.uv, ol, r)
         if not cert.ok and _recovery_is_sound(sub, r):
             for alt in _recoveries(flatten_options, r):
-                r2 = _attempt(sub, alt, progress)
+                r2 = _attempt(sub, alt, progress, radius)
                 ol2 = outline(sub, r2.uv, allow_folded=True)
                 c2 = _certify(sub, r2.uv, ol2, r2)
                 if len(c2.failures) < len(cert.failures) or c2.ok:
@@ -422,6 +432,18 @@ def develop(meshes, *, options: FlattenOptions | None = None, progress=None, sou
     if not blank.ok and not force:
         raise QualityError("the blank failed its quality check: " + "; ".join(cert.failures), cert, blank)
     return blank
+
+
+def _strain_radius(opts, meshes, sheets) -> float:
+    """The ``strain_radius`` option, or its default (:func:`rreo_core.metrics.default_strain_radius`)
+    from the sheet thickness or the largest part's diagonal (mm)."""
+    if opts.strain_radius is not None:
+        return float(opts.strain_radius)
+    from .metrics import default_strain_radius
+
+    given = [r.get("thickness") for r in sheets if isinstance(r.get("thickness"), (int, float))]
+    diag = max(float(np.linalg.norm(np.ptp(m.vertices[m.used_vertices], axis=0))) for m in meshes)
+    return default_strain_radius(diag, max(given) if given else None)
 
 
 #: Total absolute angle defect (rad) above which a folded blank is not retried: the

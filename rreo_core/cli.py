@@ -358,7 +358,9 @@ def _load(args, opts):
                                    **opts.mesh_kwargs(), **opts.sheet_kwargs())
         labels = [f"{name} faces {','.join(map(str, g))}" for g in info.get("groups", [[]] * len(meshes))]
         neutral = info.pop("sheet", None)  # reported by the blank as "sheet"
-        return meshes, labels, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}, "neutral": neutral}
+        polylines = info.pop("seam_brep_polylines", None)  # reported by the blank's "cuts"
+        return meshes, labels, {"input": {"path": args.input, "kind": "cad", **_jsonable(info)}, "neutral": neutral,
+                                "seam_polylines": polylines}
     if args.faces is not None:
         raise UsageError(f"--faces applies to CAD files (STEP/IGES/BREP), not to {ext or 'this'} files")
     for f in fields_of(type(opts), "mesh"):  # one per meshing option
@@ -575,7 +577,7 @@ def cmd_flatten(args):
             repair = False if opts.repair is None else opts.repair
             try:
                 blank = develop_cad_meshes(meshes, options=opts, repair=repair, force=True, progress=prog, sources=labels,
-                                           neutral=extra.pop("neutral"))
+                                           neutral=extra.pop("neutral"), seam_polylines=extra.pop("seam_polylines"))
             except MeshError as exc:  # say it in faces and edges, not mesh vertex ids
                 from .cad import load_shape
                 from .cad.faces import in_cad_terms

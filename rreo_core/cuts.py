@@ -40,7 +40,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra, minimum_spannin
 
 from .errors import InputError
 from .mesh import SurfaceMesh
-from .metrics import ROBUST_MIN_AREA_FRACTION
+from .metrics import carrying, disc_mean, element_centres
 from .options import SEAM_BREP_PATTERN
 
 #: Weight of the Gaussian curvature in the cost of a seam edge (dimensionless): an edge where
@@ -492,11 +492,12 @@ def element_area_strain(mesh: SurfaceMesh, uv) -> np.ndarray:
 
 
 def blank_strain(result) -> float:
-    """The figure a strain limit applies to: the robust max |area strain| of the part.
+    """The figure a strain limit applies to: ``metrics["max_area_strain"]`` of the part.
 
-    ``metrics["max_area_strain"]`` of :func:`rreo_core.metrics.distortion`, over the elements
-    that carry area (:func:`rreo_core.metrics.robust_max_abs`): a needle at a hole's corner or a
-    sliver at a B-spline pole neither calls for a cut nor keeps the cuts going.
+    In :func:`rreo_core.blank.develop` the largest |area strain| of the disc of ``strain_radius``
+    around an element (:func:`rreo_core.metrics.disc_max_abs`), over the elements that carry
+    area: a needle at a hole's corner or a sliver at a B-spline pole neither calls for a cut nor
+    keeps the cuts going, and the concentration at a cut's tip does not grow as the mesh is refined.
     """
     return float(result.metrics["max_area_strain"])
 
@@ -506,33 +507,40 @@ def _element_areas(mesh: SurfaceMesh) -> np.ndarray:
     return np.concatenate([a for a in mesh.element_areas()]) if mesh.n_elements else np.zeros(0)
 
 
-def carrying(areas) -> np.ndarray:
-    """(m,) bool: the elements that carry area, those the robust maximum counts
-    (:data:`rreo_core.metrics.ROBUST_MIN_AREA_FRACTION` of the median area or more)."""
-    a = np.asarray(areas, dtype=float)
-    return a >= ROBUST_MIN_AREA_FRACTION * float(np.median(a)) if a.size else np.zeros(0, dtype=bool)
+def strain_field(mesh: SurfaceMesh, uv, radius=None) -> np.ndarray:
+    """(m,) float: the |area strain| the limit applies to at each element, 0 on the elements that
+    carry no area (:func:`rreo_core.metrics.carrying`).
+
+    That of the disc of ``radius`` (mm) around the element (:func:`rreo_core.metrics.disc_mean`),
+    the element's own without a radius: its largest value is the blank's ``max_area_strain``.
+    """
+    a3 = _element_areas(mesh)
+    s = element_area_strain(mesh, uv)
+    if radius:
+        s = disc_mean(element_centres(mesh), s, a3, radius)
+    return np.where(carrying(a3), np.abs(s), 0.0)
 
 
-def strain_excess(mesh: SurfaceMesh, uv, limit) -> float:
-    """The area-weighted mean of ``max(|area strain| - limit, 0)`` over the elements that carry
-    area (:func:`carrying`): what relief cuts lower.
+def strain_excess(mesh: SurfaceMesh, uv, limit, radius=None) -> float:
+    """The area-weighted mean of ``max(strain - limit, 0)`` of the :func:`strain_field`: what
+    relief cuts lower.
 
     A cut relieves the strain around it, not the maximum elsewhere on the part, so trials are
     compared by how much of the strain above the limit they remove.
     """
     a3 = _element_areas(mesh)
-    over = np.where(carrying(a3), np.maximum(np.abs(element_area_strain(mesh, uv)) - limit, 0.0), 0.0)
+    over = np.maximum(strain_field(mesh, uv, radius) - limit, 0.0)
     return float(np.sum(a3 * over) / max(float(a3.sum()), np.finfo(float).tiny))
 
 
-def excess_curvature(mesh: SurfaceMesh, uv, limit) -> float:
+def excess_curvature(mesh: SurfaceMesh, uv, limit, radius=None) -> float:
     """The signed angle defect (rad) at the vertices of the elements above ``limit``.
 
     Positive where the strain comes from a dome (the material is short at the boundary: a
     dart from the boundary opens and relieves it), negative where it comes from a saddle (the
     material is in excess: a cut's lips would have to overlap, no dart helps).
     """
-    over = carrying(_element_areas(mesh)) & (np.abs(element_area_strain(mesh, uv)) > limit)
+    over = strain_field(mesh, uv, radius) > limit
     hot = np.zeros(mesh.n_vertices, dtype=bool)
     for _, el, first in mesh.element_blocks():
         hot[el[over[first:first + len(el)]].ravel()] = True
@@ -540,8 +548,8 @@ def excess_curvature(mesh: SurfaceMesh, uv, limit) -> float:
     return float(np.sum(2.0 * np.pi - angle_sums(mesh)[hot]))
 
 
-def _badness(mesh, result, cert, limit) -> float:
-    return strain_excess(mesh, result.uv, limit) + (0.0 if cert.ok else FAILED_PENALTY)
+def _badness(mesh, result, cert, limit, radius=None) -> float:
+    return strain_excess(mesh, result.uv, limit, radius) + (0.0 if cert.ok else FAILED_PENALTY)
 
 
 def _holds(result, cert, limit) -> bool:
@@ -563,12 +571,12 @@ class _Field:
     reach: np.ndarray  # (n,) bool: a boundary vertex such a path reaches
 
 
-def _field(mesh: SurfaceMesh, uv) -> _Field:
+def _field(mesh: SurfaceMesh, uv, radius=None) -> _Field:
     """Path edges cost their length divided by ``1 + STRAIN_WEIGHT * strain / max strain``
     (the largest strain of the elements at their ends), so that cheap paths run through the
     strained region; paths from the deepest vertex leave no interior vertex for a boundary one."""
     n = mesh.n_vertices
-    strain = np.where(carrying(_element_areas(mesh)), np.abs(element_area_strain(mesh, uv)), 0.0)
+    strain = strain_field(mesh, uv, radius)
     vs = np.zeros(n)
     for (_, el, first) in mesh.element_blocks():
         np.maximum.at(vs, el.ravel(), np.repeat(strain[first:first + len(el)], el.shape[1]))
@@ -598,7 +606,7 @@ def _nearest_reached(mesh, f: _Field, element):
     return int(b[np.argmin(np.linalg.norm(mesh.vertices[b] - f.centre[element], axis=1))])
 
 
-def relief_candidates(mesh: SurfaceMesh, uv):
+def relief_candidates(mesh: SurfaceMesh, uv, radius=None):
     """Candidate relief cut paths, each from the boundary into the most strained region.
 
     Near each of :data:`RELIEF_STARTS` worst places (apart from each other): the path from
@@ -612,7 +620,7 @@ def relief_candidates(mesh: SurfaceMesh, uv):
         Vertex paths starting on the boundary (k >= 2, no other vertex on it) and the fractions
         of their length to try.
     """
-    f = _field(mesh, uv)
+    f = _field(mesh, uv, radius)
     out = []
     if not f.reach.any():
         return out
@@ -630,7 +638,7 @@ def relief_candidates(mesh: SurfaceMesh, uv):
     return out
 
 
-def dart_paths(mesh: SurfaceMesh, uv, count, fraction):
+def dart_paths(mesh: SurfaceMesh, uv, count, fraction, radius=None):
     """``count`` darts from the boundary, evenly spread around the part, ``fraction`` deep.
 
     The tips lie on the ring of vertices at ``fraction`` of the part's depth (the largest
@@ -644,7 +652,7 @@ def dart_paths(mesh: SurfaceMesh, uv, count, fraction):
     list of (k,) int
         Vertex paths from the boundary (fewer than ``count`` where tips coincide).
     """
-    f = _field(mesh, uv)
+    f = _field(mesh, uv, radius)
     top = f.depth[f.deep]
     if top <= 0:
         return []
@@ -796,7 +804,7 @@ class Relief:
     cuts : list of Cut
         In vertex ids of the input mesh.
     strain_before, strain_after : float
-        The blank's robust max |area strain| (:func:`blank_strain`) without and with the cuts.
+        The blank's max |area strain| (:func:`blank_strain`) without and with the cuts.
     reached : bool
         ``strain_after <= limit``.
     flattens : int
@@ -821,8 +829,8 @@ class Relief:
     cut_times: list = dataclasses.field(default_factory=list)
 
 
-def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None, max_seconds=None):
-    """Relief cuts until the blank's robust max |area strain| is at most ``limit`` (greedy).
+def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None, max_seconds=None, radius=None):
+    """Relief cuts until the blank's max |area strain| is at most ``limit`` (greedy).
 
     First a set of evenly spaced darts (:func:`dart_paths`), the shortest set by trial that
     meets the limit or else the one that lowers the :func:`strain_excess` most.  Then rounds
@@ -831,7 +839,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
     changes the blank near it only), and keeps the one that lowers the excess most per mm of
     cut (a blank failing its certificate counts :data:`FAILED_PENALTY` more), among those whose
     lips stay, with a ``kerf``, at least a kerf apart away from the tip.  It stops when the
-    limit holds (robust max |area strain|, certificate passed), when the best cut of a round
+    limit holds (:func:`blank_strain`, certificate passed), when the best cut of a round
     lowers the excess by less than :data:`MIN_ROUND_GAIN` of it, when no trial lowers it, after
     ``max_cuts``, or when ``max_seconds`` have passed (checked before each trial).  A limit
     that fails where the strained region is saddle-shaped (:func:`excess_curvature` < 0) is
@@ -852,6 +860,9 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
         At most this many cuts (default :data:`MAX_RELIEF_CUTS`).
     max_seconds : float, optional
         Time budget of the trials (default: none).
+    radius : float, optional
+        The strain disc's radius (mm, :func:`strain_field`), that of the ``max_area_strain``
+        ``develop_part`` reports; none: the elements' own strain.
 
     Returns
     -------
@@ -864,7 +875,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
     r, _, cert = develop_part(mesh, None)
     flattens = 1
     before = blank_strain(r)
-    bad = _badness(mesh, r, cert, limit)
+    bad = _badness(mesh, r, cert, limit, radius)
     done = _holds(r, cert, limit)
     cuts, cut_times = [], []
     stop = "reached" if done else None
@@ -878,7 +889,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
                 break
             if idle >= DART_PATIENCE:
                 break
-            subs = dart_paths(mesh, r.uv, k, f)[: max_cuts]
+            subs = dart_paths(mesh, r.uv, k, f, radius)[: max_cuts]
             if not subs:
                 break
             m2, s2 = split_along(mesh, np.concatenate([polyline_edges(p) for p in subs]))
@@ -886,7 +897,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
                 continue
             r2, _, c2 = develop_part(m2, r.uv[s2])
             flattens += 1
-            b2 = _badness(m2, r2, c2, limit)
+            b2 = _badness(m2, r2, c2, limit, radius)
             idle += 1
             if b2 < bad and (best is None or b2 < best[4]):
                 best, idle = (subs, m2, s2, r2, b2, _holds(r2, c2, limit)), 0
@@ -904,7 +915,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
             break
         t_round = time.perf_counter()
         best = None
-        for path, fractions in relief_candidates(mesh, r.uv):
+        for path, fractions in relief_candidates(mesh, r.uv, radius):
             for f in fractions:
                 if time.perf_counter() > deadline:
                     stop = "time"
@@ -913,7 +924,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
                 m2, s2 = split_along(mesh, polyline_edges(sub))
                 r2, _, c2 = develop_part(m2, r.uv[s2])
                 flattens += 1
-                b2 = _badness(m2, r2, c2, limit)
+                b2 = _badness(m2, r2, c2, limit, radius)
                 gap = lip_gap(r2.uv, lips(m2, s2, sub))
                 if kerf and gap is not None and gap < kerf:
                     continue
@@ -932,7 +943,7 @@ def relieve(mesh: SurfaceMesh, develop_part, limit, *, kerf=None, max_cuts=None,
         source = source[s2]
     if done:
         stop = "reached"
-    elif stop in ("no_gain", "little_gain") and excess_curvature(mesh, r.uv, limit) < 0:
+    elif stop in ("no_gain", "little_gain") and excess_curvature(mesh, r.uv, limit, radius) < 0:
         stop = "saddle"
     after = blank_strain(r)
     return Relief(mesh, source, cuts, before, after, done, flattens, time.perf_counter() - t0, stop, cut_times)
@@ -958,21 +969,91 @@ def cut_records(base: SurfaceMesh, mesh: SurfaceMesh, source, cuts, uv, part=0):
         per span, where another cut branches off), ``lip_gap`` (:func:`lip_gap`, None where
         branched), ``branches`` (the number of spans less one).
     """
+    return [_record(c.kind, part, base.vertices[c.path], mesh, source, c.path, uv) for c in cuts]  # one per cut
+
+
+def _record(kind, part, polyline, mesh, source, path, uv):
+    """The JSON record of one cut (:func:`cut_records`) whose vertices before the cuts are ``path``
+    and lie at ``polyline`` (k, 3)."""
+    pieces = lip_pieces(mesh, source, path)
+    ids = lips(mesh, source, path) if len(pieces) == 2 else None
+    return {
+        "kind": kind,
+        "part": int(part),
+        "length": float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum()),
+        "polyline_3d": np.asarray(polyline).tolist(),
+        "lips_2d": [np.asarray(uv)[q].tolist() for q in pieces],
+        "lip_gap": lip_gap(uv, ids),
+        "branches": max(len(pieces) // 2 - 1, 0),
+    }
+
+
+#: :func:`polyline_records`: a mesh vertex lies on a cut's polyline within this fraction of the
+#: part's diagonal (the mesh vertices of a cut made while meshing are copies of its nodes).
+POLYLINE_MATCH_FRACTION = 1e-9
+
+
+def chain_order(pairs) -> np.ndarray:
+    """(k,) int: the vertices of a chain of edges (c, 2) in order along it; a closed chain
+    ends where it starts.
+
+    >>> chain_order([[5, 2], [7, 9], [2, 7]]).tolist()
+    [5, 2, 7, 9]
+    >>> chain_order([[0, 1], [1, 2], [2, 0]]).tolist()
+    [0, 2, 1, 0]
+    """
+    from scipy.sparse.csgraph import breadth_first_order
+
+    e = np.unique(np.sort(np.asarray(pairs, dtype=np.int64).reshape(-1, 2), axis=1), axis=0)
+    ids, inv = np.unique(e, return_inverse=True)
+    e = inv.reshape(-1, 2)
+    deg = np.bincount(e.ravel(), minlength=len(ids))
+    ends = np.flatnonzero(deg == 1)
+    start = int(ends[0]) if len(ends) else int(e[0, 0])
+    keep = np.ones(len(e), dtype=bool)
+    if not len(ends):  # a loop: open it at its first edge, close the polyline again below
+        keep[0] = False
+    g = _graph(len(ids), e, np.ones(len(e)), keep)
+    order = breadth_first_order(g, start, directed=False, return_predecessors=False)
+    return ids[np.concatenate([order, order[:1]]) if not len(ends) else order]
+
+
+def polyline_records(mesh: SurfaceMesh, uv, polylines, part=0, kind="seam"):
+    """JSON records (as :func:`cut_records`) of cuts made before the mesh came here, known by
+    their polylines: the user's B-rep seams, cut while meshing (:mod:`rreo_core.cad.edgeseams`).
+
+    Parameters
+    ----------
+    mesh : SurfaceMesh
+        One part, cut open.
+    uv : (n, 2) float
+        Its placed flat positions.
+    polylines : list of (k, 3) float
+        Each cut's nodes in order; the part's vertices on a lip are copies of them.
+
+    Returns
+    -------
+    list of dict
+        One per polyline whose edges are boundary edges of ``mesh`` on both sides (the others
+        belong to another part).
+    """
+    from scipy.spatial import cKDTree
+
+    n = mesh.n_vertices
+    tree = cKDTree(mesh.vertices)
+    tol = POLYLINE_MATCH_FRACTION * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
     out = []
-    for c in cuts:  # one per cut
-        pieces = lip_pieces(mesh, source, c.path)
-        ids = lips(mesh, source, c.path) if len(pieces) == 2 else None
-        out.append(
-            {
-                "kind": c.kind,
-                "part": int(part),
-                "length": path_length(base.vertices, c.path),
-                "polyline_3d": base.vertices[c.path].tolist(),
-                "lips_2d": [np.asarray(uv)[q].tolist() for q in pieces],
-                "lip_gap": lip_gap(uv, ids),
-                "branches": max(len(pieces) // 2 - 1, 0),
-            }
-        )
+    for poly in polylines:  # one per cut
+        poly = np.asarray(poly, dtype=float)
+        closed = len(poly) > 2 and np.array_equal(poly[0], poly[-1])
+        k = len(poly) - 1 if closed else len(poly)
+        hits = cKDTree(poly[:k]).sparse_distance_matrix(tree, tol, output_type="ndarray")
+        source = np.arange(n)
+        source[hits["j"]] = n + hits["i"]
+        path = n + np.concatenate([np.arange(k), [0]] if closed else [np.arange(k)])
+        rec = _record(kind, part, poly, mesh, source, path, uv)
+        if rec["lips_2d"]:
+            out.append(rec)
     return out
 
 

@@ -31,6 +31,23 @@ DEGENERATE_REL_HEIGHT = 1e-6
 #: strains reach tens of percent (up to 1962 % on a dome meshed at 0.1 mm).  A real strain peak
 #: spans many elements of ordinary size and is kept.
 ROBUST_MIN_AREA_FRACTION = 0.1
+#: Default radius of the strain disc (:func:`disc_mean`) as a fraction of the part's bounding-box
+#: diagonal, when no sheet thickness is known: 3.5 mm on a sphere of R 50, a disc of a few elements
+#: of a default CAD mesh, of the order of the circles of a circle-grid strain analysis (2.5-10 mm).
+STRAIN_RADIUS_FRACTION = 0.02
+#: What ``max_area_strain`` of a blank is, in its JSON (:func:`disc_max_abs`).
+STRAIN_FIGURE = ("|A_flat / A_3d - 1| of the disc of strain_radius (mm) around each element (area-weighted "
+                 f"mean), largest over the elements of at least {ROBUST_MIN_AREA_FRACTION:g} x the median area")
+#: Rows of :func:`disc_mean` per chunk: its memory is these rows times the elements in a disc.
+DISC_CHUNK_ROWS = 20_000
+#: :func:`disc_max_abs` first averages the discs of this many elements of largest |value|: the
+#: largest of those bounds from below the maximum, and only the discs that hold an element above
+#: that bound can exceed it.
+DISC_SEED_ROWS = 32
+#: :func:`disc_max_abs` is exact above this |area strain| and may report less below it: the
+#: rounding noise of an exact development (1e-16 .. 1e-12) would otherwise put every element's
+#: disc in question (a million-element plate: minutes instead of a second).
+DISC_EXACT_FLOOR = 1e-9
 
 
 def _edge_vectors(c):
@@ -243,6 +260,123 @@ def robust_max_abs(values, areas, min_area_fraction: float = ROBUST_MIN_AREA_FRA
         return 0.0
     keep = a >= min_area_fraction * float(np.median(a))
     return float(v[keep].max()) if keep.any() else float(v.max())
+
+
+def carrying(areas, min_area_fraction: float = ROBUST_MIN_AREA_FRACTION) -> np.ndarray:
+    """(m,) bool: the elements that carry area, those the robust maximum counts
+    (``min_area_fraction`` of the median area or more; :data:`ROBUST_MIN_AREA_FRACTION`)."""
+    a = np.asarray(areas, dtype=float)
+    return a >= min_area_fraction * float(np.median(a)) if a.size else np.zeros(0, dtype=bool)
+
+
+def element_centres(mesh: SurfaceMesh) -> np.ndarray:
+    """(m, 3) float: the mean of each element's corners (triangles first, then quads)."""
+    out = [mesh.vertices[el].mean(axis=1) for _, el, _ in mesh.element_blocks()]
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
+
+def disc_mean(points, values, weights, radius, rows=None, tree=None) -> np.ndarray:
+    """Weighted mean of a per-element figure over the disc of ``radius`` around each element.
+
+    The disc of element ``i`` holds the elements whose point (centre) is within ``radius`` of
+    ``points[i]`` in 3D, ``i`` itself included: on a surface whose curvature radius is large
+    against ``radius`` that is the geodesic disc.  With ``weights`` the 3D areas, the mean of
+    the area strain is the relative area change of the disc as a whole, a figure that does
+    not grow as the elements shrink around a strain concentration (a cut's tip).
+
+    Parameters
+    ----------
+    points : (m, 3) float
+        Element centres (:func:`element_centres`).
+    values, weights : (m,) float
+    radius : float
+        Disc radius (same unit as ``points``); 0 gives ``values`` itself.
+    rows : (r,) int, optional
+        Only these elements' discs (default all).
+    tree : scipy.spatial.cKDTree, optional
+        Of ``points``, when the caller has one.
+
+    Returns
+    -------
+    (r,) float
+        ``values[i]`` where the disc's weights sum to 0.
+
+    >>> disc_mean([[0, 0, 0], [1, 0, 0], [5, 0, 0]], [1.0, 3.0, 7.0], [1.0, 1.0, 1.0], 1.5).tolist()
+    [2.0, 2.0, 7.0]
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float)
+    v = np.asarray(values, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    rows = np.arange(len(v)) if rows is None else np.asarray(rows, dtype=np.int64)
+    if not radius > 0 or not len(rows):
+        return v[rows].copy()
+    tree = cKDTree(points) if tree is None else tree
+    wv = w * v
+    out = np.empty(len(rows))
+    for s in range(0, len(rows), DISC_CHUNK_ROWS):  # bounded memory: rows x disc size pairs per chunk
+        chunk = rows[s:s + DISC_CHUNK_ROWS]
+        pairs = cKDTree(points[chunk]).sparse_distance_matrix(tree, float(radius), output_type="ndarray")
+        i, j = pairs["i"], pairs["j"]
+        num = np.bincount(i, weights=wv[j], minlength=len(chunk))
+        den = np.bincount(i, weights=w[j], minlength=len(chunk))
+        out[s:s + len(chunk)] = np.divide(num, den, out=v[chunk].copy(), where=den > 0)
+    return out
+
+
+def disc_max_abs(points, values, areas, radius, min_area_fraction: float = ROBUST_MIN_AREA_FRACTION) -> float:
+    """The largest |:func:`disc_mean`| over the elements that carry area (:func:`carrying`).
+
+    The figure a strain limit applies to (``max_area_strain``): the area strain averaged over a
+    disc of ``radius`` around each element, area-weighted, the largest over the elements of at
+    least ``min_area_fraction`` of the median area.  ``radius`` 0 gives :func:`robust_max_abs`.
+    Exact (above :data:`DISC_EXACT_FLOOR`), without averaging every disc: the mean of a disc is
+    at most the largest |value| in it, so once some discs give a bound, only those holding a
+    larger value are averaged.
+
+    >>> disc_max_abs([[0, 0, 0], [1, 0, 0], [5, 0, 0]], [0.01, 0.03, -0.02], [1.0, 1.0, 1.0], 1.5)
+    0.02
+    """
+    from scipy.spatial import cKDTree
+
+    v = np.asarray(values, dtype=float)
+    a = np.asarray(areas, dtype=float)
+    if not radius > 0 or v.size == 0:
+        return robust_max_abs(v, a, min_area_fraction)
+    points = np.asarray(points, dtype=float)
+    keep = carrying(a, min_area_fraction)
+    if not keep.any():
+        keep = np.ones(len(v), dtype=bool)
+    tree = cKDTree(points)
+    mag = np.abs(v)
+    cand = np.flatnonzero(keep)
+    seed = cand[np.argsort(-mag[cand], kind="stable")[:DISC_SEED_ROWS]]
+    bound = float(np.abs(disc_mean(points, v, a, radius, seed, tree)).max())
+    hot = np.flatnonzero(mag > max(bound, DISC_EXACT_FLOOR))
+    if not len(hot):
+        return bound
+    near = cKDTree(points[hot]).sparse_distance_matrix(tree, float(radius), output_type="ndarray")["j"]
+    rows = np.unique(near)
+    rows = rows[keep[rows]]
+    return max(bound, float(np.abs(disc_mean(points, v, a, radius, rows, tree)).max(initial=0.0)))
+
+
+def default_strain_radius(diagonal, thickness=None) -> float:
+    """The radius (mm) the max |area strain| is averaged over when the user gives none: the sheet
+    ``thickness`` if known (a shell does not resolve a strain concentration shorter than the
+    sheet is thick), else :data:`STRAIN_RADIUS_FRACTION` of the part's ``diagonal``."""
+    if thickness is not None and float(thickness) > 0:
+        return float(thickness)
+    return STRAIN_RADIUS_FRACTION * float(diagonal)
+
+
+def restate_strain(mesh: SurfaceMesh, result, radius) -> None:
+    """Set ``result.metrics["max_area_strain"]`` to the disc figure of ``radius`` (mm,
+    :func:`disc_max_abs` of ``result.area_strain``) and ``"strain_radius"`` to ``radius``."""
+    result.metrics["max_area_strain"] = disc_max_abs(element_centres(mesh), result.area_strain,
+                                                     np.concatenate(mesh.element_areas()), radius)
+    result.metrics["strain_radius"] = float(radius)
 
 
 def edge_lengths(x, edges):

@@ -300,6 +300,13 @@ class FlattenOptions:
                                               kind="real", low=0.0, low_open=True, optional=True, unit="s",
                                               freecad=_fc("MaxCutSeconds", "App::PropertyFloat", "Solver",
                                                           decimals=1, none_as=0.0))
+    strain_radius: Optional[float] = option(None, "radius of the disc the max |area strain| is averaged over around "
+                                            "each element, area-weighted, so that it does not grow as the elements "
+                                            "shrink (default: the sheet thickness if known, else 2 % of the part's "
+                                            "diagonal)", group="output", kind="real", low=0.0, low_open=True,
+                                            optional=True, unit="mm",
+                                            freecad=_fc("StrainRadius", "App::PropertyLength", "Solver", decimals=3,
+                                                        none_as=0.0))
     force: bool = option(False, "keep (and write) a blank that fails its quality check; the CLI still exits 3",
                          group="output", kind="flag", freecad=_fc("Force", "App::PropertyBool", "Solver"))
     # sheet: rreo_core.thickness (meshes) and rreo_core.cad.thickness (CAD faces)

@@ -380,7 +380,9 @@ def test_user_seam_on_a_brep_edge_unrolls_a_cylinder_into_its_exact_rectangle():
         blank = flatten_faces(shell, None, seams=f"Edge{k}", marks="none")
         tess = blank.metrics["tessellation"]
         assert tess["seam_brep_edges_cut"] == [k] and tess["seam_faces_cut"] == []
-        assert blank.metrics["n_parts"] == 1 and not blank.info.get("cuts")  # nothing else was cut
+        assert blank.metrics["n_parts"] == 1
+        (seam,) = blank.info["cuts"]  # the named edge, and nothing else was cut
+        assert seam["kind"] == "seam" and seam["length"] == pytest.approx(H_CYL, rel=1e-9)
         (part,) = blank.parts
         bnd = part.mesh.vertices[np.unique(part.mesh.boundary_halfedges())]
         # the chord polygon of the tessellation around, the height along
@@ -394,6 +396,34 @@ def test_user_seam_on_a_brep_edge_unrolls_a_cylinder_into_its_exact_rectangle():
     both = flatten_faces(shell, None, seams=",".join(f"Edge{k}" for k in lines), marks="none")
     assert both.metrics["n_parts"] == 2  # two half shells
     assert both.outline.area == pytest.approx(flatten_faces(shell, None, marks="none").outline.area, rel=1e-9)
+
+
+def test_user_brep_seam_is_a_cut_of_the_json_with_its_polyline_and_lips(tmp_path):
+    from rreo_core.cli import main
+
+    from rreo_core.cad import load_shape
+
+    step = tmp_path / "tube.step"
+    cq.exporters.export(_half_cylinders_shell(), str(step))
+    k, start = next(iter(_line_edges(cq.Shape.cast(load_shape(str(step)))).items()))  # the file's numbering
+    js = tmp_path / "tube.json"
+    assert main(["flatten", str(step), "-o", str(tmp_path / "tube.dxf"), "--json", str(js), "--quiet",
+                 "--seams", f"Edge{k}"]) == 0
+    rec = json.loads(js.read_text())
+    (seam,) = rec["cuts"]
+    assert seam["kind"] == "seam" and seam["part"] == 0 and seam["branches"] == 0
+    poly = np.array(seam["polyline_3d"])
+    assert np.allclose(poly[:, :2], start[:2], atol=1e-9)  # along the named straight edge
+    assert np.all(np.diff(poly[:, 2]) > 0) or np.all(np.diff(poly[:, 2]) < 0)  # in order along it
+    assert seam["length"] == pytest.approx(H_CYL, rel=1e-9)
+    lips = [np.array(q) for q in seam["lips_2d"]]
+    assert len(lips) == 2 and all(len(q) == len(poly) for q in lips)
+    for q in lips:  # each lip the straight side of the rectangle, as long as the edge
+        assert np.linalg.norm(np.diff(q, axis=0), axis=1).sum() == pytest.approx(H_CYL, rel=5e-4)
+    # the lips are the two short sides of the blank, a rectangle's width apart
+    gap = np.linalg.norm(lips[0].mean(axis=0) - lips[1].mean(axis=0))
+    assert gap == pytest.approx(rec["size"]["width"] if rec["size"]["width"] > rec["size"]["height"]
+                                else rec["size"]["height"], rel=5e-3)
 
 
 def blank_outer_points(dxf_path):

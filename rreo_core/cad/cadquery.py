@@ -291,7 +291,7 @@ def flatten_faces(shape, faces=None, *, marks="auto", options: FlattenOptions | 
     repair = False if opts.repair is None else opts.repair  # CAD meshes: see develop_cad_meshes
     try:
         blank = develop_cad_meshes(meshes, options=opts, repair=repair, sources=sources, progress=progress,
-                                   neutral=info.pop("sheet", None))
+                                   neutral=info.pop("sheet", None), seam_polylines=info.pop("seam_brep_polylines", None))
     except MeshError as exc:  # say it in faces and edges, not mesh vertex ids
         raise (in_cad_terms(exc, topo, numbers) or exc) from None
     out = CadBlank(**{f.name: getattr(blank, f.name) for f in dataclasses.fields(blank)})

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..blank import develop
+from ..cuts import chain_order
 from ..errors import CadError, ClosedSurfaceError, QualityError
 from ..options import SEAM_BREP_PATTERN
 from ..mesh import SurfaceMesh
@@ -275,12 +276,12 @@ def mesh_faces(
         quads = np.where(flip[quad_face][:, None], quads[:, ::-1], quads)
     info["flipped_faces"] = [numbers[i] for i in np.flatnonzero(flip)]
     cut_edges = [int(k) for k in cut_edges]
-    user_seams = np.zeros((0, 2), dtype=np.int64)
+    user_seams, chains = np.zeros((0, 2), dtype=np.int64), []
     if cut_edges:  # on the exact nodes, before a thickness moves them
         from .edgeseams import brep_edge_chains
 
-        user_seams = np.concatenate(brep_edge_chains(shape, cut_edges, vertices, triangles, quads,
-                                                     info["linear_deflection"], diag))
+        chains = brep_edge_chains(shape, cut_edges, vertices, triangles, quads, info["linear_deflection"], diag)
+        user_seams = np.concatenate(chains)
     if thickness is not None:  # on the welded nodes, before the seams are cut: one normal per node
         from .thickness import neutral_cad_vertices
 
@@ -295,6 +296,7 @@ def mesh_faces(
     seam_edges = edges_of_faces(seam_edges, [triangles, quads], [tri_face, quad_face], cut_face)
     seam_edges = np.concatenate([seam_edges.reshape(-1, 2), user_seams]) if len(user_seams) else seam_edges
     info["seam_brep_edges_cut"] = cut_edges
+    info["seam_brep_polylines"] = [vertices[chain_order(c)] for c in chains]  # for the blank's "cuts"
     info["seam_faces_cut"] = [numbers[i] for i in np.flatnonzero(cut_face)]
     ntri = np.bincount(tri_face, minlength=nf)
     nquad = np.bincount(quad_face, minlength=nf)
@@ -509,7 +511,7 @@ def _refuse_closed_without_relief(meshes, max_strain, force):
                 "strain limit (MaxStrain in FreeCAD, --max-strain on the command line), e.g. 0.05")
 
 
-def develop_cad_meshes(meshes, *, repair=False, **options):
+def develop_cad_meshes(meshes, *, repair=False, seam_polylines=None, **options):
     """Develop meshes of a CAD tessellation: :func:`rreo_core.blank.develop` without repair.
 
     Meshes from :func:`mesh_faces` (and from FreeCAD's adapter) are welded by topology,
@@ -523,6 +525,9 @@ def develop_cad_meshes(meshes, *, repair=False, **options):
     repair : bool
         False (the default) for every mesh of the CAD path; True only to run the repair on
         purpose (a mesh that was not made by this package).
+    seam_polylines : list of (k, 3) float, optional
+        The user's B-rep seams, cut while meshing (``info["seam_brep_polylines"]`` of
+        :func:`mesh_faces`): they join the blank's ``cuts`` (:func:`rreo_core.cuts.polyline_records`).
     **options
         The other keyword arguments of :func:`rreo_core.blank.develop` (``theta``, ``nu``,
         ``tol``, ``max_iter``, ``init``, ``force``, ``sources``, ``progress``...).
@@ -546,4 +551,9 @@ def develop_cad_meshes(meshes, *, repair=False, **options):
             exc.blank.options["seams"] = seams
         raise
     blank.options["seams"] = seams
+    if seam_polylines:
+        from ..cuts import polyline_records
+
+        seams_cut = [r for i, p in enumerate(blank.parts) for r in polyline_records(p.mesh, p.uv, seam_polylines, i)]
+        blank.info["cuts"] = seams_cut + list(blank.info.get("cuts", []))
     return blank
