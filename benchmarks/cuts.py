@@ -37,6 +37,9 @@ def parts(quick=False, large=False):
         out += [
             ("Machina flange face 1 (CAD)", machina_face1),
             ("race-car nose face 1 (CAD)", lambda: _cad_face("ansys-example-data__race_car_nose.stp", 1)),
+            # the nose's doubly curved skin (total angle defect 4.6 rad each; face 1 is nearly flat)
+            ("race-car nose face 134 (CAD)", lambda: _cad_face("ansys-example-data__race_car_nose.stp", 134)),
+            ("race-car nose face 136 (CAD)", lambda: _cad_face("ansys-example-data__race_car_nose.stp", 136)),
             ("lion face mask", lambda: read_real("libigl__lion.off")),
             ("Stanford bunny (5 openings)", lambda: read_real("common3d__stanford-bunny.obj")),
         ]
@@ -137,7 +140,8 @@ def main():
     print()
     print(md_table(["limit", "classic gores (n)", "classic cut length mm (R 100)"],
                    [[f"{100 * lim:g} %", n, f"{L:.0f}"] for lim, n, L in gores()]))
-    _picture(shown, rows, "cuts_large.png" if args.large or args.only else "cuts.png")
+    only = "".join(ch if ch.isalnum() else "_" for ch in args.only.lower())
+    _picture(shown, rows, f"cuts_{only}.png" if only else "cuts_large.png" if args.large else "cuts.png")
 
 
 def _picture(shown, rows, filename):

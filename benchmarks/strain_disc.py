@@ -23,8 +23,8 @@ from rreo_core.metrics import robust_max_abs
 
 #: The CAD sphere's angular deflections: 1952, 8622, 23570 and 52796 even triangles (gmsh).
 SPHERE_ANGLES = (0.25, 0.1, 0.06, 0.04)
-#: The CAD hemisphere's chord deflections (mm).
-HEMI_DEFLECTIONS = (0.5, 0.2, 0.1)
+#: The CAD hemisphere's angular deflections (rad; the chord deflection 1.5 mm does not bind).
+HEMI_ANGLES = (0.25, 0.1, 0.05)
 #: The mesh hemisphere's rings (tests/surfaces.spherical_cap).
 HEMI_RINGS = (14, 20, 30)
 
@@ -74,10 +74,11 @@ def main():
         r = 50.0
         half = cq.Workplane().sphere(r).cut(cq.Workplane().box(4 * r, 4 * r, 4 * r).translate((0, 0, -2 * r))).val()
         k = [f.geomType() for f in half.Faces()].index("SPHERE") + 1
-        for lin in HEMI_DEFLECTIONS:  # one per tessellation
+        for ang in HEMI_ANGLES:  # one per tessellation
             c0 = time.process_time()
-            b = flatten_faces(half, [k], max_strain=0.03, linear_deflection=lin, force=True, marks="none", **kw)
-            rows.append(row(f"CAD hemisphere R50, deflection {lin:g}", b, time.process_time() - c0, 0.03, r, False))
+            b = flatten_faces(half, [k], max_strain=0.03, linear_deflection=1.5, angular_deflection=ang, force=True,
+                              marks="none", **kw)
+            rows.append(row(f"CAD hemisphere R50, angular {ang:g}", b, time.process_time() - c0, 0.03, r, False))
             log(rows[-1])
     if args.only in ("", "hemi-mesh"):
         from rreo_core.blank import develop
