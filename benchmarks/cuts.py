@@ -140,7 +140,7 @@ def main():
     print()
     print(md_table(["limit", "classic gores (n)", "classic cut length mm (R 100)"],
                    [[f"{100 * lim:g} %", n, f"{L:.0f}"] for lim, n, L in gores()]))
-    only = "".join(ch if ch.isalnum() else "_" for ch in args.only.lower())
+    only = "".join(ch if ch.isalnum() else "_" for ch in args.only.lower()).strip("_")
     _picture(shown, rows, f"cuts_{only}.png" if only else "cuts_large.png" if args.large else "cuts.png")
 
 
