@@ -52,6 +52,7 @@ LABELS = {
     "MaxStrain": QT_TRANSLATE_NOOP("RREO", "Max strain"),
     "MaxCuts": QT_TRANSLATE_NOOP("RREO", "Max cuts"),
     "MaxCutSeconds": QT_TRANSLATE_NOOP("RREO", "Cut time limit"),
+    "StrainRadius": QT_TRANSLATE_NOOP("RREO", "Strain radius"),
     "Kerf": QT_TRANSLATE_NOOP("RREO", "Kerf"),
     "Force": QT_TRANSLATE_NOOP("RREO", "Force"),
     "Thickness": QT_TRANSLATE_NOOP("RREO", "Thickness"),

@@ -163,6 +163,10 @@
         <source>Cut time limit</source>
         <translation type="unfinished"></translation>
     </message>
+    <message>
+        <source>Strain radius</source>
+        <translation type="unfinished"></translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>

@@ -163,6 +163,10 @@
         <source>Cut time limit</source>
         <translation>Zeitlimit der Schnitte</translation>
     </message>
+    <message>
+        <source>Strain radius</source>
+        <translation>Dehnungsradius</translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>
