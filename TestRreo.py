@@ -12,4 +12,5 @@ if _HERE not in sys.path:
     sys.path.insert(0, _HERE)
 
 from test_conventions import *  # noqa: E402,F401,F403  (the test cases, for unittest's loader)
+from test_cuts_fc import *  # noqa: E402,F401,F403
 from test_headless import *  # noqa: E402,F401,F403

@@ -18,6 +18,10 @@ seam / none.
 Quadrilaterals come from the headless CAD path (:func:`rreo_core.cad.mesh_faces`, gmsh),
 fed with the shape as a BREP file, when that path can be imported in FreeCAD's Python.
 
+A closed selection (a whole Part::Sphere) is meshed again evenly (:func:`rreo_core.remesh.remesh_even`),
+as the headless path meshes it again with gmsh, which FreeCAD's Python does not have: relief cuts
+into the needle fans of FreeCAD's tessellation at the poles stop short of the strain limit.
+
 Tessellation defaults and the weld are the headless path's (:mod:`rreo_core.cad.defaults`,
 :func:`rreo_core.weld.weld_points`), so both mesh alike.  The pure-array helpers
 (:func:`subdivide`, :func:`seam_cut_edges`) need only numpy and scipy.
@@ -45,6 +49,7 @@ from rreo_core.cad.faces import CURVATURE_SAMPLES
 from rreo_core.cad.seams import SEAM_MODES, cut_along_edges, cut_seams_of_face, needs_curvature
 from rreo_core.errors import CadError
 from rreo_core.mesh import SurfaceMesh
+from rreo_core.remesh import closed_even_size, closed_surface, remesh_even
 from rreo_core.weld import drop_collapsed, weld_points
 
 #: A node lies on a seam edge when closer than this fraction of the chord deflection.
@@ -475,7 +480,7 @@ def _orient_like_face(face, v, t):
     return t
 
 
-def _quad_meshes(shape, face_names, size, deflection, seams="auto"):
+def _quad_meshes(shape, face_names, size, deflection, seams="auto", cut_edges=()):
     """Quad-dominant meshes from the headless CAD path, through a BREP file."""
     try:
         from rreo_core.cad import load_shape, mesh_faces
@@ -493,13 +498,43 @@ def _quad_meshes(shape, face_names, size, deflection, seams="auto"):
         occ_shape = load_shape(path)
     numbers = face_numbers(shape, [face_of(shape, n) for n in face_names])
     meshes, _ = mesh_faces(
-        occ_shape, numbers, element="quad", size=size or None, linear_deflection=deflection or None, seams=seams
-    )
+        occ_shape, numbers, element="quad", size=size or None, linear_deflection=deflection or None, seams=seams,
+        cut_edges=cut_edges)
     return meshes
 
 
+def seam_polylines(seam_links, deflection):
+    """``[(label, points (k, 3))]`` of the ``SeamEdges`` links, sampled within a tenth of ``deflection``."""
+    out = []
+    for obj, subs in seam_links:  # one per linked object
+        if obj is None:
+            raise CadError("an object of the blank's SeamEdges was deleted: edit SeamEdges")
+        for name in [subs] if isinstance(subs, str) else subs:  # one per linked edge
+            edge = obj.Shape.getElement(name)
+            if getattr(edge, "ShapeType", None) != "Edge":
+                raise CadError(f"SeamEdges: {obj.Label} {name} is not an edge")
+            if edge.Degenerated:
+                continue
+            pts = edge.discretize(Deflection=float(deflection) * SEAM_DISTANCE_FRACTION / 2)
+            out.append((f"{obj.Label} {name}", np.array([(p.x, p.y, p.z) for p in pts])))
+    return out
+
+
+def cut_user_seams(v, t, polylines, deflection):
+    """Cut the welded mesh ``(v, t)`` along the mesh edges on each seam polyline.
+
+    Returns ``(v, t, found)``: the cut mesh and, per polyline, whether any mesh edge lies on it.
+    """
+    cuts = [seam_cut_edges(v, t, [pts], float(deflection) * SEAM_DISTANCE_FRACTION) for _, pts in polylines]
+    found = [len(c) > 0 for c in cuts]
+    if any(found):
+        t, src = cut_along_edges(t, np.unique(np.concatenate(cuts), axis=0))
+        v = v[src]
+    return v, t, found
+
+
 def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seams="auto",
-                      max_elements=DEFAULT_MAX_ELEMENTS, reports=None):
+                      max_elements=DEFAULT_MAX_ELEMENTS, reports=None, seam_links=()):
     """One SurfaceMesh per linked object from a ``PropertyLinkSubList`` value.
 
     Parameters
@@ -519,6 +554,10 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
     reports : list, optional
         Receives one ``(label, report)`` per triangle mesh: how its deflection was chosen
         (``report`` of :func:`tessellate_faces`).
+    seam_links : list of (DocumentObject, tuple of str)
+        The user's seams (``SeamEdges``: edges of the part): the mesh is cut along them, found by
+        geometry on the welded tessellation (:func:`cut_user_seams`); pass ``seams="weld"`` so that
+        they are the only seams cut.
 
     Returns
     -------
@@ -528,24 +567,41 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
     """
     merged = _merged_links(links)
     meshes, sources = [], []
+    seam_found = {}
     for obj, subs in merged.values():  # one iteration per object
         label = f"{obj.Label}: {', '.join(subs)}"
         shape = getattr(obj, "Shape", None)
         if shape is None or shape.isNull():
             raise CadError(f"{obj.Label} has no shape to flatten")
         if element == "Quads":
-            quad = _quad_meshes(shape, subs, size, deflection, seams)
+            cut_edges = [int(n[4:]) for o, names in seam_links if o is obj
+                         for n in ([names] if isinstance(names, str) else names)]
+            quad = _quad_meshes(shape, subs, size, deflection, seams, cut_edges)
             meshes.extend(quad)
             sources.extend([label] * len(quad))
             continue
         if element != "Triangles":
             raise CadError(f"ElementType must be 'Triangles' or 'Quads', got {element!r}")
         report = {}
-        v, t, _ = tessellate_faces(shape, subs, deflection or None, seams, size=size or None, max_elements=max_elements,
-                                   report=report)
+        v, t, defl = tessellate_faces(shape, subs, deflection or None, seams, size=size or None,
+                                      max_elements=max_elements, report=report)
         if reports is not None:
             reports.append((label, report))
-        v, t = subdivide(v, t, size)
+        if seam_links:
+            polylines = seam_polylines(seam_links, defl)
+            v, t, found = cut_user_seams(v, t, polylines, defl)
+            seam_found.update({lab: seam_found.get(lab, False) or f for (lab, _), f in zip(polylines, found)})
+        if seams != "weld" and closed_surface(v, t):
+            # a closed selection (a whole sphere) is opened by a slit and relief cuts, which stop short
+            # of the strain limit in the needle fans of a pole: an even mesh (of ElementSize if given)
+            v, t = remesh_even(v, t, size or closed_even_size(v, t))
+            report["remeshed_even"] = int(len(t))
+        else:
+            v, t = subdivide(v, t, size)
         meshes.append(SurfaceMesh(v, t))
         sources.append(label)
+    missing = [lab for lab, f in seam_found.items() if not f]
+    if missing:
+        raise CadError(f"SeamEdges: {', '.join(missing)} is not an edge of the source faces: pick edges that "
+                       "lie on the faces being flattened")
     return meshes, sources

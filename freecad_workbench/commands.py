@@ -7,6 +7,8 @@ only plain calls: no translated text inside an f-string, no comma after a call's
 
 from __future__ import annotations
 
+import functools
+
 import FreeCAD as App
 import FreeCADGui as Gui
 
@@ -25,6 +27,16 @@ def selected_faces():
         faces = [n for n in sel.SubElementNames if n.startswith("Face")]
         if faces:
             out.append((sel.Object, faces))
+    return out
+
+
+def selected_edges():
+    """``[(obj, ("Edge1", ...)), ...]`` of the current selection (edges only): the seams of a new blank."""
+    out = []
+    for sel in Gui.Selection.getSelectionEx():  # one iteration per selected object
+        edges = tuple(n for n in sel.SubElementNames if n.startswith("Edge"))
+        if edges:
+            out.append((sel.Object, edges))
     return out
 
 
@@ -53,7 +65,8 @@ class FlattenCommand(_Command):
         "RREO_Flatten",
         "Develop the selected faces into a parametric flat blank with its Sketch.\n"
         "Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and "
-        "solver parameters in the task panel."
+        "solver parameters in the task panel. Edges selected with the faces are the seams the blank "
+        "is cut open along."
     )
 
     def IsActive(self):
@@ -71,8 +84,10 @@ class FlattenCommand(_Command):
         if not source:
             report_error(title, translate("RREO", "select one or more faces first"))
             return
+        seams = selected_edges()
+        create = functools.partial(feature.create, SeamEdges=seams) if seams else feature.create
         try:
-            FlattenTaskPanel.start_new(source, feature.create)
+            FlattenTaskPanel.start_new(source, create)
         except Exception as exc:  # shown to the user, the transaction is aborted by the panel
             report_error(title, exc)
 

@@ -33,6 +33,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import tempfile
 import time
 
@@ -191,7 +192,23 @@ def cache_key(obj, options, digest=None, group=None) -> str:
     h = hashlib.sha256()
     h.update(json.dumps(head, sort_keys=True).encode())
     h.update((digest or adapter.source_digest(obj.Source)).encode())
+    seam_links = getattr(obj, "SeamEdges", None)
+    if seam_links:  # which object's edges (the options hold their names only); none keeps older keys
+        h.update(repr(sorted((o.Name if o is not None else "", tuple(subs)) for o, subs in seam_links)).encode())
     return h.hexdigest()
+
+
+def seam_edge_names(obj):
+    """The ``EdgeN`` names of the blank's ``SeamEdges`` links, in order, each once."""
+    names = []
+    for _, subs in getattr(obj, "SeamEdges", None) or ():  # one per linked object
+        for name in [subs] if isinstance(subs, str) else subs:
+            if name and not re.fullmatch(r"Edge\d+", name):
+                raise InputError(f"SeamEdges holds {name}: a seam is an edge of the part (EdgeN), "
+                                 "not a face or a vertex")
+            if name and name not in names:
+                names.append(name)
+    return names
 
 
 def coarse_mesh_note(label, report):
@@ -239,6 +256,10 @@ class FlatBlank:
         if "Source" not in have:
             # Global: the faces may lie inside a container (FreeCAD 1.0 imports a STEP into an App::Part)
             obj.addProperty("App::PropertyLinkSubListGlobal", "Source", "Blank", "Faces to develop")
+        if "SeamEdges" not in have:
+            obj.addProperty("App::PropertyLinkSubListGlobal", "SeamEdges", "Mesh",
+                            "Edges of the part to cut the blank open along (as --seams Edge12,Edge13 on the "
+                            "command line); when any is given, these are the only seams cut, whatever Seams says")
         for p in PARAMETERS:  # one iteration per property
             if p.name not in have:
                 obj.addProperty(p.type, p.name, p.group, p.tooltip)
@@ -302,7 +323,11 @@ class FlatBlank:
     # ------------------------------------------------------------------ solve
     def options(self, obj) -> FlattenOptions:
         """The :class:`rreo_core.FlattenOptions` of the properties (validated there)."""
-        return FlattenOptions(**{f.name: prop.from_property(getattr(obj, prop.name)) for f, prop in freecad_fields()})
+        values = {f.name: prop.from_property(getattr(obj, prop.name)) for f, prop in freecad_fields()}
+        names = seam_edge_names(obj)
+        if names:  # the picked edges are the seams, as the command line's --seams Edge12,Edge13
+            values["seams"] = ",".join(names)
+        return FlattenOptions(**values)
 
     def meshes(self, obj, options=None, reports=None):
         from . import adapter
@@ -311,7 +336,8 @@ class FlatBlank:
         element = {f.name: prop for f, prop in freecad_fields()}["element"].to_property(o.element)  # "Triangles"
         return adapter.meshes_from_links(obj.Source, element=element, size=o.size or 0.0,
                                          deflection=o.linear_deflection or 0.0, seams=o.mesh_kwargs()["seams"],
-                                         max_elements=o.max_elements, reports=reports)
+                                         max_elements=o.max_elements, reports=reports,
+                                         seam_links=getattr(obj, "SeamEdges", None) or ())
 
     def _meshes_for(self, obj, options, key):
         """``(meshes, sources, notes)`` of the faces and mesh options keyed by ``key``, meshed once.

@@ -124,7 +124,11 @@ def orient(blank, direction=None):
         T = np.hstack([R @ p.transform[:, :2], (R @ p.transform[:, 2] + shift)[:, None]])
         loops = tuple(dataclasses.replace(lp, points=lp.points @ R.T + shift) for lp in p.outline.loops)
         parts.append(dataclasses.replace(p, transform=T, outline=Outline(loops)))
-    turned = dataclasses.replace(blank, parts=parts)
+    info = blank.info
+    if info.get("cuts"):  # the lips of the cuts are drawn on the turned blank: turned with it
+        info = dict(info, cuts=[dict(c, lips_2d=[(np.asarray(lip, dtype=float).reshape(-1, 2) @ R.T + shift).tolist()
+                                                 for lip in c["lips_2d"]]) for c in info["cuts"]])
+    turned = dataclasses.replace(blank, parts=parts, info=info)
     area = np.array([p.result.metrics["area_3d"] for p in parts])
     d3 = sum(a * pullback(p.mesh, p.uv, [1.0, 0.0]) for a, p in zip(area, parts))
     n = np.linalg.norm(d3)

@@ -59,6 +59,7 @@ LABELS = {
     "Side": QT_TRANSLATE_NOOP("RREO", "Side"),
     "OutlineMode": QT_TRANSLATE_NOOP("RREO", "Outline mode"),
     "OutlineTolerance": QT_TRANSLATE_NOOP("RREO", "Outline tolerance"),
+    "SeamEdges": QT_TRANSLATE_NOOP("RREO", "Seam edges"),
 }
 
 
@@ -199,7 +200,54 @@ class FlattenTaskPanel:
             lay.addRow(field_label(name), w)
             self.widgets[name] = w
             self.kinds[name] = kind
+        lay.addRow(field_label("SeamEdges"), self._seam_row())
         self.show_metrics()
+
+    def _seam_row(self):
+        """The picked seam edges, a button that takes the edges selected in the 3D view and one that
+        clears them (the ``SeamEdges`` links)."""
+        row = QtGui.QWidget()
+        box = QtGui.QHBoxLayout(row)
+        box.setContentsMargins(0, 0, 0, 0)
+        self.seam_label = QtGui.QLabel()
+        self.seam_label.setWordWrap(True)
+        self.seam_label.setToolTip(self.obj.getDocumentationOfProperty("SeamEdges"))
+        self.seam_pick = QtGui.QPushButton(translate("RREO", "Use selected edges"))
+        self.seam_pick.setToolTip(translate("RREO", "Select edges of the part in the 3D view (Ctrl+click for "
+                                                    "several), then press this: the blank is cut open along them"))
+        self.seam_pick.clicked.connect(self.pick_seam_edges)
+        self.seam_clear = QtGui.QPushButton(translate("RREO", "Clear"))
+        self.seam_clear.clicked.connect(self.clear_seam_edges)
+        box.addWidget(self.seam_label, 1)
+        box.addWidget(self.seam_pick)
+        box.addWidget(self.seam_clear)
+        self._show_seam_edges()
+        return row
+
+    def _show_seam_edges(self):
+        links = list(self.obj.SeamEdges)
+        text = "; ".join(f"{o.Label}: {', '.join([s] if isinstance(s, str) else s)}" for o, s in links if o is not None)
+        self.seam_label.setText(text or translate("RREO", "none (the Seams rule)"))
+        self.seam_clear.setEnabled(bool(links))
+
+    def pick_seam_edges(self):
+        """Set ``SeamEdges`` to the edges selected in the 3D view; True when there were any."""
+        picked = []
+        for sel in Gui.Selection.getSelectionEx():  # one per selected object, as the faces are picked
+            names = tuple(n for n in sel.SubElementNames if n.startswith("Edge"))
+            if names:
+                picked.append((sel.Object, names))
+        if not picked:
+            self.warnings.setText(translate("RREO", "Select one or more edges of the part in the 3D view first."))
+            self.warnings.setVisible(True)
+            return False
+        self.obj.SeamEdges = picked
+        self._show_seam_edges()
+        return True
+
+    def clear_seam_edges(self):
+        self.obj.SeamEdges = []
+        self._show_seam_edges()
 
     def field(self, name):
         """The value of the field of property ``name``."""

@@ -72,7 +72,7 @@ def freecadcmd():
 
 def test_headless_suite_in_freecadcmd(freecadcmd, tmp_path):
     result = tmp_path / "result.txt"
-    env = _env(RREO_FC_RESULT=str(result), RREO_FC_TESTS="test_headless,test_marks_fc", RREO_FC_HOME=str(tmp_path))
+    env = _env(RREO_FC_RESULT=str(result), RREO_FC_TESTS="test_headless,test_marks_fc,test_cuts_fc", RREO_FC_HOME=str(tmp_path))
     proc = subprocess.run(
         [freecadcmd, os.path.join(HERE, "run_tests.py")], env=env, capture_output=True, text=True, timeout=600
     )
@@ -106,3 +106,8 @@ def test_gui_one_solve_per_change_under_xvfb(freecadcmd, tmp_path):
     solves = _gui("gui_solves.py", tmp_path)["solves"]
     changes = {"Flatten (preview)", "edit, change PoissonRatio, OK"}
     assert solves == {k: (1 if k in changes else 0) for k in solves} and len(solves) == 7, solves
+
+
+def test_gui_cuts_a_sphere_under_max_strain_and_a_wall_at_a_picked_edge_under_xvfb(freecadcmd, tmp_path):
+    report = _gui("gui_cuts.py", tmp_path)
+    assert report["sphere"]["stop"] == "reached" and report["sphere"]["cuts"] >= 5, report["sphere"]

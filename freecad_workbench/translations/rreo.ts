@@ -163,6 +163,30 @@
         <source>Cut time limit</source>
         <translation type="unfinished"></translation>
     </message>
+    <message>
+        <source>Seam edges</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <source>Use selected edges</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <source>Select edges of the part in the 3D view (Ctrl+click for several), then press this: the blank is cut open along them</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <source>Clear</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <source>none (the Seams rule)</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <source>Select one or more edges of the part in the 3D view first.</source>
+        <translation type="unfinished"></translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>
@@ -183,7 +207,7 @@
     </message>
     <message>
         <source>Develop the selected faces into a parametric flat blank with its Sketch.
-Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and solver parameters in the task panel.</source>
+Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and solver parameters in the task panel. Edges selected with the faces are the seams the blank is cut open along.</source>
         <translation type="unfinished"></translation>
     </message>
 </context>

@@ -163,6 +163,30 @@
         <source>Cut time limit</source>
         <translation>Zeitlimit der Schnitte</translation>
     </message>
+    <message>
+        <source>Seam edges</source>
+        <translation>Nahtkanten</translation>
+    </message>
+    <message>
+        <source>Use selected edges</source>
+        <translation>Ausgewählte Kanten verwenden</translation>
+    </message>
+    <message>
+        <source>Select edges of the part in the 3D view (Ctrl+click for several), then press this: the blank is cut open along them</source>
+        <translation>Kanten des Teils in der 3D-Ansicht auswählen (Strg+Klick für mehrere), dann hier klicken: der Zuschnitt wird an ihnen aufgeschnitten</translation>
+    </message>
+    <message>
+        <source>Clear</source>
+        <translation>Leeren</translation>
+    </message>
+    <message>
+        <source>none (the Seams rule)</source>
+        <translation>keine (die Regel von Seams)</translation>
+    </message>
+    <message>
+        <source>Select one or more edges of the part in the 3D view first.</source>
+        <translation>Zuerst eine oder mehrere Kanten des Teils in der 3D-Ansicht auswählen.</translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>
@@ -183,9 +207,9 @@
     </message>
     <message>
         <source>Develop the selected faces into a parametric flat blank with its Sketch.
-Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and solver parameters in the task panel.</source>
+Select one or more faces (Ctrl+click, several objects are fine), then set the mesh and solver parameters in the task panel. Edges selected with the faces are the seams the blank is cut open along.</source>
         <translation>Die ausgewählten Flächen zu einem parametrischen flachen Zuschnitt mit seiner Skizze abwickeln.
-Eine oder mehrere Flächen auswählen (Strg+Klick, auch aus mehreren Objekten), dann die Netz- und Löserparameter in der Aufgabenansicht einstellen.</translation>
+Eine oder mehrere Flächen auswählen (Strg+Klick, auch aus mehreren Objekten), dann die Netz- und Löserparameter in der Aufgabenansicht einstellen. Mit den Flächen ausgewählte Kanten sind die Nähte, an denen der Zuschnitt aufgeschnitten wird.</translation>
     </message>
 </context>
 <context>

@@ -33,6 +33,7 @@ from ..blank import develop
 from ..errors import CadError, ClosedSurfaceError, QualityError
 from ..options import SEAM_BREP_PATTERN
 from ..mesh import SurfaceMesh
+from ..remesh import closed_even_size
 from ..repair import remove_degenerate
 from ..memory import check_memory, mesh_bytes, solve_bytes
 from ..meshcheck import mesh_defects
@@ -345,8 +346,9 @@ def _even_size_if_closed(vertices, triangles, seams, cut_edges):
     narrow towards them.  A closed selection is opened by a slit and relief cuts, and a dart
     tip in such a row concentrates the strain in the few small elements around it, so the
     loop stops short of the limit where an even mesh of alike triangles meets it.  The size
-    keeps the element count: an equilateral triangle of the mean area.  Without gmsh (an
-    optional dependency) OCC's mesh is kept.
+    keeps the element count, at most :data:`rreo_core.remesh.CLOSED_MAX_ELEMENTS`
+    (:func:`rreo_core.remesh.closed_even_size`).  Without gmsh (an optional dependency) OCC's
+    mesh is kept.
     """
     import importlib.util
 
@@ -355,8 +357,7 @@ def _even_size_if_closed(vertices, triangles, seams, cut_edges):
     m = SurfaceMesh(vertices, triangles)
     if len(m.boundary_halfedges()) or not m.used_vertices.all():
         return None
-    mean = m.area() / len(triangles)
-    return float(np.sqrt(4.0 * mean / np.sqrt(3.0)))
+    return closed_even_size(vertices, triangles)
 
 
 def _occ_deflection(tessellate, faces, lin, ang, given, max_elements, diagonal):
