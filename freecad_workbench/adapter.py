@@ -595,7 +595,8 @@ def meshes_from_links(links, element="Triangles", size=0.0, deflection=0.0, seam
             # a closed selection (a whole sphere) is opened by a slit and relief cuts, which stop short
             # of the strain limit in the needle fans of a pole: an even mesh (of ElementSize if given)
             v, t = remesh_even(v, t, size or closed_even_size(v, t))
-            report["remeshed_even"] = int(len(t))
+            # the even mesh, not the capped tessellation, is what is developed: no note on the cap
+            report.update(rule="closed, meshed again evenly", remeshed_even=int(len(t)))
         else:
             v, t = subdivide(v, t, size)
         meshes.append(SurfaceMesh(v, t))

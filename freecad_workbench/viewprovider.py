@@ -175,7 +175,8 @@ class ViewProviderFlatBlank:
             mat.diffuseColor.setValues(0, len(c), [list(x) for x in c])
             mat.emissiveColor.setValues(0, len(c), [list(x) for x in c])  # seen unlit, from any side
             bind = coin.SoMaterialBinding()
-            bind.value = coin.SoMaterialBinding.PER_PART if n is not None else coin.SoMaterialBinding.PER_VERTEX
+            # a line set's "face" is one polyline (its "part" is one segment): one colour per mark
+            bind.value = coin.SoMaterialBinding.PER_FACE if n is not None else coin.SoMaterialBinding.PER_VERTEX
             if n is not None:
                 shape.numVertices.setValues(0, len(n), [int(k) for k in n])
             for node in (coords, mat, bind, shape):
