@@ -257,7 +257,7 @@ class FlatBlank:
             # Global: the faces may lie inside a container (FreeCAD 1.0 imports a STEP into an App::Part)
             obj.addProperty("App::PropertyLinkSubListGlobal", "Source", "Blank", "Faces to develop")
         if "SeamEdges" not in have:
-            obj.addProperty("App::PropertyLinkSubListGlobal", "SeamEdges", "Mesh",
+            obj.addProperty("App::PropertyLinkSubListGlobal", "SeamEdges", "Seams",
                             "Edges of the part to cut the blank open along (as --seams Edge12,Edge13 on the "
                             "command line); when any is given, these are the only seams cut, whatever Seams says")
         for p in PARAMETERS:  # one iteration per property
