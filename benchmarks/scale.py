@@ -9,7 +9,11 @@ method once on that mesh; every other round in the reverse order, ABBA), so a bu
 slows both sides of a ratio alike; the ratios are per round, reported as the median and
 the min-max spread over the rounds.  ``--compare-steps`` adds every install twice more, with
 the step solved by a factorisation of K where the install would use conjugate gradients
-(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``).
+(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``);
+``--compare-refresh`` adds every install with a refreshed K always factorised
+(``NAME/refactor``: ``solver.REFRESH_MIN_VERTICES`` off), and a table of how far each
+variant's blank is from its install's own (largest vertex distance after the best rigid
+alignment, in part sizes).  ``--nu`` sets Poisson's ratio of every rreo run.
 
 Methods:
 
@@ -73,6 +77,8 @@ REAL_MESHES = {
     "machina-gmsh": ("machina-labs__application_engineer_hw_2.stp", [1], dict(size=4.0)),
     "pro20359-occ": ("occt-testdata__PRO20359-L12.igs", None, dict(linear_deflection=0.02)),
     "nose-f1-gmsh": ("ansys-example-data__race_car_nose.stp", [1], dict(size=4.0)),
+    "nose-f9-occ": ("ansys-example-data__race_car_nose.stp", [9], {}),
+    "nose-f9-gmsh": ("ansys-example-data__race_car_nose.stp", [9], dict(size=3.0)),
     "deck-inp": ("ansys-example-data__class40_deck_DECK.inp", None, None),
     "face-obj": ("libigl__face.obj", None, None),
 }
@@ -213,7 +219,7 @@ def converged_arap(mesh):
     return uv, it
 
 
-def _rreo_with_floor(mesh, step=None):
+def _rreo_with_floor(mesh, step=None, nu=0.3):
     """One flatten, timed, then the floor: one factorisation of its first K and as many solves.
 
     ``step``: ``"direct"`` solves the step by a factorisation of K also where the install
@@ -227,6 +233,8 @@ def _rreo_with_floor(mesh, step=None):
         solver.PCG_MIN_VERTICES = 10 ** 12
     elif step == "cg":
         solver.PCG_MIN_VERTICES = 0
+    elif step == "refactor":
+        solver.REFRESH_MIN_VERTICES = 10 ** 12
     first = {}
     real, real_factor = linalg.factorize_spd, solver._Solver.factor
     pcg_step = getattr(solver, "_PCGStep", None)
@@ -255,7 +263,7 @@ def _rreo_with_floor(mesh, step=None):
         pcg_step.__init__ = pcg_init
     try:
         t = time.perf_counter()
-        r = flatten(mesh)
+        r = flatten(mesh, nu=nu)
         dt = time.perf_counter() - t
     finally:
         linalg.factorize_spd, solver._Solver.factor = real, real_factor
@@ -271,7 +279,8 @@ def _rreo_with_floor(mesh, step=None):
         floor, floor_cpu = time.perf_counter() - t, time.process_time() - c
     info = dict(iterations=int(r.iterations), factorizations=int(r.factorizations), converged=bool(r.converged),
                 stop_reason=r.stop_reason, init=r.options.get("init"), backend=linalg.backend_name(), floor_s=floor,
-                cg_iterations=(r.options.get("pcg") or {}).get("iterations", 0),
+                cg_iterations=(r.options.get("pcg") or {}).get("iterations", 0)
+                + (r.options.get("refresh") or {}).get("iterations", 0),
                 floor_cpu_s=floor_cpu,
                 timings={k: float(v) for k, v in r.timings.items()})
     return r.uv, dt, info
@@ -282,8 +291,10 @@ def child(spec: dict) -> dict:
     mesh = load_mesh(spec["mesh"])
     c = time.process_time()
     if spec["method"] == "rreo":
-        uv, dt, info = _rreo_with_floor(mesh, step=spec.get("step"))
+        uv, dt, info = _rreo_with_floor(mesh, step=spec.get("step"), nu=spec.get("nu", 0.3))
         cpu = time.process_time() - c - (info["floor_cpu_s"] or 0.0)
+        if spec.get("uv_out"):
+            np.save(spec["uv_out"], uv)
     else:
         t = time.perf_counter()
         uv, it = converged_arap(mesh)
@@ -361,6 +372,25 @@ def report(rows: list, installs: list, args) -> str:
     return "\n".join(txt)
 
 
+def blank_differences(rows, variants) -> str:
+    """Markdown: per mesh, how far each variant's blank (first round) is from its install's own."""
+    import surfaces
+
+    table = []
+    for row in rows:
+        for name, _, step in variants:
+            base = name.split("/")[0]
+            if step is None or not row["uv"].get(name) or not row["uv"].get(base):
+                continue
+            a, b = np.load(row["uv"][name]), np.load(row["uv"][base])
+            err, _ = surfaces.procrustes_error(a, b)
+            size = float(np.sqrt(load_mesh(row["path"]).area()))
+            table.append([row["mesh"], name, f"{err / size:.1e}"])
+    if not table:
+        return ""
+    return "\n" + B.md_table(["mesh", "variant", "blank difference to the install's own, / part size"], table)
+
+
 def build_meshes(args, tmp):
     """(label, elements text, npz path) of every mesh of the run, built in this process."""
     out = []
@@ -404,6 +434,9 @@ def main(argv=None):
     p.add_argument("--compare-steps", action="store_true",
                    help="also run every install with the step solved by a factorisation of K (NAME/direct) "
                         "and by conjugate gradients on every size (NAME/cg)")
+    p.add_argument("--compare-refresh", action="store_true",
+                   help="also run every install with a refreshed K always factorised (NAME/refactor)")
+    p.add_argument("--nu", type=float, default=0.3, help="Poisson's ratio of the rreo runs (default 0.3)")
     p.add_argument("--quick", action="store_true", help="--sizes 1e4 --repeat 1 --real '' --no-renumbered")
     p.add_argument("--json-out", metavar="FILE", help="also write the raw results as JSON")
     p.add_argument("--md-out", metavar="FILE", help="also write the table after every mesh")
@@ -417,12 +450,15 @@ def main(argv=None):
     variants = [(name, py, None) for name, py in installs]
     if a.compare_steps:
         variants += [(f"{name}/{step}", py, step) for name, py in installs for step in ("direct", "cg")]
+    if a.compare_refresh:
+        variants += [(f"{name}/refactor", py, "refactor") for name, py in installs]
     t0 = time.perf_counter()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         meshes = build_meshes(a, tmp)
         for label, el, path in meshes:
-            row = dict(mesh=label, elements=el, runs={name: [] for name, _, _ in variants} | {"arap": []})
+            row = dict(mesh=label, elements=el, path=path, uv={},
+                       runs={name: [] for name, _, _ in variants} | {"arap": []})
             for rnd in range(a.repeat):
                 # ABBA: every other round runs the methods in the reverse order, so a load that
                 # rises or falls during a round does not favour one side
@@ -434,17 +470,23 @@ def main(argv=None):
                         B.log(f"{label} round {rnd + 1} ARAP: {r.get('error') or B.fmt_time(r['time_s'])}")
                         continue
                     name, py, step = v
-                    r = run_child(py, dict(mesh=path, method="rreo", isolated=py != sys.executable, step=step))
+                    uv_out = os.path.join(tmp, f"uv{len(rows)}_{len(row['uv'])}.npy") if rnd == 0 else None
+                    r = run_child(py, dict(mesh=path, method="rreo", isolated=py != sys.executable, step=step,
+                                           nu=a.nu, uv_out=uv_out))
+                    if uv_out and "error" not in r:
+                        row["uv"][name] = uv_out
                     row["runs"][name].append(r)
                     B.log(f"{label} round {rnd + 1} rreo {name}: {r.get('error') or B.fmt_time(r['time_s'])}")
             rows.append(row)
             if a.md_out:  # the table so far: a long run shows its rows as they come
                 with open(a.md_out, "w") as fh:
                     fh.write(report(rows, [n for n, _, _ in variants], a) + "\n")
+        diffs = blank_differences(rows, variants)  # while the blanks' files exist
     if a.json_out:
         with open(a.json_out, "w") as fh:
             json.dump(rows, fh, indent=1)
     print(report(rows, [n for n, _, _ in variants], a))
+    print(diffs)
     B.log(f"scale.py took {time.perf_counter() - t0:.0f} s")
     return 0
 

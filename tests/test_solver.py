@@ -450,3 +450,63 @@ def test_conjugate_gradient_steps_reach_the_direct_solves_blank(monkeypatch, nu)
     assert f.converged and f.options["pcg"]["fallbacks"] >= 1
     err, _ = procrustes_error(f.uv, ref.uv)
     assert err < 1e-7 * 140
+
+
+def _refresh(monkeypatch, on, **constants):
+    """Refreshed K solved with the held factor (``on``) or always factorised, on every size."""
+    from rreo_core import solver
+
+    monkeypatch.setattr(solver, "ND_MIN_VERTICES", 0)
+    monkeypatch.setattr(solver, "REFRESH_MIN_VERTICES", 0 if on else 10**12)
+    for name, value in constants.items():
+        monkeypatch.setattr(solver, name, value)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_refreshed_stiffness_preconditioned_by_the_held_factor_keeps_the_blank(monkeypatch, kind):
+    """At nu = 0.9 the fast policy refreshes K once the steps slow down: solved by CG with the
+    factor already held, the run needs one factorisation fewer and reaches the same blank."""
+    mesh = saddle(kind, n=12)
+    _refresh(monkeypatch, on=False)
+    ref = flatten(mesh, nu=0.9)
+    assert "refresh" not in ref.options and ref.factorizations >= 2
+    _refresh(monkeypatch, on=True)
+    r = flatten(mesh, nu=0.9)
+    assert r.converged and r.options["refresh"]["refreshes"] >= 1
+    assert r.options["refresh"]["iterations"] >= r.options["refresh"]["solves"] >= 1
+    assert r.factorizations < ref.factorizations
+    err, _ = procrustes_error(r.uv, ref.uv)
+    assert err < 1e-7 * 100
+    assert abs(r.metrics["d_area"] - ref.metrics["d_area"]) < 1e-9  # D_area is 1e-6 to 1e-3 here
+
+
+@pytest.mark.parametrize("limits", [dict(REFRESH_MAX_ITER=1), dict(REFRESH_BUDGET=0)])
+def test_a_refreshed_stiffness_that_cg_cannot_afford_is_factorised(monkeypatch, limits):
+    """CG too slow (one iteration allowed) or over budget: the refreshed K is factorised at
+    its first solve, so the run makes the factorisations of the plain policy, same blank."""
+    mesh = saddle("mixed", n=12)
+    _refresh(monkeypatch, on=False)
+    ref = flatten(mesh, nu=0.9)
+    _refresh(monkeypatch, on=True, **limits)
+    r = flatten(mesh, nu=0.9)
+    assert r.converged and r.options["refresh"]["fallbacks"] == r.options["refresh"]["refreshes"] >= 1
+    assert r.factorizations == ref.factorizations
+    err, _ = procrustes_error(r.uv, ref.uv)
+    assert err < 1e-7 * 100
+
+
+def test_a_refreshed_stiffness_keeps_the_scalar_part_factor_on_the_cg_step(monkeypatch):
+    """The plain install's CG step: a refreshed K is preconditioned by the scalar part
+    factorised for the first K, so the whole run factorises once, to the same blank."""
+    mesh = spherical_cap(n=40)
+    monkeypatch.setenv("RREO_SOLVER", "superlu")
+    _refresh(monkeypatch, on=False)
+    ref = flatten(mesh, nu=0.9)
+    assert ref.factorizations >= 2
+    _force_pcg(monkeypatch)
+    _refresh(monkeypatch, on=True)
+    r = flatten(mesh, nu=0.9)
+    assert r.converged and r.options["refresh"]["refreshes"] >= 1 and r.options["pcg"]["fallbacks"] == 0
+    assert r.factorizations == 1
+    err, _ = procrustes_error(r.uv, ref.uv)
+    assert err < 1e-7 * 140
