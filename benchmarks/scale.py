@@ -9,11 +9,9 @@ method once on that mesh; every other round in the reverse order, ABBA), so a bu
 slows both sides of a ratio alike; the ratios are per round, reported as the median and
 the min-max spread over the rounds.  ``--compare-steps`` adds every install twice more, with
 the step solved by a factorisation of K where the install would use conjugate gradients
-(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``);
-``--compare-refresh`` adds every install with a refreshed K always factorised
-(``NAME/refactor``: ``solver.REFRESH_MIN_VERTICES`` off), and a table of how far each
-variant's blank is from its install's own (largest vertex distance after the best rigid
-alignment, in part sizes).  ``--nu`` sets Poisson's ratio of every rreo run.
+(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``), and a table of how
+far each variant's blank is from its install's own (largest vertex distance after the best
+rigid alignment, in part sizes).  ``--nu`` sets Poisson's ratio of every rreo run.
 
 Methods:
 
@@ -80,6 +78,7 @@ REAL_MESHES = {
     "nose-f9-occ": ("ansys-example-data__race_car_nose.stp", [9], {}),
     "nose-f9-gmsh": ("ansys-example-data__race_car_nose.stp", [9], dict(size=3.0)),
     "deck-inp": ("ansys-example-data__class40_deck_DECK.inp", None, None),
+    "roof-nas": ("cosmic-nastran__t01331a_scordelis_lo_roof.nas", None, None),
     "face-obj": ("libigl__face.obj", None, None),
 }
 
@@ -233,8 +232,6 @@ def _rreo_with_floor(mesh, step=None, nu=0.3):
         solver.PCG_MIN_VERTICES = 10 ** 12
     elif step == "cg":
         solver.PCG_MIN_VERTICES = 0
-    elif step == "refactor":
-        solver.REFRESH_MIN_VERTICES = 10 ** 12
     first = {}
     real, real_factor = linalg.factorize_spd, solver._Solver.factor
     pcg_step = getattr(solver, "_PCGStep", None)
@@ -279,8 +276,7 @@ def _rreo_with_floor(mesh, step=None, nu=0.3):
         floor, floor_cpu = time.perf_counter() - t, time.process_time() - c
     info = dict(iterations=int(r.iterations), factorizations=int(r.factorizations), converged=bool(r.converged),
                 stop_reason=r.stop_reason, init=r.options.get("init"), backend=linalg.backend_name(), floor_s=floor,
-                cg_iterations=(r.options.get("pcg") or {}).get("iterations", 0)
-                + (r.options.get("refresh") or {}).get("iterations", 0),
+                cg_iterations=(r.options.get("pcg") or {}).get("iterations", 0),
                 floor_cpu_s=floor_cpu,
                 timings={k: float(v) for k, v in r.timings.items()})
     return r.uv, dt, info
@@ -344,7 +340,7 @@ def report(rows: list, installs: list, args) -> str:
             ok = [r for r in runs if "error" not in r]
             if not ok:
                 table.append([row["mesh"], row["elements"], name, "failed: " + runs[0].get("error", "?")]
-                             + ["-"] * 8)
+                             + ["-"] * 9)
                 continue
             info = ok[0]["info"]
             # per round: ARAP time / rreo time (the rounds interleave both sides)
@@ -353,19 +349,24 @@ def report(rows: list, installs: list, args) -> str:
             cpu_ratios = [a["cpu_s"] / r["cpu_s"] for a, r in zip(row["runs"]["arap"], runs)
                           if "error" not in a and "error" not in r]
             floor = [r["time_s"] / r["info"]["floor_s"] for r in ok if r["info"].get("floor_s")]
+            # the best speed-up the run's direct method could reach: ARAP against the floor alone
+            arap_floor = [a["cpu_s"] / r["info"]["floor_cpu_s"] for a, r in zip(row["runs"]["arap"], runs)
+                          if "error" not in a and "error" not in r and r["info"].get("floor_cpu_s")]
             cg = f", {info['cg_iterations']} CG" if info.get("cg_iterations") else ""
             it = f"{info['iterations']} ({info['factorizations']} fact.{cg})" + ("" if info["converged"] else f" {info['stop_reason']}")
             d_ratio = f"{ok[0]['d_area'] / arap[0]['d_area']:.3f}" if arap and arap[0]["d_area"] > 0 else "-"
             flips = f"{ok[0]['flipped']} / {arap[0]['flipped'] if arap else '-'}"
             table.append([row["mesh"], row["elements"], f"{name} ({info['backend']})", it, str(a_it),
-                          _spread(ratios) + "x", _spread(cpu_ratios) + "x", d_ratio, flips, _spread(floor, "{:.2f}") + "x", info["init"]])
+                          _spread(ratios) + "x", _spread(cpu_ratios) + "x", d_ratio, flips, _spread(floor, "{:.2f}") + "x",
+                          _spread(arap_floor) + "x", info["init"]])
     head = ["mesh", "elements", "install (backend)", "rreo iterations", "ARAP iterations",
             "speed-up vs converged ARAP, wall (median, min-max)", "same, process CPU time", "D_area / ARAP", "flips rreo / ARAP",
-            "rreo / floor", "init"]
+            "rreo / floor", "ARAP / floor, CPU", "init"]
     txt = [f"{args.repeat} round(s) per mesh, each method in a fresh subprocess, interleaved; ratios per round "
            f"(median, min-max). ARAP: libigl, LSCM start, chunks of {ARAP_CHUNK} iterations until the largest "
            f"vertex move < {ARAP_MOVE_TOL:g} sqrt(area), at most {ARAP_MAX_ITER}. Floor: one factorisation of the "
-           f"run's K + as many solves as it made, same child. Targets: >= 2x at 1e4, >= 3x at 1e5 and 2.5e5, "
+           f"run's K + as many solves as it made, same child ('ARAP / floor': the speed-up a run that "
+           f"took only its floor would have). Targets: >= 2x at 1e4, >= 3x at 1e5 and 2.5e5, "
            f"D_area <= 0.6x ARAP, no flips, rreo / floor <= 2. Process CPU time (all threads) is the "
            f"steadier measure on a shared machine; wall time is what a user waits.\n",
            B.md_table(head, table)]
@@ -434,8 +435,6 @@ def main(argv=None):
     p.add_argument("--compare-steps", action="store_true",
                    help="also run every install with the step solved by a factorisation of K (NAME/direct) "
                         "and by conjugate gradients on every size (NAME/cg)")
-    p.add_argument("--compare-refresh", action="store_true",
-                   help="also run every install with a refreshed K always factorised (NAME/refactor)")
     p.add_argument("--nu", type=float, default=0.3, help="Poisson's ratio of the rreo runs (default 0.3)")
     p.add_argument("--quick", action="store_true", help="--sizes 1e4 --repeat 1 --real '' --no-renumbered")
     p.add_argument("--json-out", metavar="FILE", help="also write the raw results as JSON")
@@ -450,8 +449,6 @@ def main(argv=None):
     variants = [(name, py, None) for name, py in installs]
     if a.compare_steps:
         variants += [(f"{name}/{step}", py, step) for name, py in installs for step in ("direct", "cg")]
-    if a.compare_refresh:
-        variants += [(f"{name}/refactor", py, "refactor") for name, py in installs]
     t0 = time.perf_counter()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -132,7 +132,6 @@ class Policy:
         self.mode = mode
         self.fast_on = "registered" if nu < FAST_REGISTERED_MAX_NU else "current"
         self.accelerate_below = max(ANDERSON_START * h_rel, ANDERSON_START_SIZE)
-        self.linear_below = self.accelerate_below
         self.anderson = Anderson(ANDERSON_MEMORY)
         self.factorizations = 0
         self.retreats = 0
@@ -152,13 +151,6 @@ class Policy:
         if not self.stale:
             return None
         return "current" if self.fresh else self.fast_on
-
-    @property
-    def settled(self) -> bool:
-        """Whether a K refreshed now is close to the last one factorised (fast mode, the best
-        step so far below the acceleration threshold: the elements no longer rotate much),
-        so that the solver may precondition it by that factor instead of factorising it."""
-        return self.mode == "fast" and self.best_step < self.linear_below
 
     def factorised(self):
         """Record a new factor of K (on the geometry :meth:`stiffness` returned)."""

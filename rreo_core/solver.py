@@ -85,23 +85,6 @@ PCG_MAX_ITER = 40
 #: The deflation space keeps this many earlier solutions of the same K (successive RR/EO
 #: steps are close to their span once the iteration contracts).
 PCG_RECYCLE = 3
-#: In the fast mode, from this many vertices on, a K the policy refreshes (the steps of the
-#: kept one contract too slowly, or one grew) is not factorised: its steps are solved by
-#: conjugate gradients preconditioned by the factor already held (of an earlier K, or its
-#: scalar part), pinned the same way.  On real faces at high nu the policy refreshes K every
-#: few iterations while the elements still rotate, and a nearby K is a far better
-#: preconditioner than a kept K is an approximation of the new one (benchmarks/RESULTS.md,
-#: issue 17, lever 1).  Below this size a factorisation costs a few solves anyway.
-REFRESH_MIN_VERTICES = 5_000
-#: ... to this relative residual (preconditioner norm), as PCG_RTOL ...
-REFRESH_RTOL = 1e-2
-#: ... in at most this many iterations per solve, and this many over all the solves of one
-#: refreshed K (the policy may keep it for several steps): then that K is factorised, and
-#: its factor preconditions the next refreshes.  A factorisation costs some 15-30
-#: preconditioned iterations at 1e5 elements (CHOLMOD-SuperLU), so a K that needs more is
-#: cheaper factorised.
-REFRESH_MAX_ITER = 12
-REFRESH_BUDGET = 15
 #: The local step runs in one thread per core (at most MAX_THREADS, RREO_THREADS in the
 #: environment overrides) when every thread gets at least this many elements of a block.
 THREAD_MIN_ELEMENTS = 20_000
@@ -329,9 +312,6 @@ class _Solver:
         self.pool = None  # a thread pool while a large run lasts (_flatten_connected)
         self.pcg = linalg.backend_name() == "superlu" and self.n >= PCG_MIN_VERTICES and nu < PCG_MAX_NU
         self.pcg_stats = dict(iterations=0, solves=0, fallbacks=0)
-        self.held = None  # the step of the last K factorised (its factor preconditions refreshed Ks)
-        self.factorizations = 0  # numeric factorisations of K (or of its scalar part)
-        self.refresh_stats = dict(refreshes=0, iterations=0, solves=0, fallbacks=0)
 
     def forces(self, P, with_stiffness=False, stiffness_on="current"):
         """Registration + element forces with the current stiffness (eq. 1-7).
@@ -473,15 +453,11 @@ class _Solver:
         self.timings["solve"] += time.perf_counter() - t
         return _remove_rigid(q, P)
 
-    def factor(self, ks, pins, P, reuse=False):
-        """Assemble, pin and factorise K; return ``(solve(rhs) in vertex order, pins)``.
+    def factor(self, ks, pins, P):
+        """Assemble, pin and factorise K; return ``solve(rhs)`` in vertex order.
 
-        With ``reuse`` (the fast policy) on a mesh of at least REFRESH_MIN_VERTICES, a K
-        after the first is not factorised: it keeps the pins of the factor held and is
-        solved by conjugate gradients preconditioned by that factor (:class:`_RefreshedStep`),
-        so the pins returned are the held ones.  Consumes ``ks`` (the list is emptied once K
-        is assembled): the element matrices are freed before the factor is allocated, so
-        the two never take memory at the same time.
+        Consumes ``ks`` (the list is emptied once K is assembled): the element matrices are
+        freed before the factor is allocated, so the two never take memory at the same time.
         """
         if self.asm is None:
             self._build_assembler(P)
@@ -490,96 +466,20 @@ class _Solver:
         ks.clear()
         t1 = time.perf_counter()
         self.timings["assembly"] += t1 - t
-        inv = self.inv
-        held = self.held if reuse and inv is not None and self.n >= REFRESH_MIN_VERTICES else None
-        if held is not None:
-            pins = held.pins
         # K is ours (freshly assembled): rotate node b's frame and pin in place, no copies
-        S = krylov.scalar_part(K) if self.pcg and inv is not None and held is None else None
+        inv = self.inv
+        S = krylov.scalar_part(K) if self.pcg and inv is not None else None
         K = linalg.pin(pins.transform_matrix(K, inplace=True, node_map=inv),
                        pins.node_dofs(inv), inplace=True)
-        if held is not None:
-            f = held.renew(K, P)
-            self.refresh_stats["refreshes"] += 1
-        elif S is not None:
-            f = _PCGStep(K, linalg.pin(S, [int(inv[pins.a])], inplace=True), pins, inv, P, self)
-            self.factorizations += 1
+        if S is not None:
+            f = _PCGStep(K, linalg.pin(S, [int(inv[pins.a])], inplace=True), pins, inv, P, self.pcg_stats)
         else:
-            f = _DirectStep(K, linalg.factorize_spd(K, ordering="amd" if inv is None else "natural"), pins, self)
-            self.factorizations += 1
-        if held is None:
-            self.held = f
+            f = linalg.factorize_spd(K, ordering="amd" if inv is None else "natural")
         self.timings["factorization"] += time.perf_counter() - t1
         if inv is None:
-            return f, pins
+            return f
         perm = self.perm
-        return (lambda b: np.asarray(f(b.reshape(-1, 2)[perm].ravel())).reshape(-1, 2)[inv].ravel()), pins
-
-    def factorise_directly(self, K, pins):
-        """Factorise the pinned ``K`` (node order) where conjugate gradients were too slow; its
-        step becomes the held one.  Returns ``solve``."""
-        t = time.perf_counter()
-        step = _DirectStep(K, linalg.factorize_spd(K, ordering="natural"), pins, self)
-        self.held = step
-        self.factorizations += 1
-        self.timings["factorization"] += time.perf_counter() - t
-        self.timings["solve"] -= time.perf_counter() - t  # inside a step's solve: not solve time
-        return step.factor
-
-
-class _DirectStep:
-    """``solve(rhs)`` of a factorised pinned K (node order); ``renew`` solves a later K with
-    this factor as the preconditioner."""
-
-    def __init__(self, K, factor, pins, owner):
-        self.K, self.factor, self.pins, self.owner = K, factor, pins, owner
-
-    def __call__(self, b):
-        return self.factor(b)
-
-    def renew(self, K, P):
-        return _RefreshedStep(K, self.factor, self.pins, self.owner)
-
-
-class _RefreshedStep:
-    """``solve(rhs)`` of a refreshed pinned K by conjugate gradients preconditioned by the
-    factor of an earlier K with the same pins (:data:`REFRESH_MIN_VERTICES`).
-
-    Deflated by the last PCG_RECYCLE solutions of this K.  A solve that does not converge
-    in REFRESH_MAX_ITER iterations, or once this K has taken REFRESH_BUDGET iterations,
-    factorises it (``owner.factorise_directly``); that factor then serves its remaining
-    solves and preconditions the next refreshes.
-    """
-
-    def __init__(self, K, precond, pins, owner):
-        self.K, self.precond, self.pins, self.owner = K, precond, pins, owner
-        self.W, self.AW = [], []
-        self.direct = None
-        self.spent = 0  # CG iterations on this K so far
-
-    def __call__(self, b):
-        if self.direct is not None:
-            return self.direct(b)
-        stats = self.owner.refresh_stats
-        ok = False
-        if self.spent < REFRESH_BUDGET:
-            x, its, ok = krylov.pcg(self.K.dot, lambda r: np.asarray(self.precond(r)).ravel(), b, REFRESH_RTOL,
-                                    REFRESH_MAX_ITER, W=self.W, AW=self.AW)
-            self.spent += its
-            stats["iterations"] += its
-            stats["solves"] += 1
-        if not ok:  # the held factor is too far from this K, or it is kept long: factorise it
-            log.info("the refreshed K took %d CG iterations: factorising it", self.spent)
-            stats["fallbacks"] += 1
-            self.direct = self.owner.factorise_directly(self.K, self.pins)
-            return self.direct(b)
-        self.W.append(x)
-        self.AW.append(self.K.dot(x))
-        del self.W[:-PCG_RECYCLE], self.AW[:-PCG_RECYCLE]
-        return x
-
-    def renew(self, K, P):  # pragma: no cover - a refreshed step is never held
-        raise AssertionError("only a factorised step preconditions a refreshed K")
+        return lambda b: np.asarray(f(b.reshape(-1, 2)[perm].ravel())).reshape(-1, 2)[inv].ravel()
 
 
 class _PCGStep:
@@ -600,22 +500,18 @@ class _PCGStep:
     in vertex order.
     """
 
-    def __init__(self, K, S, pins, node_map, P, owner, shared=None):
+    def __init__(self, K, S, pins, node_map, P, stats):
         self.K = K
-        self.pins, self.node_map, self.owner = pins, node_map, owner
-        self.stats = owner.pcg_stats
+        self.S = linalg.factorize_spd(S, ordering="natural")
         self.a = int(node_map[pins.a])
         self.b = int(node_map[pins.b])
         self.R = pins.R
         self.t = pins.R[:, 1]  # the across direction at b, in x, y
-        if shared is None:
-            self.S = linalg.factorize_spd(S, ordering="natural")
-            eb = np.zeros(S.shape[0])
-            eb[self.b] = 1.0
-            self.wb = np.asarray(self.S(eb)).ravel()  # S^-1 e_b
-        else:  # a refreshed K, preconditioned by the scalar part of the K before it
-            self.S, self.wb = shared.S, shared.wb
+        eb = np.zeros(S.shape[0])
+        eb[self.b] = 1.0
+        self.wb = np.asarray(self.S(eb)).ravel()  # S^-1 e_b
         self.pinned = pins.node_dofs(node_map)
+        self.stats = stats
         Q = np.empty_like(P)
         Q[node_map] = P  # positions in the node order of K
         rot = np.stack([Q[self.a, 1] - Q[:, 1], Q[:, 0] - Q[self.a, 0]], axis=1)
@@ -624,10 +520,6 @@ class _PCGStep:
         rot[self.pinned] = 0.0
         self.W, self.AW = [rot], [K.dot(rot)]
         self.direct = None
-
-    def renew(self, K, P):
-        """The step of a refreshed K (same pins) with this scalar part's factor: no factorisation."""
-        return _PCGStep(K, None, self.pins, self.node_map, P, self.owner, shared=self)
 
     def precond(self, r):
         v = r.copy()
@@ -652,7 +544,7 @@ class _PCGStep:
         if not ok:  # too slow here: the direct factorisation serves this K from now on
             log.info("conjugate gradients did not converge in %d iterations: factorising K", its)
             self.stats["fallbacks"] += 1
-            self.direct = self.owner.factorise_directly(self.K, self.pins)
+            self.direct = linalg.factorize_spd(self.K, ordering="natural")
             return self.direct(b)
         self.W.append(x)
         self.AW.append(self.K.dot(x))
@@ -865,7 +757,8 @@ def _run(mesh: SurfaceMesh, opts, progress, S, start=None) -> FlatResult:
         on = policy.stiffness()  # None: keep the factor of K
         ks, F = S.forces(P, with_stiffness=on is not None, stiffness_on=on or "current")  # eq. 1-7
         if on is not None:
-            factor, pins = S.factor(ks, _Pins(P), P, reuse=policy.settled)
+            pins = _Pins(P)
+            factor = S.factor(ks, pins, P)
             policy.factorised()
         q = S.step(factor, pins, theta * F, P)  # eq. 11
         # judged undamped (the step of theta = 1): a strong damping does not make a large
@@ -902,8 +795,6 @@ def _run(mesh: SurfaceMesh, opts, progress, S, start=None) -> FlatResult:
         options["fast_retreats"] = policy.retreats
     if S.pcg_stats["solves"]:
         options["pcg"] = dict(S.pcg_stats)
-    if S.refresh_stats["refreshes"]:
-        options["refresh"] = dict(S.refresh_stats)
     return FlatResult(
         uv=P,
         iterations=it,
@@ -918,5 +809,5 @@ def _run(mesh: SurfaceMesh, opts, progress, S, start=None) -> FlatResult:
         warnings=warnings,
         options=options,
         timings=S.timings,
-        factorizations=S.factorizations,
+        factorizations=policy.factorizations,
     )
