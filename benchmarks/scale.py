@@ -362,7 +362,8 @@ def report(rows: list, installs: list, args) -> str:
     head = ["mesh", "elements", "install (backend)", "rreo iterations", "ARAP iterations",
             "speed-up vs converged ARAP, wall (median, min-max)", "same, process CPU time", "D_area / ARAP", "flips rreo / ARAP",
             "rreo / floor", "ARAP / floor, CPU", "init"]
-    txt = [f"{args.repeat} round(s) per mesh, each method in a fresh subprocess, interleaved; ratios per round "
+    txt = [f"{args.repeat} round(s) per mesh, rreo at nu {args.nu:g}, each method in a fresh subprocess, "
+           f"interleaved; ratios per round "
            f"(median, min-max). ARAP: libigl, LSCM start, chunks of {ARAP_CHUNK} iterations until the largest "
            f"vertex move < {ARAP_MOVE_TOL:g} sqrt(area), at most {ARAP_MAX_ITER}. Floor: one factorisation of the "
            f"run's K + as many solves as it made, same child ('ARAP / floor': the speed-up a run that "
