@@ -9,7 +9,9 @@ method once on that mesh; every other round in the reverse order, ABBA), so a bu
 slows both sides of a ratio alike; the ratios are per round, reported as the median and
 the min-max spread over the rounds.  ``--compare-steps`` adds every install twice more, with
 the step solved by a factorisation of K where the install would use conjugate gradients
-(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``).
+(``NAME/direct``) and by conjugate gradients on every size (``NAME/cg``), and a table of how
+far each variant's blank is from its install's own (largest vertex distance after the best
+rigid alignment, in part sizes).  ``--nu`` sets Poisson's ratio of every rreo run.
 
 Methods:
 
@@ -73,7 +75,10 @@ REAL_MESHES = {
     "machina-gmsh": ("machina-labs__application_engineer_hw_2.stp", [1], dict(size=4.0)),
     "pro20359-occ": ("occt-testdata__PRO20359-L12.igs", None, dict(linear_deflection=0.02)),
     "nose-f1-gmsh": ("ansys-example-data__race_car_nose.stp", [1], dict(size=4.0)),
+    "nose-f9-occ": ("ansys-example-data__race_car_nose.stp", [9], {}),
+    "nose-f9-gmsh": ("ansys-example-data__race_car_nose.stp", [9], dict(size=3.0)),
     "deck-inp": ("ansys-example-data__class40_deck_DECK.inp", None, None),
+    "roof-nas": ("cosmic-nastran__t01331a_scordelis_lo_roof.nas", None, None),
     "face-obj": ("libigl__face.obj", None, None),
 }
 
@@ -213,7 +218,7 @@ def converged_arap(mesh):
     return uv, it
 
 
-def _rreo_with_floor(mesh, step=None):
+def _rreo_with_floor(mesh, step=None, nu=0.3):
     """One flatten, timed, then the floor: one factorisation of its first K and as many solves.
 
     ``step``: ``"direct"`` solves the step by a factorisation of K also where the install
@@ -255,7 +260,7 @@ def _rreo_with_floor(mesh, step=None):
         pcg_step.__init__ = pcg_init
     try:
         t = time.perf_counter()
-        r = flatten(mesh)
+        r = flatten(mesh, nu=nu)
         dt = time.perf_counter() - t
     finally:
         linalg.factorize_spd, solver._Solver.factor = real, real_factor
@@ -282,8 +287,10 @@ def child(spec: dict) -> dict:
     mesh = load_mesh(spec["mesh"])
     c = time.process_time()
     if spec["method"] == "rreo":
-        uv, dt, info = _rreo_with_floor(mesh, step=spec.get("step"))
+        uv, dt, info = _rreo_with_floor(mesh, step=spec.get("step"), nu=spec.get("nu", 0.3))
         cpu = time.process_time() - c - (info["floor_cpu_s"] or 0.0)
+        if spec.get("uv_out"):
+            np.save(spec["uv_out"], uv)
     else:
         t = time.perf_counter()
         uv, it = converged_arap(mesh)
@@ -333,7 +340,7 @@ def report(rows: list, installs: list, args) -> str:
             ok = [r for r in runs if "error" not in r]
             if not ok:
                 table.append([row["mesh"], row["elements"], name, "failed: " + runs[0].get("error", "?")]
-                             + ["-"] * 8)
+                             + ["-"] * 9)
                 continue
             info = ok[0]["info"]
             # per round: ARAP time / rreo time (the rounds interleave both sides)
@@ -342,23 +349,48 @@ def report(rows: list, installs: list, args) -> str:
             cpu_ratios = [a["cpu_s"] / r["cpu_s"] for a, r in zip(row["runs"]["arap"], runs)
                           if "error" not in a and "error" not in r]
             floor = [r["time_s"] / r["info"]["floor_s"] for r in ok if r["info"].get("floor_s")]
+            # the best speed-up the run's direct method could reach: ARAP against the floor alone
+            arap_floor = [a["cpu_s"] / r["info"]["floor_cpu_s"] for a, r in zip(row["runs"]["arap"], runs)
+                          if "error" not in a and "error" not in r and r["info"].get("floor_cpu_s")]
             cg = f", {info['cg_iterations']} CG" if info.get("cg_iterations") else ""
             it = f"{info['iterations']} ({info['factorizations']} fact.{cg})" + ("" if info["converged"] else f" {info['stop_reason']}")
             d_ratio = f"{ok[0]['d_area'] / arap[0]['d_area']:.3f}" if arap and arap[0]["d_area"] > 0 else "-"
             flips = f"{ok[0]['flipped']} / {arap[0]['flipped'] if arap else '-'}"
             table.append([row["mesh"], row["elements"], f"{name} ({info['backend']})", it, str(a_it),
-                          _spread(ratios) + "x", _spread(cpu_ratios) + "x", d_ratio, flips, _spread(floor, "{:.2f}") + "x", info["init"]])
+                          _spread(ratios) + "x", _spread(cpu_ratios) + "x", d_ratio, flips, _spread(floor, "{:.2f}") + "x",
+                          _spread(arap_floor) + "x", info["init"]])
     head = ["mesh", "elements", "install (backend)", "rreo iterations", "ARAP iterations",
             "speed-up vs converged ARAP, wall (median, min-max)", "same, process CPU time", "D_area / ARAP", "flips rreo / ARAP",
-            "rreo / floor", "init"]
-    txt = [f"{args.repeat} round(s) per mesh, each method in a fresh subprocess, interleaved; ratios per round "
+            "rreo / floor", "ARAP / floor, CPU", "init"]
+    txt = [f"{args.repeat} round(s) per mesh, rreo at nu {args.nu:g}, each method in a fresh subprocess, "
+           f"interleaved; ratios per round "
            f"(median, min-max). ARAP: libigl, LSCM start, chunks of {ARAP_CHUNK} iterations until the largest "
            f"vertex move < {ARAP_MOVE_TOL:g} sqrt(area), at most {ARAP_MAX_ITER}. Floor: one factorisation of the "
-           f"run's K + as many solves as it made, same child. Targets: >= 2x at 1e4, >= 3x at 1e5 and 2.5e5, "
+           f"run's K + as many solves as it made, same child ('ARAP / floor': the speed-up a run that "
+           f"took only its floor would have). Targets: >= 2x at 1e4, >= 3x at 1e5 and 2.5e5, "
            f"D_area <= 0.6x ARAP, no flips, rreo / floor <= 2. Process CPU time (all threads) is the "
            f"steadier measure on a shared machine; wall time is what a user waits.\n",
            B.md_table(head, table)]
     return "\n".join(txt)
+
+
+def blank_differences(rows, variants) -> str:
+    """Markdown: per mesh, how far each variant's blank (first round) is from its install's own."""
+    import surfaces
+
+    table = []
+    for row in rows:
+        for name, _, step in variants:
+            base = name.split("/")[0]
+            if step is None or not row["uv"].get(name) or not row["uv"].get(base):
+                continue
+            a, b = np.load(row["uv"][name]), np.load(row["uv"][base])
+            err, _ = surfaces.procrustes_error(a, b)
+            size = float(np.sqrt(load_mesh(row["path"]).area()))
+            table.append([row["mesh"], name, f"{err / size:.1e}"])
+    if not table:
+        return ""
+    return "\n" + B.md_table(["mesh", "variant", "blank difference to the install's own, / part size"], table)
 
 
 def build_meshes(args, tmp):
@@ -404,6 +436,7 @@ def main(argv=None):
     p.add_argument("--compare-steps", action="store_true",
                    help="also run every install with the step solved by a factorisation of K (NAME/direct) "
                         "and by conjugate gradients on every size (NAME/cg)")
+    p.add_argument("--nu", type=float, default=0.3, help="Poisson's ratio of the rreo runs (default 0.3)")
     p.add_argument("--quick", action="store_true", help="--sizes 1e4 --repeat 1 --real '' --no-renumbered")
     p.add_argument("--json-out", metavar="FILE", help="also write the raw results as JSON")
     p.add_argument("--md-out", metavar="FILE", help="also write the table after every mesh")
@@ -422,7 +455,8 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         meshes = build_meshes(a, tmp)
         for label, el, path in meshes:
-            row = dict(mesh=label, elements=el, runs={name: [] for name, _, _ in variants} | {"arap": []})
+            row = dict(mesh=label, elements=el, path=path, uv={},
+                       runs={name: [] for name, _, _ in variants} | {"arap": []})
             for rnd in range(a.repeat):
                 # ABBA: every other round runs the methods in the reverse order, so a load that
                 # rises or falls during a round does not favour one side
@@ -434,17 +468,23 @@ def main(argv=None):
                         B.log(f"{label} round {rnd + 1} ARAP: {r.get('error') or B.fmt_time(r['time_s'])}")
                         continue
                     name, py, step = v
-                    r = run_child(py, dict(mesh=path, method="rreo", isolated=py != sys.executable, step=step))
+                    uv_out = os.path.join(tmp, f"uv{len(rows)}_{len(row['uv'])}.npy") if rnd == 0 else None
+                    r = run_child(py, dict(mesh=path, method="rreo", isolated=py != sys.executable, step=step,
+                                           nu=a.nu, uv_out=uv_out))
+                    if uv_out and "error" not in r:
+                        row["uv"][name] = uv_out
                     row["runs"][name].append(r)
                     B.log(f"{label} round {rnd + 1} rreo {name}: {r.get('error') or B.fmt_time(r['time_s'])}")
             rows.append(row)
             if a.md_out:  # the table so far: a long run shows its rows as they come
                 with open(a.md_out, "w") as fh:
                     fh.write(report(rows, [n for n, _, _ in variants], a) + "\n")
+        diffs = blank_differences(rows, variants)  # while the blanks' files exist
     if a.json_out:
         with open(a.json_out, "w") as fh:
             json.dump(rows, fh, indent=1)
     print(report(rows, [n for n, _, _ in variants], a))
+    print(diffs)
     B.log(f"scale.py took {time.perf_counter() - t0:.0f} s")
     return 0
 
