@@ -46,11 +46,12 @@ NEAREST_VERTICES = 4
 
 
 #: A closed selection is meshed again with at most about this many even triangles.  It can only
-#: be developed with relief cuts, and the relief loop meets its limit on coarse even meshes but
-#: stops short on fine ones, where the strain at a dart tip grows as the elements around it get
-#: smaller (a whole sphere at 5 %: met with 1082 and 4444 triangles, 7.5 % with 6784, 7.7 % with
-#: gmsh's 8622; benchmarks/RESULTS.md, "FreeCAD's whole sphere").  Its chords stay fine: on a
-#: sphere of R 50 the triangles of 4000 are 4.3 mm long, 0.05 mm from the surface.
+#: be developed with relief cuts, and the relief loop flattens it 15-40 times: a whole sphere at
+#: 5 % takes 5.6 CPU s at 1952 triangles, 48 s at 8622 and 202 s at 23 570, and meets the limit at
+#: each (the limit applies to the strain of a disc, which does not grow as the mesh is refined:
+#: benchmarks/RESULTS.md, "The strain a limit applies to").  So the cap buys time, not the limit;
+#: its chords stay fine: on a sphere of R 50 the triangles of 4000 are 4.3 mm long, 0.05 mm from
+#: the surface.  A finer mesh is had by giving the element size (``size`` / ElementSize).
 CLOSED_MAX_ELEMENTS = 4000
 
 

@@ -135,13 +135,14 @@ def _cad_sphere(angular):
 
 @pytest.mark.slow
 def test_the_cad_sphere_meets_its_limit_at_two_mesh_sizes_with_cuts_like_the_classic_gores():
-    """1952 and 8622 even triangles (the elements 2.2 times smaller): both meet 5 % at the default
-    radius, with a number and a length of cuts within a band around the 10 classic gores (10
-    meridians of pi R = 1571 mm), a pattern that does not depend on the mesh."""
+    """1952 and about 4000 even triangles (the closed selection's cap, rreo_core.remesh): both meet
+    5 % at the default radius, with a length of cuts within a band around the 10 classic gores (10
+    meridians of pi R = 1571 mm).  The count follows the dart sets tried (2 ... 24, then single
+    cuts), so only its order is asserted."""
     for angular in (0.25, 0.1):
         m = _cad_sphere(angular)
         assert m["strain_limit_reached"] is True and m["max_area_strain"] <= 0.05 and m["certificate"]["ok"]
         assert m["strain_radius"] == pytest.approx(STRAIN_RADIUS_FRACTION * 100 * np.sqrt(3), rel=0.01)
         rel = [c for c in m["cuts"] if c["kind"] == "relief"]
-        assert 5 <= len(rel) <= 20
+        assert 5 <= len(rel) <= 30
         assert 0.5 * 1571 <= sum(c["length"] for c in rel) <= 1.5 * 1571

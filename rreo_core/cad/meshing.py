@@ -346,9 +346,9 @@ def _even_size_if_closed(vertices, triangles, seams, cut_edges):
 
     OCC meshes a sphere along its parameters: fans of needles at the poles and rows that
     narrow towards them.  A closed selection is opened by a slit and relief cuts, and a dart
-    tip in such a row concentrates the strain in the few small elements around it, so the
-    loop stops short of the limit where an even mesh of alike triangles meets it.  The size
-    keeps the element count, at most :data:`rreo_core.remesh.CLOSED_MAX_ELEMENTS`
+    tip in such a row puts the strain into a few needles; an even mesh of alike triangles
+    serves the relief loop better.  The size keeps the element count, at most
+    :data:`rreo_core.remesh.CLOSED_MAX_ELEMENTS` (the loop's time)
     (:func:`rreo_core.remesh.closed_even_size`).  Without gmsh (an optional dependency) OCC's
     mesh is kept.
     """
