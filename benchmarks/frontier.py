@@ -38,7 +38,7 @@ import benchlib as B
 #: nu of the sweep.  Below 0 the dial goes on towards angle preservation: nu -> -1 is a plane
 #: stress material with no bulk stiffness left against its shear, i.e. the conformal limit LSCM
 #: also aims at.
-SWEEP = [-0.999, -0.9, -0.5, 0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 0.97]
+SWEEP = [-0.9999, -0.999, -0.9, -0.5, 0.0, 0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 0.97]
 QUICK_SWEEP = [-0.999, -0.5, 0.0, 0.3, 0.6, 0.9, 0.97]
 #: D_area below this is round-off (developable parts): two such maps are equal.
 D_FLOOR = 1e-12
@@ -124,14 +124,15 @@ def _error(exc):
 class Curve:
     """This solver's points (nu -> metrics) on one mesh, measured on ``metric`` (the triangles)."""
 
-    def __init__(self, mesh, metric, area_strain):
-        self.mesh, self.metric, self.area_strain, self.points = mesh, metric, area_strain, {}
+    def __init__(self, mesh, metric, area_strain, stiffness="current", points=()):
+        self.mesh, self.metric, self.area_strain, self.stiffness = mesh, metric, area_strain, stiffness
+        self.points = {round(float(p["nu"]), 6): p for p in points}
 
     def at(self, nu):
         nu = round(float(nu), 6)
         if nu not in self.points:
             try:
-                res = B.run_rreo(self.mesh, nu=nu, area_strain=self.area_strain)
+                res = B.run_rreo(self.mesh, nu=nu, area_strain=self.area_strain, stiffness=self.stiffness)
                 met = _measure(self.metric, res["uv"])
                 self.points[nu] = dict(nu=nu, d_area=float(met["d_area"]), angle=float(met["angle_error_deg"]),
                                        flipped=int(met["flipped"]), converged=res["info"]["converged"],
@@ -186,19 +187,38 @@ def match_angle(curve: Curve, peer, steps=MATCH_STEPS):
     return (max(good, key=lambda p: p["nu"]) if good else max(best, key=lambda p: p["nu"])), bool(good)
 
 
-def measure_part(label, load, sweep, with_fc):
+def make_curves(mesh, metric, saved=None):
+    """This solver's curves of one part (:data:`CURVES`), with the points of ``saved`` (a part's
+    ``curves`` of an earlier run) already in them."""
+    saved = saved or {}
+    out = {}
+    for name, on, area_strain, stiffness in CURVES:
+        if on != "native" and not len(mesh.quads):
+            continue
+        solve_on = metric if on == "triangulated" else mesh
+        measure_on = mesh if on == "quads" else metric
+        out[name] = Curve(solve_on, measure_on, area_strain, stiffness,
+                          [p for p in saved.get(name, []) if "error" not in p])
+    return out
+
+
+def measure_part(label, load, sweep, with_fc, saved=None):
+    """Measure one part; ``saved`` (the part of an earlier run) keeps its peers and points, and
+    only the curves it lacks are run."""
     try:
         mesh = load()
     except Exception as exc:
         return dict(label=label, error=f"not loaded: {_error(exc)}")
     metric = B.metric_mesh(mesh)
     out = dict(label=label, mesh=B.describe(mesh), quads=bool(len(mesh.quads)), peers={}, curves={})
+    if saved and saved.get("peers"):
+        out["peers"] = saved["peers"]
+        if len(mesh.quads):
+            out["peers_quads"] = saved.get("peers_quads", {})
     B.log(f"{label}: {out['mesh']}")
-    curves = {"paper": Curve(mesh, metric, "linear"), "exact": Curve(mesh, metric, "exact")}
+    curves = make_curves(mesh, metric, saved and saved.get("curves"))
     if len(mesh.quads):
-        curves["exact, triangulated"] = Curve(metric, metric, "exact")
-        curves[ON_QUADS] = Curve(mesh, mesh, "exact")
-        out["peers_quads"] = {}
+        out.setdefault("peers_quads", {})
     if mesh.n_elements > LARGE:
         sweep = QUICK_SWEEP
     for c in curves.values():
@@ -211,7 +231,7 @@ def measure_part(label, load, sweep, with_fc):
         out["curves"] = {k: list(c.points.values()) for k, c in curves.items()}
         return out
     for name, runner, _, _ in PEERS:
-        if name == "flatmesh" and not with_fc:
+        if (name == "flatmesh" and not with_fc) or name in out["peers"]:
             continue
         try:
             res = getattr(B, runner)(mesh)
@@ -223,7 +243,7 @@ def measure_part(label, load, sweep, with_fc):
             B.log(f"    {name}: {out['peers'][name]['error']}")
     out["matches"] = {}
     for cname, c in curves.items():
-        for name, peer in out["peers_quads" if cname == ON_QUADS else "peers"].items():
+        for name, peer in out["peers_quads" if cname in ON_QUADS_CURVES else "peers"].items():
             if "error" in peer or not c.ok():
                 continue
             p, ok = match_angle(c, peer)
@@ -260,7 +280,7 @@ def tables(parts) -> str:
         for cname in part["curves"]:
             row = [part["label"], part["mesh"] + (" *" if part["quads"] else ""), cname]
             for n in peers:
-                peer = part["peers_quads" if cname == ON_QUADS else "peers"].get(n)
+                peer = part["peers_quads" if cname in ON_QUADS_CURVES else "peers"].get(n)
                 m = part["matches"].get(f"{cname}|{n}")
                 if peer is None:
                     row.append("not run")
@@ -268,8 +288,10 @@ def tables(parts) -> str:
                     row.append(f"failed: {peer['error'][:60]}")
                 elif m is None:
                     row.append(part.get("error", "ours failed")[:80])
+                elif peer["flipped"]:  # a blank with folds is no valid blank: nothing to be no worse than
+                    row.append(f"not comparable: the peer folds {peer['flipped']} elements ({verdict(peer, m)})")
                 else:
-                    row.append(verdict(peer, m) + (f" [peer: {peer['flipped']} flips]" if peer["flipped"] else ""))
+                    row.append(verdict(peer, m))
             rows.append(row)
         for n in peers:
             peer = part["peers"].get(n)
@@ -284,9 +306,23 @@ def tables(parts) -> str:
 #: The curve whose metrics (and the peers') are taken on the native quads: a Q4 blank is
 #: judged on its own elements, not on the triangles of a split it never had.
 ON_QUADS = "exact, measured on the quads"
-#: (curve, line style, colour): the paper's linear area strain, the exact one, and the exact one
-#: run on the triangles the peers get (quad meshes).
-CURVE_STYLES = [("paper", ":.", "tab:gray"), ("exact", "-o", "tab:blue"), ("exact, triangulated", "--.", "tab:cyan")]
+#: This solver's curves: (name, mesh, area_strain, stiffness).  ``mesh`` is "native" (solved on
+#: the part's own elements, measured on the triangles), "triangulated" (solved and measured on
+#: the triangles the peers get) or "quads" (solved and measured on the native quads); the last
+#: two only for quad meshes.  "rest" is ``stiffness="rest"``: the strain measured on the 3D
+#: element, whose nu = 0 and nu -> -1 are the energies of ARAP and LSCM.
+CURVES = [("paper", "native", "linear", "current"), ("exact", "native", "exact", "current"),
+          ("rest", "native", "linear", "rest"), ("rest, exact", "native", "exact", "rest"),
+          ("exact, triangulated", "triangulated", "exact", "current"),
+          ("rest, triangulated", "triangulated", "linear", "rest"),
+          ("rest, exact, triangulated", "triangulated", "exact", "rest"),
+          (ON_QUADS, "quads", "exact", "current"), ("rest, exact, measured on the quads", "quads", "exact", "rest")]
+#: The curves compared with the peers' maps measured on the native quads.
+ON_QUADS_CURVES = {name for name, on, _, _ in CURVES if on == "quads"}
+#: (curve, line style, colour) of the plot.
+CURVE_STYLES = [("paper", ":.", "tab:gray"), ("exact", "-o", "tab:blue"), ("exact, triangulated", "--.", "tab:cyan"),
+                ("rest", ":x", "tab:brown"), ("rest, exact", "-x", "tab:olive"),
+                ("rest, triangulated", "--x", "tab:pink")]
 
 
 def plot(parts, path):
@@ -338,6 +374,8 @@ def main(argv=None):
     p.add_argument("--no-freecad", action="store_true")
     p.add_argument("--json", metavar="FILE", help="save the measurements")
     p.add_argument("--resume", action="store_true", help="keep the parts already in --json FILE")
+    p.add_argument("--extend", metavar="FILE", help="re-measure the parts of a saved run, keeping its peers and "
+                   "points: only the curves it lacks are run")
     p.add_argument("--from-json", metavar="FILE", help="plot and tabulate a saved run instead of measuring")
     p.add_argument("--png", default=str(B.REPO / "benchmarks" / "frontier.png"))
     a = p.parse_args(argv)
@@ -351,10 +389,14 @@ def main(argv=None):
             with open(a.json) as fh:
                 parts = json.load(fh)
         done = {p["label"] for p in parts}
+        saved = {}
+        if a.extend:
+            with open(a.extend) as fh:
+                saved = {p["label"]: p for p in json.load(fh)}
         for label, load in PARTS:
-            if (a.only and a.only.lower() not in label.lower()) or label in done:
+            if (a.only and a.only.lower() not in label.lower()) or label in done or (saved and label not in saved):
                 continue
-            parts.append(measure_part(label, load, QUICK_SWEEP if a.quick else SWEEP, with_fc))
+            parts.append(measure_part(label, load, QUICK_SWEEP if a.quick else SWEEP, with_fc, saved.get(label)))
             if a.json:  # after every part: a long run interrupted keeps what it measured
                 with open(a.json, "w") as fh:
                     json.dump(parts, fh, indent=1)

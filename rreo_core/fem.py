@@ -321,6 +321,64 @@ def exact_area_scale(X, Y, vx, vy, c, s):
     return np.where((k >= lo) & (k <= hi), k, 1.0)
 
 
+def mean_gradient(X, Y, vx, vy):
+    """(4, m) float: the mean gradient J of the map from the rest shapes to the current elements.
+
+    ``J = [[dX/du, dX/dv], [dY/du, dY/dv]]`` averaged over each rest element, rows
+    ``J00, J01, J10, J11``; exact (constant) for triangles.  By Green's theorem
+    ``A_rest mean(dX/du) = contour integral of X dv``, a sum over the straight edges.
+    """
+    vxn, vyn = np.roll(vx, -1, axis=0), np.roll(vy, -1, axis=0)
+    Xs, Ys = X + np.roll(X, -1, axis=0), Y + np.roll(Y, -1, axis=0)
+    du, dv = vxn - vx, vyn - vy
+    a2 = (vx * vyn - vxn * vy).sum(axis=0)  # twice the rest area
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / a2
+    return np.stack([_dot(Xs, dv) * inv, -_dot(Xs, du) * inv, _dot(Ys, dv) * inv, -_dot(Ys, du) * inv])
+
+
+def rest_frame_rotation(X, Y, vx, vy, exact=False):
+    """(c, s): the rotation of the elements' mean deformation gradient J (its polar factor).
+
+    For ``stiffness="rest"``: the forces ``k(E'') (E'' - E_t)`` with ``E'' = R E' + T`` and R
+    the polar rotation of J (not the corner fit of eq. 1-4, whose rotation differs from it
+    on a non-equilateral element) make the fixed point a stationary point of
+    ``sum_e A_e W(U_e)``, W the linear-elastic energy of the stretch ``U = R^T J`` minus I on
+    the 3D element: at nu = 0 ``|U - I|^2 = |J - R|^2``, ARAP's energy; towards nu = -1 the
+    deviatoric part ``(s1 - s2)^2 / 2`` is LSCM's conformal energy.
+
+    ``exact``: R is scaled by ``tr U / (1 + A_t / A_rest)`` (the reciprocal of
+    :func:`exact_area_scale`'s in this frame), so that the strain's trace ``tr U / k - 2`` is the
+    element's true relative area change ``A_t / A_rest - 1``; scales outside
+    :data:`AREA_SCALE_RANGE` are not applied.
+
+    Parameters
+    ----------
+    X, Y : (k, m) float
+        Current flat element corners.
+    vx, vy : (k, m) float
+        Centred rest shapes.
+
+    Returns
+    -------
+    c, s : (m,) float
+        cos and sin of R, times the scale when ``exact`` (the identity where J vanishes).
+    """
+    j00, j01, j10, j11 = mean_gradient(X, Y, vx, vy)
+    a, b = j00 + j11, j10 - j01
+    r = np.hypot(a, b)  # tr U
+    ok = r > 0
+    r1 = np.where(ok, r, 1.0)
+    c, s = np.where(ok, a / r1, 1.0), np.where(ok, b / r1, 0.0)
+    if exact:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = r / (1.0 + signed_area(X, Y) / signed_area(vx, vy))
+        lo, hi = AREA_SCALE_RANGE
+        k = np.where((k >= lo) & (k <= hi), k, 1.0)
+        c, s = c * k, s * k
+    return c, s
+
+
 def residual_forces(kind, X, Y, vx, vy, c, s, D):
     """Dispatch to :func:`cst_residual_forces` or :func:`q4_residual_forces`."""
     f = cst_residual_forces if kind == "tri" else q4_residual_forces

@@ -232,6 +232,11 @@ class FlattenOptions:
                               "area, lower area distortion at the same angle error)", group="solver",
                               kind="choice", choices=("linear", "exact"),
                               freecad=_fc("AreaStrain", "App::PropertyEnumeration", "Solver"))
+    stiffness: str = option("current", "element stiffness of the forces: current (the paper: the strain measured "
+                            "on the flat element) or rest (on the 3D element, rotated by its deformation gradient's "
+                            "polar rotation: nu 0 is then ARAP's map, nu -> -1 LSCM's)", group="solver",
+                            kind="choice", choices=("current", "rest"),
+                            freecad=_fc("ElementStiffness", "App::PropertyEnumeration", "Solver"))
     # meshing of CAD faces: rreo_core.cad.mesh_faces and the FreeCAD adapter
     element: str = option("tri", "element type of CAD faces: tri (OCC tessellation) or quad (needs gmsh)",
                           group="mesh", kind="choice", choices=("tri", "quad"),

@@ -157,6 +157,7 @@ def flatten(
     init: str = DEFAULTS.init,
     mode: str = DEFAULTS.mode,
     area_strain: str = DEFAULTS.area_strain,
+    stiffness: str = DEFAULTS.stiffness,
     progress=None,
     start=None,
 ) -> FlatResult:
@@ -190,6 +191,12 @@ def flatten(
         strain.  ``"exact"``: the registered rest shape is scaled so that the trace is the true
         relative area change (:func:`rreo_core.fem.exact_area_scale`); the blank's total area
         then equals the surface's and, at the same angle error, its area distortion is lower.
+    stiffness : {"current", "rest"}
+        ``"current"`` (the paper): the element forces are ``k(E_t) (E'' - E_t)``, the strain
+        measured on the current flat element.  ``"rest"``: ``k(E'') (E'' - E_t)``, measured on the
+        3D element with the polar rotation of its deformation gradient
+        (:func:`rreo_core.fem.rest_frame_rotation`): the fixed point at nu = 0 is ARAP's map,
+        towards nu = -1 LSCM's conformal one (the energies those methods minimise).
     progress : callable, optional
         ``progress(iteration, step) -> bool``, called after every iteration; returning
         True stops the run (``stop_reason == "cancelled"``).
@@ -221,7 +228,7 @@ def flatten(
     """
     t0 = time.perf_counter()
     opts = FlattenOptions(theta=theta, nu=nu, tol=tol, max_iter=max_iter, init=init, mode=mode,
-                          area_strain=area_strain).solver_kwargs()
+                          area_strain=area_strain, stiffness=stiffness).solver_kwargs()
     mesh.check_topology()
     parts = mesh.split_components()
     if len(parts) == 1:
@@ -292,9 +299,10 @@ def _flatten_used(mesh, opts, progress, start=None):
 class _Solver:
     """State of one RR/EO run on a connected mesh whose vertices are all used."""
 
-    def __init__(self, mesh: SurfaceMesh, nu: float, area_strain: str = "linear"):
+    def __init__(self, mesh: SurfaceMesh, nu: float, area_strain: str = "linear", stiffness: str = "current"):
         self.mesh = mesh
         self.exact_area = area_strain == "exact"
+        self.rest_stiffness = stiffness == "rest"
         self.n = mesh.n_vertices
         self.D = fem.plane_stress(nu)
         self.blocks = []
@@ -403,6 +411,18 @@ class _Solver:
         vx, vy = b["vx"][:, sl], b["vy"][:, sl]
         X = Px[elT]
         Y = Py[elT]
+        if self.rest_stiffness:  # forces k(E'') (E'' - E_t), R the polar rotation of the gradient
+            c, s = fem.rest_frame_rotation(X, Y, vx, vy, self.exact_area)
+            Rx, Ry = local.registered(vx, vy, X, Y, c, s)
+            fx, fy = fem.forces(name, Rx, Ry, Rx - X, Ry - Y, self.D)
+            if out is not None:
+                if stiffness_on == "registered":
+                    X, Y = Rx, Ry
+                else:  # guarded elements: k(E_t) would be singular or indefinite
+                    i = np.flatnonzero(_degenerate_guard(X, Y, b["a0"][sl]))
+                    X[:, i], Y[:, i] = Rx[:, i], Ry[:, i]
+                fem.stiffness(name, X, Y, self.D, out={key: v[:, :, sl] for key, v in out.items()})
+            return fx, fy, 0
         c, s = local.rigid_rotation(vx, vy, X, Y)
         if self.exact_area:  # E'' scaled about its centroid: the rotation's c, s carry the scale
             k = fem.exact_area_scale(X, Y, vx, vy, c, s)
@@ -658,7 +678,7 @@ def _remove_rigid(q, P):
 
 
 def _flatten_connected(mesh: SurfaceMesh, opts, progress, start=None) -> FlatResult:
-    S = _Solver(mesh, opts["nu"], opts["area_strain"])
+    S = _Solver(mesh, opts["nu"], opts["area_strain"], opts["stiffness"])
     if S.n_threads == 1:
         return _run(mesh, opts, progress, S, start)
     with concurrent.futures.ThreadPoolExecutor(S.n_threads, thread_name_prefix="rreo-local") as pool:

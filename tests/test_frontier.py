@@ -188,3 +188,141 @@ def test_exact_area_scale_is_one_plus_det_over_trace_of_the_gradient():
     Yq = np.sin(a) * q[0] + np.cos(a) * q[1]
     cq, sq = local.rigid_rotation(q[0][:, None], q[1][:, None], Xq[:, None], Yq[:, None])
     assert fem.exact_area_scale(Xq[:, None], Yq[:, None], q[0][:, None], q[1][:, None], cq, sq) == pytest.approx(1.0, abs=1e-14)
+
+
+# --- stiffness="rest": the strain measured on the 3D element ---------------------------------
+
+def _arap_energy(mesh, uv):
+    """sum_e A_e |J_e - R_e|^2 over the triangles, R_e the polar rotation of J_e (ARAP's energy)."""
+    from rreo_core import fem, local
+
+    vx, vy = local.rest_shapes_soa(mesh.vertices, mesh.triangles)
+    X, Y = uv[mesh.triangles.T, 0], uv[mesh.triangles.T, 1]
+    j00, j01, j10, j11 = fem.mean_gradient(X, Y, vx, vy)
+    a, b = j00 + j11, j10 - j01
+    r = np.hypot(a, b)
+    c, s = a / r, b / r
+    dev = (j00 - c) ** 2 + (j01 + s) ** 2 + (j10 - s) ** 2 + (j11 - c) ** 2
+    return float((np.abs(fem.signed_area(vx, vy)) * dev).sum())
+
+
+def test_mean_gradient_and_rotation_of_an_affine_map():
+    from rreo_core import fem, local
+
+    rng = np.random.default_rng(2)
+    for mesh in (saddle("tri", n=6), saddle("quad", n=6)):
+        el = mesh.triangles if len(mesh.triangles) else mesh.quads
+        vx, vy = local.rest_shapes_soa(mesh.vertices, el)
+        m = vx.shape[1]
+        J = np.eye(2)[None] + 0.2 * rng.normal(size=(m, 2, 2))
+        X = J[:, 0, 0] * vx + J[:, 0, 1] * vy + 4.0
+        Y = J[:, 1, 0] * vx + J[:, 1, 1] * vy - 2.0
+        got = fem.mean_gradient(X, Y, vx, vy)
+        np.testing.assert_allclose(got.T.reshape(m, 2, 2), J, rtol=0, atol=1e-12)
+        c, s = fem.rest_frame_rotation(X, Y, vx, vy)
+        U, _, Vt = np.linalg.svd(J)
+        R = U @ Vt  # the polar rotation (det J > 0 here)
+        assert (np.linalg.det(J) > 0).all()
+        np.testing.assert_allclose(c, R[:, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(s, R[:, 1, 0], atol=1e-12)
+        # exact: the scaled stretch's trace is the true area change
+        ck, sk = fem.rest_frame_rotation(X, Y, vx, vy, exact=True)
+        k = np.hypot(ck, sk)
+        trU = np.linalg.svd(J, compute_uv=False).sum(axis=1)
+        ratio = fem.signed_area(X, Y) / fem.signed_area(vx, vy)
+        np.testing.assert_allclose(trU / k - 2, ratio - 1, rtol=1e-10, atol=1e-12)
+
+
+def test_rest_stiffness_develops_developable_surfaces_exactly():
+    for make in (lambda: cylinder_patch("mixed"), lambda: cylinder_patch("quad")):
+        mesh, exact = make()
+        for nu, area_strain in ((0.3, "linear"), (0.9, "exact"), (-0.5, "linear")):
+            r = flatten(mesh, nu=nu, stiffness="rest", area_strain=area_strain)
+            err, _ = procrustes_error(r.uv, exact)
+            assert r.converged and err < 1e-6 * 80.0, (nu, area_strain, err)
+
+
+def test_rest_stiffness_at_nu_zero_is_a_stationary_point_of_the_arap_energy():
+    """The fixed point of k(E'') (E'' - E_t) with the polar rotation, at nu = 0, is ARAP's: no small
+    move of the vertices lowers sum A |J - R|^2 (at first order), and the paper's blank is higher."""
+    mesh = saddle("tri", n=16)
+    r = flatten(mesh, nu=0.0, stiffness="rest", tol=1e-12, max_iter=500)
+    assert r.converged
+    e0 = _arap_energy(mesh, r.uv)
+    rng = np.random.default_rng(0)
+    h = 1e-4 * np.sqrt(mesh.area())
+    for _ in range(5):
+        d = rng.normal(size=r.uv.shape) * h
+        ep, em = _arap_energy(mesh, r.uv + d), _arap_energy(mesh, r.uv - d)
+        # first-order term (ep - em) / 2 vanishes beside the second-order one (ep + em) / 2 - e0
+        assert abs(ep - em) / 2 < 1e-3 * ((ep + em) / 2 - e0)
+        assert ep > e0 and em > e0
+    assert _arap_energy(mesh, flatten(mesh, nu=0.0).uv) > e0 * (1 + 1e-6)
+
+
+def test_rest_stiffness_at_nu_zero_is_libigl_arap():
+    pytest.importorskip("igl", reason="libigl is the peer: pip install libigl (test extra)")
+    for mesh in (saddle("tri"), spherical_cap(n=16)):
+        ours = flatten(mesh, nu=0.0, stiffness="rest", tol=1e-12, max_iter=500).uv
+        theirs = peers.igl_arap(mesh, 1000)
+        err, det = procrustes_error(ours, theirs)
+        assert det > 0 and err < 1e-6 * np.sqrt(mesh.area()), err
+
+
+def _similarity_residual(uv, ref):
+    """Max distance of ``uv`` from ``ref`` after the best similarity (rotation, scale, shift), over ref's size."""
+    a, b = uv - uv.mean(axis=0), ref - ref.mean(axis=0)
+    za, zb = a[:, 0] + 1j * a[:, 1], b[:, 0] + 1j * b[:, 1]
+    k = np.vdot(za, zb) / np.vdot(za, za)
+    return float(np.abs(k * za - zb).max() / np.abs(zb).max())
+
+
+def test_rest_stiffness_towards_minus_one_nears_lscm_but_does_not_hold_the_scale():
+    """nu -> -1 with the strain on the 3D element weighs LSCM's conformal energy sum A (s1 - s2)^2 / 2:
+    the map nears LSCM's up to a similarity.  That energy falls with the square of the scale, so
+    the blank shrinks (the paper's element, whose conformal part is scale-free, keeps its size)."""
+    from rreo_core import initial
+
+    mesh = saddle("tri", n=20)
+    ref = initial.lscm(mesh)
+    runs = {nu: flatten(mesh, nu=nu, stiffness="rest") for nu in (-0.9, -0.99, -0.999)}
+    res = [_similarity_residual(r.uv, ref) for r in runs.values()]
+    assert res[0] > res[1] > res[2], res
+    ratio = [r.metrics["area_ratio"] for r in runs.values()]
+    assert ratio[0] > ratio[1] > ratio[2]
+    paper = flatten(mesh, nu=-0.999).metrics["area_ratio"]
+    assert 1 - ratio[2] > 3 * abs(1 - paper), (ratio, paper)
+
+
+def test_rest_stiffness_fast_and_paper_modes_agree():
+    mesh = saddle("mixed", n=16)
+    for area_strain in ("linear", "exact"):
+        a = flatten(mesh, nu=0.6, stiffness="rest", area_strain=area_strain, mode="fast")
+        b = flatten(mesh, nu=0.6, stiffness="rest", area_strain=area_strain, mode="paper")
+        assert a.converged and b.converged
+        assert a.metrics["d_area"] == pytest.approx(b.metrics["d_area"], rel=1e-4)
+        assert a.metrics["angle_error_deg"] == pytest.approx(b.metrics["angle_error_deg"], rel=1e-5)
+
+
+def test_stiffness_is_validated():
+    from rreo_core.errors import InputError
+
+    with pytest.raises(InputError, match="stiffness"):
+        flatten(spherical_cap(n=4), stiffness="initial")
+
+
+def test_generated_saddle_not_dominated_by_flatmesh_or_arap_with_rest_stiffness():
+    """The cells the paper's element (and the exact strain) lose on the saddle's triangles."""
+    if peers.freecadcmd_path() is None:
+        pytest.skip("freecadcmd is not installed: FreeCAD's flatmesh is not run")
+    pytest.importorskip("igl", reason="libigl is the peer: pip install libigl (test extra)")
+    mesh = saddle("tri")
+    fm = distortion(mesh, peers.freecad_flatmesh(mesh)[0])
+    ours = _largest_nu_within_angle(mesh, mesh, fm["angle_error_deg"], steps=10, stiffness="rest", area_strain="exact")
+    assert ours is not None and ours["flipped"] == 0
+    assert ours["d_area"] <= fm["d_area"], (ours["d_area"], fm["d_area"])
+    paper = _largest_nu_within_angle(mesh, mesh, fm["angle_error_deg"], steps=10, area_strain="exact")
+    assert paper["d_area"] > fm["d_area"]  # the current element's strain is dominated there
+    arap = distortion(mesh, peers.igl_arap(mesh))
+    at0 = distortion(mesh, flatten(mesh, nu=0.0, stiffness="rest", tol=1e-12, max_iter=500).uv)
+    assert at0["d_area"] <= arap["d_area"] * (1 + 1e-6) and at0["angle_error_deg"] <= arap["angle_error_deg"] + 1e-6
