@@ -270,6 +270,46 @@ def verdict(peer, m) -> str:
     return f"**dominated**: {where}"
 
 
+#: Order of the verdicts from best to worst, for :func:`best_table`.
+RANK = ("no worse", "tie", "out of reach", "dominated")
+
+
+def _rank(peer, m):
+    """(class index in :data:`RANK`, D_area excess) of a match, for sorting."""
+    v = verdict(peer, m)
+    dd = m["point"]["d_area"] / peer["d_area"] - 1 if peer["d_area"] > D_FLOOR else 0.0
+    if m["no_worse"]:
+        return 0, dd
+    return (1 if v.startswith("tie") else 2 if v.startswith("angle") else 3), dd
+
+
+def best_table(parts) -> str:
+    """Per part and peer: the best of this solver's settings (curve and nu) and its verdict."""
+    peers = [n for n, *_ in PEERS]
+    rows = []
+    for part in parts:
+        if "error" in part and not part.get("peers"):
+            continue
+        row = [part["label"], part["mesh"] + (" *" if part["quads"] else "")]
+        for n in peers:
+            cands = []
+            for cname in part["curves"]:
+                peer = part["peers_quads" if cname in ON_QUADS_CURVES else "peers"].get(n)
+                m = part["matches"].get(f"{cname}|{n}")
+                if peer and "error" not in peer and m:
+                    cands.append((_rank(peer, m), cname, peer, m))
+            if not cands:
+                row.append("not run")
+                continue
+            (_, _), cname, peer, m = min(cands, key=lambda c: c[0])
+            cell = f"{cname}: {verdict(peer, m)}"
+            if peer["flipped"]:
+                cell = f"not comparable: the peer folds {peer['flipped']} elements ({cell})"
+            row.append(cell)
+        rows.append(row)
+    return B.md_table(["part", "elements"] + [f"vs {n}" for n in peers], rows)
+
+
 def tables(parts) -> str:
     peers = [n for n, *_ in PEERS]
     rows, pts = [], []
@@ -300,7 +340,8 @@ def tables(parts) -> str:
                             f"{peer['area_ratio'] - 1:+.2e}", B.fmt_time(peer["time_s"])])
     t1 = B.md_table(["part", "elements", "this solver"] + [f"vs {n}" for n in peers], rows)
     t2 = B.md_table(["part", "peer", "D_area", "angle err (deg)", "flips", "area ratio - 1", "time"], pts)
-    return t1 + "\n\nThe peers' points:\n\n" + t2
+    return ("The best setting of this solver per part and peer:\n\n" + best_table(parts) + "\n\nEvery curve:\n\n"
+            + t1 + "\n\nThe peers' points:\n\n" + t2)
 
 
 #: The curve whose metrics (and the peers') are taken on the native quads: a Q4 blank is
