@@ -196,7 +196,8 @@ def flatten(
         measured on the current flat element.  ``"rest"``: ``k(E'') (E'' - E_t)``, measured on the
         3D element with the polar rotation of its deformation gradient
         (:func:`rreo_core.fem.rest_frame_rotation`): the fixed point at nu = 0 is ARAP's map,
-        towards nu = -1 LSCM's conformal one (the energies those methods minimise).
+        towards nu = -1 LSCM's conformal energy, whose scale is not held: the blank shrinks
+        there.  K is then always that of E'' (the forces' own stiffness), in both modes.
     progress : callable, optional
         ``progress(iteration, step) -> bool``, called after every iteration; returning
         True stops the run (``stop_reason == "cancelled"``).
@@ -415,13 +416,8 @@ class _Solver:
             c, s = fem.rest_frame_rotation(X, Y, vx, vy, self.exact_area)
             Rx, Ry = local.registered(vx, vy, X, Y, c, s)
             fx, fy = fem.forces(name, Rx, Ry, Rx - X, Ry - Y, self.D)
-            if out is not None:
-                if stiffness_on == "registered":
-                    X, Y = Rx, Ry
-                else:  # guarded elements: k(E_t) would be singular or indefinite
-                    i = np.flatnonzero(_degenerate_guard(X, Y, b["a0"][sl]))
-                    X[:, i], Y[:, i] = Rx[:, i], Ry[:, i]
-                fem.stiffness(name, X, Y, self.D, out={key: v[:, :, sl] for key, v in out.items()})
+            if out is not None:  # K of the forces' own element E'' in either mode: on E_t it diverges at high nu
+                fem.stiffness(name, Rx, Ry, self.D, out={key: v[:, :, sl] for key, v in out.items()})
             return fx, fy, 0
         c, s = local.rigid_rotation(vx, vy, X, Y)
         if self.exact_area:  # E'' scaled about its centroid: the rotation's c, s carry the scale

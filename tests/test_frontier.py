@@ -304,6 +304,22 @@ def test_rest_stiffness_fast_and_paper_modes_agree():
         assert a.metrics["angle_error_deg"] == pytest.approx(b.metrics["angle_error_deg"], rel=1e-5)
 
 
+def test_rest_stiffness_converges_at_high_nu_on_a_real_mesh():
+    """K is factorised on E'', the forces' own element: on the current element the compas mesh
+    diverged at nu 0.97 (120 folded elements)."""
+    from rreo_core.formats.meshfiles import read_mesh
+
+    path = REAL / "compas__mesh.obj"
+    if not path.exists():
+        pytest.skip("real test data absent (../shared/data/real)")
+    mesh = read_mesh(path)
+    for mode in ("fast", "paper"):
+        for area_strain in ("linear", "exact"):
+            r = flatten(mesh, nu=0.97, stiffness="rest", area_strain=area_strain, mode=mode)
+            assert r.converged and r.metrics["flipped"] == 0, (mode, area_strain, r.stop_reason)
+            assert r.metrics["d_area"] < flatten(mesh, nu=0.6, stiffness="rest", mode=mode).metrics["d_area"]
+
+
 def test_stiffness_is_validated():
     from rreo_core.errors import InputError
 
