@@ -145,8 +145,37 @@ class Curve:
         return [p for _, p in sorted(self.points.items()) if "error" not in p]
 
 
+def valid(ours) -> bool:
+    """A blank of ours that counts: converged and without folded elements."""
+    return bool(ours.get("converged", True)) and not ours.get("flipped")
+
+
 def no_worse(ours, peer) -> bool:
-    return (ours["d_area"] <= peer["d_area"] + D_FLOOR) and (ours["angle"] <= peer["angle"] + ANGLE_FLOOR_DEG)
+    return (valid(ours) and ours["d_area"] <= peer["d_area"] + D_FLOOR
+            and ours["angle"] <= peer["angle"] + ANGLE_FLOOR_DEG)
+
+
+class SavedCurve(Curve):
+    """A curve of a saved run: its points only (a nu it lacks is not solved)."""
+
+    def at(self, nu):
+        return self.points.get(round(float(nu), 6), dict(nu=nu, error="not in the saved run"))
+
+
+def rematch(part):
+    """The matches of a saved part recomputed from its points (no new solve): :func:`no_worse`
+    as it is now, e.g. with :func:`valid`."""
+    if "error" in part and not part.get("peers"):
+        return part
+    out = dict(part, matches={})
+    for cname, pts in part["curves"].items():
+        c = SavedCurve(None, None, None, points=[p for p in pts if "error" not in p])
+        for name, peer in part["peers_quads" if cname in ON_QUADS_CURVES else "peers"].items():
+            if "error" in peer or not c.ok():
+                continue
+            p, ok = match_angle(c, peer)
+            out["matches"][f"{cname}|{name}"] = dict(point=p, no_worse=ok)
+    return out
 
 
 def match_angle(curve: Curve, peer, steps=MATCH_STEPS):
@@ -259,6 +288,8 @@ def verdict(peer, m) -> str:
     dd = p["d_area"] / peer["d_area"] - 1 if peer["d_area"] > D_FLOOR else 0.0
     da = p["angle"] - peer["angle"]
     where = f"nu {p['nu']:.4g} ({dd:+.2%} D_area, {da:+.4f} deg)"
+    if not valid(p):
+        return f"no valid blank of ours there: {where} [ours: {'not converged, ' * (not p.get('converged', True))}{p.get('flipped', 0)} flips]"
     if m["no_worse"]:
         if peer["d_area"] <= D_FLOOR and p["d_area"] <= D_FLOOR:
             return f"nu {p['nu']:.4g}: both at round-off"
@@ -271,16 +302,16 @@ def verdict(peer, m) -> str:
 
 
 #: Order of the verdicts from best to worst, for :func:`best_table`.
-RANK = ("no worse", "tie", "out of reach", "dominated")
+RANK = ("no worse", "tie", "out of reach", "dominated", "no valid blank of ours")
 
 
 def _rank(peer, m):
     """(class index in :data:`RANK`, D_area excess) of a match, for sorting."""
     v = verdict(peer, m)
     dd = m["point"]["d_area"] / peer["d_area"] - 1 if peer["d_area"] > D_FLOOR else 0.0
-    if m["no_worse"]:
+    if m["no_worse"] and valid(m["point"]):
         return 0, dd
-    return (1 if v.startswith("tie") else 2 if v.startswith("angle") else 3), dd
+    return (1 if v.startswith("tie") else 2 if v.startswith("angle") else 3 if v.startswith("**") else 4), dd
 
 
 def best_table(parts) -> str:
@@ -422,7 +453,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.from_json:
         with open(a.from_json) as fh:
-            parts = json.load(fh)
+            parts = [rematch(p) for p in json.load(fh)]
     else:
         with_fc = B.have_freecad() and not a.no_freecad
         parts = []
