@@ -213,6 +213,7 @@ def match_angle(curve: Curve, peer, steps=MATCH_STEPS):
                 flo *= 0.5
     best = [p for p in curve.ok() if p["angle"] <= target]
     good = [p for p in best if no_worse(p, peer)]
+    best = [p for p in best if valid(p)] or best  # a valid blank, dominated, before an invalid one
     return (max(good, key=lambda p: p["nu"]) if good else max(best, key=lambda p: p["nu"])), bool(good)
 
 
