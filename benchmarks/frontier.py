@@ -8,14 +8,15 @@
 Parts: every mesh of ``../shared/data/real`` (B-rep files: their doubly curved faces,
 tessellated by ``rreo_core.cad`` at its defaults) and the generated cap, saddles and four-lobed
 free-form disk of ``tests/surfaces.py``.  For each part this solver (default options, fast
-mode) runs at the nu of :data:`SWEEP` (:data:`QUICK_SWEEP` above :data:`LARGE` elements) twice:
-``area_strain="linear"`` (the paper, "paper" curve) and ``"exact"``; the peers (libigl LSCM,
-ARAP 50 it, SLIM 50 it, FreeCAD flatmesh) run once.  Every map is measured by
-``rreo_core.metrics.distortion`` on the same triangles: a quad mesh is triangulated for the
-peers and for the metrics, and this solver runs on the native quads (the product) and, as a
-third curve, on the triangles the peers get.
+mode) runs at the nu of :data:`SWEEP` (:data:`QUICK_SWEEP` above :data:`LARGE` elements) on the
+curves of :data:`CURVES`: ``area_strain`` linear (the paper, "paper") or exact, ``stiffness``
+current (the paper) or rest; the peers (libigl LSCM, ARAP 50 it, SLIM 50 it, FreeCAD flatmesh)
+run once.  Every map is measured by ``rreo_core.metrics.distortion`` on the same triangles: a
+quad mesh is triangulated for the peers and for the metrics, and this solver runs on the native
+quads (the product) and on the triangles the peers get, and is also measured on the quads.
+``--extend F`` adds the curves a saved run lacks, keeping its peers' maps.
 
-For each peer the question is: is there a nu whose blank is no worse in both D_area and mean
+For each peer the question is: is there a nu (on some curve) whose blank, converged and unfolded, is no worse in both D_area and mean
 angle error?  Angle error grows with nu and D_area falls, so the best candidate is the largest nu
 whose angle error is still at most the peer's; it is found by regula falsi on nu between the
 sweep points (:func:`match_angle`).  A map counts as no worse when it is within round-off
