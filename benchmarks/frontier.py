@@ -16,8 +16,8 @@ quad mesh is triangulated for the peers and for the metrics, and this solver run
 quads (the product) and on the triangles the peers get, and is also measured on the quads.
 ``--extend F`` adds the curves a saved run lacks, keeping its peers' maps.
 
-For each peer the question is: is there a nu (on some curve) whose blank, converged and unfolded, is no worse in both D_area and mean
-angle error?  Angle error grows with nu and D_area falls, so the best candidate is the largest nu
+For each peer the question is: is there a nu (on some curve) whose blank, converged and unfolded,
+is no worse in both D_area and mean angle error?  Angle error grows with nu and D_area falls, so the best candidate is the largest nu
 whose angle error is still at most the peer's; it is found by regula falsi on nu between the
 sweep points (:func:`match_angle`).  A map counts as no worse when it is within round-off
 (:data:`D_FLOOR`, :data:`ANGLE_FLOOR_DEG`) of the peer; otherwise the table says by how much the
