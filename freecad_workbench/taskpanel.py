@@ -44,6 +44,7 @@ LABELS = {
     "InitialMap": QT_TRANSLATE_NOOP("RREO", "Initial map"),
     "SolverMode": QT_TRANSLATE_NOOP("RREO", "Solver mode"),
     "AreaStrain": QT_TRANSLATE_NOOP("RREO", "Area strain"),
+    "ElementStiffness": QT_TRANSLATE_NOOP("RREO", "Element stiffness"),
     "ElementType": QT_TRANSLATE_NOOP("RREO", "Element type"),
     "ElementSize": QT_TRANSLATE_NOOP("RREO", "Element size"),
     "Deflection": QT_TRANSLATE_NOOP("RREO", "Deflection"),

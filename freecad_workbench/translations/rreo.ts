@@ -191,6 +191,10 @@
         <source>Strain radius</source>
         <translation type="unfinished"></translation>
     </message>
+    <message>
+        <source>Element stiffness</source>
+        <translation type="unfinished"></translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>

@@ -191,6 +191,10 @@
         <source>Select one or more edges of the part in the 3D view first.</source>
         <translation>Zuerst eine oder mehrere Kanten des Teils in der 3D-Ansicht auswählen.</translation>
     </message>
+    <message>
+        <source>Element stiffness</source>
+        <translation>Elementsteifigkeit</translation>
+    </message>
 </context>
 <context>
     <name>RREO_ExportDXF</name>
