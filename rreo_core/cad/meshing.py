@@ -34,7 +34,7 @@ from ..cuts import chain_order
 from ..errors import CadError, ClosedSurfaceError, QualityError
 from ..options import SEAM_BREP_PATTERN
 from ..mesh import SurfaceMesh
-from ..remesh import closed_even_size
+from ..remesh import closed_even_size, closed_surface
 from ..repair import remove_degenerate
 from ..memory import check_memory, mesh_bytes, solve_bytes
 from ..meshcheck import mesh_defects
@@ -356,10 +356,7 @@ def _even_size_if_closed(vertices, triangles, seams, cut_edges):
 
     if seams not in ("auto", "cut") or len(cut_edges) or len(triangles) == 0 or importlib.util.find_spec("gmsh") is None:
         return None
-    m = SurfaceMesh(vertices, triangles)
-    if len(m.boundary_halfedges()) or not m.used_vertices.all():
-        return None
-    return closed_even_size(vertices, triangles)
+    return closed_even_size(vertices, triangles) if closed_surface(vertices, triangles) else None
 
 
 def _occ_deflection(tessellate, faces, lin, ang, given, max_elements, diagonal):
