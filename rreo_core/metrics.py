@@ -258,7 +258,7 @@ def robust_max_abs(values, areas, min_area_fraction: float = ROBUST_MIN_AREA_FRA
     a = np.asarray(areas, dtype=float)
     if v.size == 0:
         return 0.0
-    keep = a >= min_area_fraction * float(np.median(a))
+    keep = carrying(a, min_area_fraction)
     return float(v[keep].max()) if keep.any() else float(v.max())
 
 
