@@ -180,10 +180,14 @@ def polyline_edges(path) -> np.ndarray:
     return np.stack([path[:-1], path[1:]], axis=1)
 
 
+def polyline_length(points) -> float:
+    """Length of a polyline (k, d) (mm)."""
+    return float(np.linalg.norm(np.diff(np.asarray(points), axis=0), axis=1).sum())
+
+
 def path_length(vertices, path) -> float:
     """Length of a vertex path along the mesh (mm)."""
-    p = np.asarray(vertices)[np.asarray(path, dtype=np.int64)]
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    return polyline_length(np.asarray(vertices)[np.asarray(path, dtype=np.int64)])
 
 
 # ------------------------------------------------------------------------------ splitting
@@ -980,7 +984,7 @@ def _record(kind, part, polyline, mesh, source, path, uv):
     return {
         "kind": kind,
         "part": int(part),
-        "length": float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum()),
+        "length": polyline_length(polyline),
         "polyline_3d": np.asarray(polyline).tolist(),
         "lips_2d": [np.asarray(uv)[q].tolist() for q in pieces],
         "lip_gap": lip_gap(uv, ids),
