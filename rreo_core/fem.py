@@ -312,8 +312,7 @@ def exact_area_scale(X, Y, vx, vy, c, s):
     ux = c * vx - s * vy
     uy = s * vx + c * vy
     Xn, Yn = np.roll(X, -1, axis=0), np.roll(Y, -1, axis=0)
-    a_cur = 0.5 * (X * Yn - Xn * Y).sum(axis=0)
-    a_rest = 0.5 * (vx * np.roll(vy, -1, axis=0) - np.roll(vx, -1, axis=0) * vy).sum(axis=0)
+    a_cur, a_rest = signed_area(X, Y), signed_area(vx, vy)
     flux = 0.5 * ((ux + np.roll(ux, -1, axis=0)) * (Yn - Y) - (uy + np.roll(uy, -1, axis=0)) * (Xn - X)).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         k = (a_cur + a_rest) / flux
@@ -331,7 +330,7 @@ def mean_gradient(X, Y, vx, vy):
     vxn, vyn = np.roll(vx, -1, axis=0), np.roll(vy, -1, axis=0)
     Xs, Ys = X + np.roll(X, -1, axis=0), Y + np.roll(Y, -1, axis=0)
     du, dv = vxn - vx, vyn - vy
-    a2 = (vx * vyn - vxn * vy).sum(axis=0)  # twice the rest area
+    a2 = 2.0 * signed_area(vx, vy)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / a2
     return np.stack([_dot(Xs, dv) * inv, -_dot(Xs, du) * inv, _dot(Ys, dv) * inv, -_dot(Ys, du) * inv])
