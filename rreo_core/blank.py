@@ -266,7 +266,6 @@ def _certify(mesh, uv, ol, result):
     return certify(mesh, uv, ol, result)
 
 
-
 #: The advice for a closed surface: relief cuts are what makes a blank of it.
 _RELIEF_ADVICE = "give a strain limit (MaxStrain in FreeCAD, --max-strain on the command line), e.g. 0.05"
 _CLOSED_STILL_CURVED = ("the surface is closed (genus {genus}): cut open along seams it is still far from "
